@@ -1,0 +1,115 @@
+"""The controller port contract: the ports every controller block has, and a check for them.
+
+Inputs
+- `estimated_state`: [x, y, yaw, v, omega] -- planar pose in the world frame (m, m, rad), forward
+  speed along the body x axis (m/s) and yaw rate about world z (rad/s). From the estimator,
+  never from the plant directly.
+- `observation`: the terrain observation, a flattened C x H x W tensor (size set by the
+  diagram's `observation` config; see `nauts_drake.scenario.ObservationConfig`).
+- `goal`: [x_goal, y_goal] in the world frame, metres.
+
+Outputs
+- `twist_command`: [v, omega] (m/s, rad/s), clipped to the Husky limits (|v| <= 1.0,
+  |omega| <= 2.0) and always finite.
+- optional `local_plan`: T x 2 planned commands, flattened row-major.
+- optional `policy_weights`: N values (the NAUTS negotiator's weights).
+
+`ControllerBlock` declares these ports and the bookkeeping every block needs (a periodic update,
+the command held in discrete state so the driver's reads call no Python, NaN protection, clipping).
+A block overrides `ComputeTwist`. `CheckControllerPorts` is run by the diagram builder on every
+controller before wiring it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem, System
+
+from nauts_drake.world.husky import HUSKY_LIMITS
+
+ESTIMATED_STATE = "estimated_state"
+OBSERVATION = "observation"
+GOAL = "goal"
+TWIST_COMMAND = "twist_command"
+LOCAL_PLAN = "local_plan"
+POLICY_WEIGHTS = "policy_weights"
+
+ESTIMATED_STATE_SIZE = 5
+GOAL_SIZE = 2
+TWIST_SIZE = 2
+
+
+class PortContractError(ValueError):
+    """A controller block lacks a contract port or has one of the wrong size."""
+
+
+def CheckControllerPorts(system: System, observation_size: int) -> None:
+    """Raises `PortContractError` naming every missing or mis-sized contract port of `system`."""
+    expected_inputs = {ESTIMATED_STATE: ESTIMATED_STATE_SIZE, OBSERVATION: observation_size,
+                       GOAL: GOAL_SIZE}
+    problems = []
+    for name, size in expected_inputs.items():
+        if not system.HasInputPort(name):
+            problems.append(f"missing input port '{name}' (size {size})")
+        elif system.GetInputPort(name).size() != size:
+            problems.append(f"input port '{name}' has size {system.GetInputPort(name).size()}, "
+                            f"the contract needs {size}")
+    if not system.HasOutputPort(TWIST_COMMAND):
+        problems.append(f"missing output port '{TWIST_COMMAND}' (size {TWIST_SIZE})")
+    elif system.GetOutputPort(TWIST_COMMAND).size() != TWIST_SIZE:
+        problems.append(f"output port '{TWIST_COMMAND}' has size "
+                        f"{system.GetOutputPort(TWIST_COMMAND).size()}, the contract needs "
+                        f"{TWIST_SIZE}")
+    if problems:
+        raise PortContractError(f"controller block '{system.get_name()}' breaks the port "
+                                "contract: " + "; ".join(problems))
+
+
+def ClipTwist(twist: np.ndarray) -> np.ndarray:
+    """[v, omega] clipped to the Husky limits; a non-finite entry becomes 0 (stop, not NaN)."""
+    v, omega = (float(x) if np.isfinite(x) else 0.0 for x in np.asarray(twist, float)[:2])
+    return np.array([np.clip(v, -HUSKY_LIMITS.max_speed, HUSKY_LIMITS.max_speed),
+                     np.clip(omega, -HUSKY_LIMITS.max_yaw_rate, HUSKY_LIMITS.max_yaw_rate)])
+
+
+class ControllerBlock(LeafSystem):
+    """Base of every controller block: the contract ports and a periodic twist update.
+
+    Every `period` seconds `ComputeTwist(context, estimated_state, observation, goal)` is called;
+    its result is sanitized by `ClipTwist` and held in discrete state, which `twist_command`
+    publishes (so evaluating the output calls no Python).
+    """
+
+    def __init__(self, period: float, observation_size: int):
+        super().__init__()
+        if period <= 0:
+            raise ValueError(f"controller period must be positive, got {period}")
+        self._period = period
+        self.DeclareVectorInputPort(ESTIMATED_STATE, ESTIMATED_STATE_SIZE)
+        self.DeclareVectorInputPort(OBSERVATION, observation_size)
+        self.DeclareVectorInputPort(GOAL, GOAL_SIZE)
+        self._twist_index = self.DeclareDiscreteState(TWIST_SIZE)
+        self.DeclareStateOutputPort(TWIST_COMMAND, self._twist_index)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._UpdateTwist)
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    def ComputeTwist(self, context: Context, estimated_state: np.ndarray,
+                     observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The block's policy: return [v, omega] (it is clipped afterwards)."""
+        raise NotImplementedError
+
+    def _UpdateTwist(self, context: Context, discrete_state: DiscreteValues) -> None:
+        estimated_state = self.get_input_port(0).Eval(context)
+        observation = (self.get_input_port(1).Eval(context)
+                       if self.get_input_port(1).HasValue(context) else None)
+        goal = self.get_input_port(2).Eval(context)
+        if not (np.all(np.isfinite(estimated_state)) and np.all(np.isfinite(goal))):
+            twist = np.zeros(TWIST_SIZE)  # no trustworthy estimate: stop
+        else:
+            twist = self.ComputeTwist(context, estimated_state, observation, goal)
+        discrete_state.set_value(self._twist_index, ClipTwist(twist))
+
+

@@ -1,0 +1,169 @@
+"""build_diagram(spec): the one place where blocks meet.
+
+Maps each config tag in a `DiagramSpec` to its block and wires the whole diagram:
+
+    plant (terrain + Husky) --husky_state--> estimator --estimated_state--> controller
+    observation source --observation--> controller <--goal-- goal source
+    controller --twist_command--> skid_steer_driver --wheel_desired_state--> plant
+    estimator --estimated_state--> skid_steer_driver (yaw-rate feedback)
+
+plus `TruePose` (privileged, for logs and metrics only), the signal loggers and, when asked, the
+Meshcat recorder. Controllers are checked against the port contract before they are wired.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from collections.abc import Callable
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+
+from nauts_drake.control.contract import (
+    ESTIMATED_STATE,
+    GOAL,
+    OBSERVATION,
+    TWIST_COMMAND,
+    CheckControllerPorts,
+)
+from nauts_drake.control.go_to_goal import AddGoToGoalController
+from nauts_drake.control.scripted_twist import AddScriptedTwistController
+from nauts_drake.control.skid_steer_driver import WHEEL_DESIRED_STATE, AddSkidSteerDriver
+from nauts_drake.recording import MeshcatRecorder
+from nauts_drake.scenario import (
+    DiagramSpec,
+    GoToGoal,
+    GroundTruthState,
+    RecordingConfig,
+    ScriptedTwist,
+)
+from nauts_drake.world.ground_truth import GroundTruthState as GroundTruthStateSystem
+from nauts_drake.world.ground_truth import TruePose
+from nauts_drake.world.husky import HUSKY, AddHusky
+from nauts_drake.world.terrain import AddTerrain, Heightfield
+
+ControllerBuilder = Callable[[DiagramBuilder, object, int], LeafSystem]
+
+CONTROLLER_BUILDERS: dict[type, ControllerBuilder] = {
+    GoToGoal: AddGoToGoalController,
+    ScriptedTwist: AddScriptedTwistController,
+}
+"""Controller config class -> its `AddXxxController(builder, config, observation_size)`."""
+
+LOGGED_SIGNALS = ("true_pose", "estimated_state", "twist_command", "wheel_rate_command")
+
+
+@dc.dataclass
+class BuiltDiagram:
+    spec: DiagramSpec
+    diagram: Diagram
+    plant: MultibodyPlant
+    husky: ModelInstanceIndex
+    heightfield: Heightfield
+    controller: LeafSystem
+    true_pose: TruePose
+    loggers: dict[str, VectorLogSink]
+    recorder: MeshcatRecorder | None
+
+    def SetInitialState(self, context: Context) -> None:
+        """Puts the Husky at the scenario's start pose, resting on the terrain."""
+        x, y, yaw = self.spec.scenario.start
+        self.plant.SetFreeBodyPose(self.plant.GetMyMutableContextFromRoot(context),
+                                   self.plant.GetBodyByName("base_link", self.husky),
+                                   StartPose(self.heightfield, x, y, yaw))
+
+    def Logs(self, context: Context) -> dict[str, np.ndarray]:
+        """The logged signals: `t` (K,) and each signal (K, size), sampled together."""
+        logs: dict[str, np.ndarray] = {}
+        for name, logger in self.loggers.items():
+            log = logger.FindLog(context)
+            logs.setdefault("t", log.sample_times().copy())
+            logs[name] = log.data().T.copy()
+        size = min(len(v) for v in logs.values())
+        return {k: v[:size] for k, v in logs.items()}
+
+
+def build_diagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -> BuiltDiagram:
+    """Builds the diagram that `spec` describes; with `recording`, adds a Meshcat recorder."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(spec.plant, builder)
+    heightfield = AddTerrain(plant, spec.scenario.terrain, spec.scenario.seed)
+    husky = AddHusky(plant, wheel_damping_gain=spec.driver.wheel_damping_gain)
+    plant.Finalize()
+    husky_state = plant.get_state_output_port(husky)
+
+    true_pose = builder.AddNamedSystem("true_pose", TruePose())
+    builder.Connect(husky_state, true_pose.get_input_port())
+    estimator = _AddEstimator(builder, spec)
+    builder.Connect(husky_state, estimator.GetInputPort("husky_state"))
+
+    observation_size = spec.observation.size
+    # Until the camera lands the observation is an explicit zero vector of the contract's size.
+    observation = builder.AddNamedSystem("observation_placeholder",
+                                         ConstantVectorSource(np.zeros(observation_size)))
+    goal = builder.AddNamedSystem("goal", ConstantVectorSource(np.asarray(spec.scenario.goal,
+                                                                          float)))
+    controller = _AddController(builder, spec, observation_size)
+    builder.Connect(estimator.GetOutputPort(ESTIMATED_STATE),
+                    controller.GetInputPort(ESTIMATED_STATE))
+    builder.Connect(observation.get_output_port(), controller.GetInputPort(OBSERVATION))
+    builder.Connect(goal.get_output_port(), controller.GetInputPort(GOAL))
+
+    driver = AddSkidSteerDriver(builder, spec.driver)
+    builder.Connect(controller.GetOutputPort(TWIST_COMMAND), driver.GetInputPort(TWIST_COMMAND))
+    builder.Connect(estimator.GetOutputPort(ESTIMATED_STATE), driver.GetInputPort(ESTIMATED_STATE))
+    builder.Connect(driver.GetOutputPort(WHEEL_DESIRED_STATE),
+                    plant.get_desired_state_input_port(husky))
+
+    period = spec.logging.period
+    sources = {
+        "true_pose": true_pose.get_output_port(),
+        "estimated_state": estimator.GetOutputPort(ESTIMATED_STATE),
+        "twist_command": controller.GetOutputPort(TWIST_COMMAND),
+        "wheel_rate_command": driver.GetOutputPort(WHEEL_DESIRED_STATE),
+    }
+    loggers = {}
+    for name in LOGGED_SIGNALS:
+        logger = builder.AddNamedSystem(f"log_{name}", VectorLogSink(sources[name].size(),
+                                                                      period))
+        builder.Connect(sources[name], logger.get_input_port())
+        loggers[name] = logger
+
+    recorder = MeshcatRecorder(builder, scene_graph, recording) if recording else None
+    diagram = builder.Build()
+    diagram.set_name("nauts_drake")
+    return BuiltDiagram(spec=spec, diagram=diagram, plant=plant, husky=husky,
+                        heightfield=heightfield, controller=controller, true_pose=true_pose,
+                        loggers=loggers, recorder=recorder)
+
+
+def StartPose(field: Heightfield, x: float, y: float, yaw: float,
+              clearance: float = 0.02) -> RigidTransform:
+    """base_link pose at (x, y, yaw) with every wheel at or above the ground (by `clearance`)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    corners = [(sx * HUSKY.wheelbase / 2, sy * HUSKY.track / 2) for sx in (1, -1)
+               for sy in (1, -1)]
+    ground = max(field.height(x + c * a - s * b, y + s * a + c * b) for a, b in corners)
+    return RigidTransform(RotationMatrix.MakeZRotation(yaw),
+                          [x, y, ground + HUSKY.axle_height + clearance])
+
+
+def _AddEstimator(builder: DiagramBuilder, spec: DiagramSpec) -> LeafSystem:
+    if isinstance(spec.estimator, GroundTruthState):
+        return builder.AddNamedSystem("GroundTruthState (debug: reads the plant)",
+                                      GroundTruthStateSystem())
+    raise TypeError(f"no estimator block for {type(spec.estimator).__name__}")
+
+
+def _AddController(builder: DiagramBuilder, spec: DiagramSpec,
+                   observation_size: int) -> LeafSystem:
+    add = CONTROLLER_BUILDERS.get(type(spec.controller))
+    if add is None:
+        raise TypeError(f"no controller block for {type(spec.controller).__name__}")
+    controller = add(builder, spec.controller, observation_size)
+    CheckControllerPorts(controller, observation_size)
+    return controller

@@ -1,0 +1,102 @@
+"""Trial outcome and the paper's per-trial metrics (Sec. IV) from the true pose.
+
+A trial ends at the first of: the goal reached (planar distance <= goal radius), "flipped"
+(|roll| or |pitch| > `FailureConfig.flip_angle`), "stuck" (planar displacement over the last
+`stuck_window` seconds below `stuck_distance`, judged once a full window has passed), or
+"timeout" (time limit reached). `TrialJudge` is fed poses one at a time -- the simulator's monitor
+uses it to stop a run early, and `EvaluateTrial` replays a log through the very same judge, so
+online and offline verdicts agree.
+
+Metrics: TT = time to reach the goal (s), DT = distance travelled, the planar path length of the
+true trajectory until the goal (m). FR and AT are campaign-level (later).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses as dc
+
+import numpy as np
+
+from nauts_drake.scenario import FailureConfig
+
+FAILURES = ("flipped", "stuck", "timeout")
+
+
+@dc.dataclass
+class TrialSummary:
+    reached_goal: bool
+    failure: str | None
+    """None on success, else one of "flipped", "stuck", "timeout"."""
+    time_s: float
+    """Sim time at which the trial ended (goal reached, failure, or the end of the run)."""
+    distance_m: float
+    """Planar path length travelled until then."""
+
+
+class TrialJudge:
+    """Incremental verdict on a trial from true poses [x, y, z, roll, pitch, yaw] at times t."""
+
+    def __init__(self, goal: np.ndarray, goal_radius: float, time_limit: float,
+                 failure: FailureConfig):
+        self._goal = np.asarray(goal, float)[:2]
+        self._goal_radius = goal_radius
+        self._time_limit = time_limit
+        self._failure = failure
+        self._history: collections.deque[tuple[float, np.ndarray]] = collections.deque()
+        self._last_xy: np.ndarray | None = None
+        self._t0: float | None = None
+        self.distance = 0.0
+        self.time = 0.0
+        self.verdict: str | None = None
+        """None while running; "goal" or a failure name once decided (then it stays)."""
+
+    def Observe(self, t: float, pose: np.ndarray) -> str | None:
+        if self.verdict is not None:
+            return self.verdict
+        xy = np.asarray(pose[:2], float)
+        if self._t0 is None:
+            self._t0 = t
+        if self._last_xy is not None:
+            self.distance += float(np.linalg.norm(xy - self._last_xy))
+        self._last_xy = xy
+        self.time = t
+        if np.linalg.norm(xy - self._goal) <= self._goal_radius:
+            self.verdict = "goal"
+        elif max(abs(pose[3]), abs(pose[4])) > self._failure.flip_angle:
+            self.verdict = "flipped"
+        elif self._IsStuck(t, xy):
+            self.verdict = "stuck"
+        elif t >= self._time_limit:
+            self.verdict = "timeout"
+        return self.verdict
+
+    def _IsStuck(self, t: float, xy: np.ndarray) -> bool:
+        self._history.append((t, xy))
+        window = self._failure.stuck_window
+        while len(self._history) > 1 and self._history[1][0] <= t - window:
+            self._history.popleft()
+        t_old, xy_old = self._history[0]
+        if t - self._t0 < window or t - t_old < window - 1e-9:
+            return False
+        return float(np.linalg.norm(xy - xy_old)) < self._failure.stuck_distance
+
+    def Summary(self) -> TrialSummary:
+        reached = self.verdict == "goal"
+        return TrialSummary(reached_goal=reached,
+                            failure=None if reached else (self.verdict or "timeout"),
+                            time_s=self.time, distance_m=self.distance)
+
+
+def EvaluateTrial(t: np.ndarray, true_pose: np.ndarray, goal: np.ndarray, goal_radius: float,
+                  time_limit: float, failure: FailureConfig) -> TrialSummary:
+    """The verdict for a logged trial (t: (K,), true_pose: (K, 6)), same rules as online.
+
+    A log that ends before any verdict (a run stopped early by `--duration`) counts as
+    "timeout": it did not reach the goal in the time it was given.
+    """
+    judge = TrialJudge(goal, goal_radius, time_limit, failure)
+    for tk, pose in zip(t, true_pose, strict=True):
+        if judge.Observe(float(tk), pose) is not None:
+            break
+    return judge.Summary()

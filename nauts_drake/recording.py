@@ -1,0 +1,104 @@
+"""Recording and export: headless Meshcat -> one self-contained HTML file; the diagram's graph.
+
+Drake's own `Meshcat` serves on localhost and needs no browser or display. A recording is built
+frame by frame by `MeshcatVisualizer` during the simulation, then `Meshcat.StaticHtml()` inlines
+the scene, the animation and Meshcat's JavaScript into one HTML file that opens from disk with no
+network. Each process takes an ephemeral port (port 0), so parallel runs do not collide.
+
+Every file is written atomically (temp file + rename, `nauts_drake.io`).
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import (
+    Cylinder,
+    Meshcat,
+    MeshcatParams,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Rgba,
+    Role,
+    SceneGraph,
+)
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import Diagram, DiagramBuilder
+
+from nauts_drake.io import atomic_write_bytes, atomic_write_text
+from nauts_drake.scenario import RecordingConfig
+
+
+class MeshcatRecorder:
+    """Owns a headless Meshcat and the visualizer that records into it."""
+
+    def __init__(self, builder: DiagramBuilder, scene_graph: SceneGraph,
+                 config: RecordingConfig):
+        if config.publish_rate <= 0:
+            raise ValueError(f"recording.publish_rate must be positive, got {config.publish_rate}")
+        self.meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
+        params = MeshcatVisualizerParams(publish_period=1.0 / config.publish_rate,
+                                         role=Role.kIllustration)
+        self.visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, self.meshcat,
+                                                         params)
+        self._recording = False
+
+    def StartRecording(self) -> None:
+        self.visualizer.StartRecording(set_transforms_while_recording=False)
+        self._recording = True
+
+    def SetView(self, start_xy: np.ndarray, goal_xyz: np.ndarray) -> None:
+        """Camera above and behind the start, looking at the middle of the route; no grid."""
+        start = np.append(np.asarray(start_xy, float)[:2], goal_xyz[2])
+        middle = (start + goal_xyz) / 2
+        route = goal_xyz - start
+        back = -route / max(np.linalg.norm(route), 1e-9)
+        eye = start + 0.6 * np.linalg.norm(route) * back + np.array([0.0, 0.0, 6.0])
+        self.meshcat.SetProperty("/Grid", "visible", False)
+        self.meshcat.SetProperty("/Axes", "visible", False)
+        self.meshcat.SetCameraPose(eye, middle)
+
+    def AddGoalMarker(self, x: float, y: float, z: float, radius: float) -> None:
+        self.meshcat.SetObject("/goal", Cylinder(radius, 0.05), Rgba(0.1, 0.8, 0.2, 0.5))
+        self.meshcat.SetTransform("/goal", RigidTransform([x, y, z + 0.03]))
+
+    def ExportHtml(self, path: str | Path) -> int:
+        """Stops the recording, publishes it and writes the self-contained HTML; returns bytes."""
+        if self._recording:
+            self.visualizer.StopRecording()
+            self.visualizer.PublishRecording()
+            self._recording = False
+        html = self.meshcat.StaticHtml()
+        data = html.encode()
+        atomic_write_bytes(path, data)
+        return len(data)
+
+
+def WriteDiagramGraph(diagram: Diagram, path: str | Path, max_depth: int = 1) -> Path:
+    """Writes the diagram's Graphviz graph: `.dot` text always; `.svg`/`.png` via Graphviz.
+
+    For an `.svg` or `.png` path the `.dot` is written beside it too. Raises RuntimeError with a
+    clear message when Graphviz's `dot` is not installed (Debian package `graphviz`).
+    """
+    path = Path(path)
+    dot_text = diagram.GetGraphvizString(max_depth=max_depth)
+    dot_path = path.with_suffix(".dot")
+    atomic_write_text(dot_path, dot_text)
+    if path.suffix == ".dot":
+        return path
+    if path.suffix not in (".svg", ".png"):
+        raise ValueError(f"graph path must end in .dot, .svg or .png, got {path}")
+    dot = shutil.which("dot")
+    if dot is None:
+        raise RuntimeError(f"cannot render {path}: Graphviz 'dot' is not installed "
+                           f"(apt-get install graphviz); the graph text is in {dot_path}")
+    with tempfile.TemporaryDirectory() as tmp:
+        rendered = Path(tmp) / f"graph{path.suffix}"
+        subprocess.run([dot, f"-T{path.suffix[1:]}", str(dot_path), "-o", str(rendered)],
+                       check=True, capture_output=True, timeout=120)
+        atomic_write_bytes(path, rendered.read_bytes())
+    return path

@@ -1,0 +1,121 @@
+"""Running one diagram: simulate a spec to its verdict, write logs, recording and graph.
+
+`Simulate` advances the simulator until the trial is decided (goal reached, flipped, stuck,
+timeout; see `nauts_drake.evaluation.metrics`) or `duration` runs out. The monitor that stops it
+reads the privileged `TruePose` output -- for judging only; no block sees it.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import EventStatus
+
+from nauts_drake.diagram import BuiltDiagram, build_diagram
+from nauts_drake.evaluation.metrics import EvaluateTrial, TrialJudge
+from nauts_drake.io import atomic_write_npz
+from nauts_drake.recording import WriteDiagramGraph
+from nauts_drake.scenario import DiagramSpec
+
+JUDGE_PERIOD = 0.05
+"""How often (sim seconds) the monitor checks the trial's verdict."""
+
+
+@dc.dataclass
+class RunResult:
+    reached_goal: bool
+    failure: str | None
+    time_s: float
+    distance_m: float
+    sim_time_s: float
+    wall_s: float
+    real_time_factor: float
+    logs: dict[str, np.ndarray] = dc.field(repr=False)
+    recording_bytes: int | None = None
+
+    def Summary(self) -> dict:
+        """The JSON-able summary the CLI prints (everything but the logs)."""
+        keys = ("reached_goal", "failure", "time_s", "distance_m", "sim_time_s", "wall_s",
+                "real_time_factor")
+        return {k: (round(v, 4) if isinstance(v, float) else v)
+                for k, v in ((k, getattr(self, k)) for k in keys)}
+
+
+def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Path | None = None,
+             logs: str | Path | None = None, graph: str | Path | None = None,
+             progress: bool = False) -> RunResult:
+    """Builds and runs `spec`. Stops at the trial's verdict, at `duration` (sim seconds), or at
+    the scenario's time limit, whichever comes first. Writes the requested files atomically."""
+    built = build_diagram(spec, recording=spec.recording if record else None)
+    if graph:
+        WriteDiagramGraph(built.diagram, graph)
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(spec.simulator, simulator)
+    context = simulator.get_mutable_context()
+    built.SetInitialState(context)
+    scenario = spec.scenario
+    end_time = scenario.time_limit if duration is None else min(duration, scenario.time_limit)
+    judge = TrialJudge(np.asarray(scenario.goal), scenario.goal_radius, scenario.time_limit,
+                       spec.failure)
+    simulator.set_monitor(_Monitor(built, judge, end_time, progress))
+    if built.recorder:
+        gx, gy = scenario.goal
+        gz = built.heightfield.height(gx, gy)
+        built.recorder.AddGoalMarker(gx, gy, gz, scenario.goal_radius)
+        built.recorder.SetView(np.asarray(scenario.start), np.array([gx, gy, gz]))
+        built.recorder.StartRecording()
+
+    simulator.Initialize()
+    wall_start = time.perf_counter()
+    simulator.AdvanceTo(end_time)
+    wall = time.perf_counter() - wall_start
+    if progress:
+        print(file=sys.stderr)
+
+    sim_time = context.get_time()
+    log_data = built.Logs(context)
+    summary = EvaluateTrial(log_data["t"], log_data["true_pose"], np.asarray(scenario.goal),
+                            scenario.goal_radius, scenario.time_limit, spec.failure)
+    result = RunResult(reached_goal=summary.reached_goal, failure=summary.failure,
+                       time_s=summary.time_s, distance_m=summary.distance_m, sim_time_s=sim_time,
+                       wall_s=wall, real_time_factor=sim_time / wall if wall > 0 else float("inf"),
+                       logs=log_data)
+    if logs:
+        atomic_write_npz(logs, log_data)
+    if record and built.recorder:
+        result.recording_bytes = built.recorder.ExportHtml(record)
+    return result
+
+
+class _Monitor:
+    """Simulator monitor: judges the trial every JUDGE_PERIOD and stops it once decided."""
+
+    def __init__(self, built: BuiltDiagram, judge: TrialJudge, end_time: float, progress: bool):
+        self._built = built
+        self._judge = judge
+        self._end_time = end_time
+        self._progress = progress
+        self._next_check = 0.0
+        self._last_report = -np.inf
+
+    def __call__(self, root_context) -> EventStatus:
+        t = root_context.get_time()
+        if t + 1e-9 < self._next_check:
+            return EventStatus.DidNothing()
+        self._next_check = t + JUDGE_PERIOD
+        pose_port = self._built.true_pose.get_output_port()
+        pose = pose_port.Eval(self._built.true_pose.GetMyContextFromRoot(root_context))
+        verdict = self._judge.Observe(t, pose)
+        if self._progress and time.perf_counter() - self._last_report > 1.0:
+            self._last_report = time.perf_counter()
+            print(f"\r  t = {t:6.1f} / {self._end_time:.0f} s  at ({pose[0]:6.2f}, "
+                  f"{pose[1]:6.2f})  travelled {self._judge.distance:6.2f} m",
+                  end="", file=sys.stderr, flush=True)
+        if verdict is not None:
+            return EventStatus.ReachedTermination(None, f"trial ended: {verdict}")
+        return EventStatus.DidNothing()

@@ -1,0 +1,147 @@
+"""The `nauts-drake` command, the recording export and the diagram graph."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+import nauts_drake.io as io_module
+from nauts_drake.cli import main
+from nauts_drake.recording import MeshcatRecorder
+from nauts_drake.scenario import RecordingConfig
+from tests.conftest import DIAGRAMS, REPO
+
+SUMMARY_KEYS = {"reached_goal", "failure", "time_s", "distance_m", "sim_time_s", "wall_s",
+                "real_time_factor"}
+
+
+def _last_json(text: str) -> dict:
+    return json.loads(text.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def recorded_run(tmp_path_factory):
+    """One CLI run of flat_goto with every output file."""
+    out = tmp_path_factory.mktemp("cli")
+    files = {k: out / f"flat.{k}" for k in ("html", "npz", "svg")}
+    proc = subprocess.run(
+        [sys.executable, "-m", "nauts_drake.cli", "simulate", str(DIAGRAMS / "flat_goto.yaml"),
+         "--duration", "4", "--record", str(files["html"]), "--logs", str(files["npz"]),
+         "--graph", str(files["svg"])],
+        capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return proc, files
+
+
+def test_simulate_prints_one_json_summary_last(recorded_run):
+    proc, _ = recorded_run
+    summary = _last_json(proc.stdout)
+    assert set(summary) == SUMMARY_KEYS
+    assert summary["sim_time_s"] == pytest.approx(4.0, abs=0.06)
+    assert summary["failure"] == "timeout"  # stopped by --duration before the goal
+    assert summary["distance_m"] > 1.5
+    assert "t =" in proc.stderr  # progress goes to stderr
+
+
+def test_logs_hold_the_contract_signals(recorded_run):
+    _, files = recorded_run
+    logs = np.load(files["npz"])
+    assert {"t", "true_pose", "estimated_state", "twist_command"} <= set(logs.files)
+    k = len(logs["t"])
+    assert logs["true_pose"].shape == (k, 6)
+    assert logs["estimated_state"].shape == (k, 5)
+    assert logs["twist_command"].shape == (k, 2)
+    assert np.all(np.abs(logs["twist_command"][:, 0]) <= 1.0)
+
+
+def test_recording_is_self_contained(recorded_run):
+    _, files = recorded_run
+    html = files["html"].read_text()
+    assert "<script" in html
+    lowered = html.lower()
+    assert 'src="http' not in lowered and "src='http" not in lowered
+    assert "<link" not in lowered or 'href="http' not in lowered
+
+
+def test_graph_export_names_the_blocks(recorded_run):
+    _, files = recorded_run
+    dot = files["svg"].with_suffix(".dot").read_text()
+    for block in ("controller", "skid_steer_driver", "GroundTruthState", "plant"):
+        assert block in dot
+    if shutil.which("dot"):
+        assert files["svg"].read_text().lstrip().startswith(("<?xml", "<svg"))
+
+
+def test_controller_flag_swaps_the_block(capsys):
+    code = main(["simulate", str(DIAGRAMS / "flat_goto.yaml"), "--controller", "scriptedtwist",
+                 "--duration", "3", "--quiet"])
+    assert code == 0
+    scripted = _last_json(capsys.readouterr().out)
+    main(["simulate", str(DIAGRAMS / "flat_goto.yaml"), "--duration", "3", "--quiet"])
+    pursuit = _last_json(capsys.readouterr().out)
+    assert scripted["distance_m"] != pytest.approx(pursuit["distance_m"], abs=0.05)
+
+
+def test_bad_spec_exits_2_naming_the_field(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("controller: !GoToGoal\n  cruise_speed: fast\n")
+    assert main(["simulate", str(bad), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml:2" in err and "controller.cruise_speed" in err
+
+
+def test_unknown_controller_tag_exits_2(capsys):
+    assert main(["simulate", str(DIAGRAMS / "flat_goto.yaml"), "--controller", "nope"]) == 2
+    assert "unknown controller block 'nope'" in capsys.readouterr().err
+
+
+def test_failed_export_leaves_no_partial_file(tmp_path, monkeypatch):
+    """If writing the HTML fails midway, neither the target nor a temp file is left behind."""
+    builder = DiagramBuilder()
+    _, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.01), builder)
+    recorder = MeshcatRecorder(builder, scene_graph, RecordingConfig())
+    target = tmp_path / "rec.html"
+
+    real_replace = io_module.os.replace
+
+    def failing_replace(src, dst):
+        raise OSError("no space left on device")
+
+    monkeypatch.setattr(io_module.os, "replace", failing_replace)
+    with pytest.raises(OSError, match="no space left"):
+        recorder.ExportHtml(target)
+    monkeypatch.setattr(io_module.os, "replace", real_replace)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_recording_renders_in_headless_chromium(recorded_run, tmp_path):
+    """A real browser opens the HTML from disk with no network; the screenshot shows a scene."""
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is not installed; .ci/run must install it")
+        pytest.skip("chromium not installed (apt-get install chromium)")
+    _, files = recorded_run
+    shot = tmp_path / "shot.png"
+    proc = subprocess.run(
+        [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         f"--user-data-dir={tmp_path / 'profile'}", "--window-size=640,480",
+         "--virtual-time-budget=10000", f"--screenshot={shot}", files["html"].as_uri()],
+        capture_output=True, text=True, timeout=180)
+    assert shot.exists(), proc.stderr[-2000:]
+    image = imread(shot)[..., :3]
+    assert image.std() > 0.05  # not a uniform page
+    # The scene: many distinct colours (terrain shading, robot), not a blank canvas + text.
+    colours = np.unique((image * 31).astype(int).reshape(-1, 3), axis=0)
+    assert len(colours) > 50

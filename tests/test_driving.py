@@ -1,0 +1,104 @@
+"""End-to-end drives in the real contact simulation (hydroelastic terrain, SAP, implicit PD).
+
+Documented bounds (see docs/driving.md): on flat ground a straight 0.8 m/s drive drifts less
+than 5 cm sideways over 6 m; on the rough_goto terrain less than 0.4 m. A commanded 1 rad/s
+spin reaches at least 75% of the commanded yaw within 4 s thanks to the driver's yaw-rate loop,
+and the robot stays within 15 cm of where it started.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+
+from nauts_drake.run import Simulate
+from nauts_drake.scenario import (
+    DiagramSpec,
+    FlatTerrain,
+    ScenarioConfig,
+    ScriptedTwist,
+    TwistSegment,
+)
+from tests.conftest import load
+
+FLAT = ScenarioConfig(terrain=FlatTerrain(size_x=30, size_y=30), goal=[100.0, 0.0],
+                      time_limit=30.0)
+
+
+def _scripted(scenario: ScenarioConfig, *segments: TwistSegment):
+    spec = DiagramSpec(scenario=scenario, controller=ScriptedTwist(segments=list(segments)))
+    return Simulate(spec, duration=sum(s.duration for s in segments))
+
+
+def test_drives_straight_on_flat_ground():
+    result = _scripted(FLAT, TwistSegment(8.0, 0.8, 0.0))
+    x, y, _, _, _, yaw = result.logs["true_pose"][-1]
+    assert x > 5.5  # 0.8 m/s for 8 s, minus the 3 m/s^2 ramp and wheel slip
+    assert abs(y) < 0.05
+    assert abs(yaw) < 0.02
+
+
+def test_drives_nearly_straight_on_rough_ground():
+    rough = load("rough_goto").scenario
+    result = _scripted(dc.replace(rough, goal=[100.0, 0.0]), TwistSegment(8.0, 0.8, 0.0))
+    pose = result.logs["true_pose"]
+    assert pose[-1, 0] > 5.0
+    assert np.max(np.abs(pose[:, 1])) < 0.4
+    assert np.ptp(pose[:, 2]) > 0.03  # it really went over bumps
+
+
+def test_turns_in_place():
+    result = _scripted(FLAT, TwistSegment(4.0, 0.0, 1.0))
+    pose = result.logs["true_pose"]
+    yaw_turned = np.unwrap(pose[:, 5])[-1]
+    assert yaw_turned > 0.75 * 4.0
+    assert np.max(np.hypot(pose[:, 0], pose[:, 1])) < 0.15
+    twist = result.logs["twist_command"]
+    assert np.all(np.isfinite(twist))
+
+
+def test_reaches_goal_on_flat_ground():
+    result = Simulate(load("flat_goto"))
+    assert result.reached_goal, result.Summary()
+    assert result.failure is None
+    assert result.time_s < 25.0
+    assert result.distance_m == pytest.approx(np.hypot(10.0, 3.0), rel=0.15)
+
+
+def test_reaches_goal_on_rough_ground():
+    spec = load("rough_goto")
+    result = Simulate(spec)
+    assert result.reached_goal, result.Summary()
+    final = result.logs["true_pose"][-1, :2]
+    assert np.linalg.norm(final - np.asarray(spec.scenario.goal)) <= spec.scenario.goal_radius
+    assert np.max(np.abs(result.logs["true_pose"][:, 3:5])) < 0.5  # never close to tipping
+
+
+def test_swapping_the_controller_block_changes_behaviour():
+    spec = load("rough_goto")
+    pursuit = Simulate(spec, duration=12.0)
+    scripted = Simulate(dc.replace(spec, controller=ScriptedTwist(
+        segments=[TwistSegment(12.0, 0.5, 0.3)])), duration=12.0)
+    a, b = pursuit.logs["true_pose"][-1, :2], scripted.logs["true_pose"][-1, :2]
+    assert np.linalg.norm(a - b) > 3.0
+    # The pursuit heads for the goal; the scripted arc curls away from it.
+    goal = np.asarray(spec.scenario.goal)
+    assert np.linalg.norm(a - goal) < np.linalg.norm(b - goal)
+
+
+def test_standing_still_is_judged_stuck():
+    spec = DiagramSpec(scenario=FLAT, controller=ScriptedTwist(segments=[]))
+    result = Simulate(spec)
+    assert not result.reached_goal
+    assert result.failure == "stuck"
+    assert result.sim_time_s == pytest.approx(spec.failure.stuck_window, abs=0.2)
+
+
+def test_a_short_time_limit_is_a_timeout():
+    spec = load("flat_goto")
+    spec = dc.replace(spec, scenario=dc.replace(spec.scenario, time_limit=3.0))
+    result = Simulate(spec)
+    assert result.failure == "timeout"
+    assert not result.reached_goal

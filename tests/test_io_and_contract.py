@@ -1,0 +1,83 @@
+"""Atomic output and the controller port contract."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import LeafSystem
+
+from nauts_drake.control.contract import (
+    CheckControllerPorts,
+    ClipTwist,
+    ControllerBlock,
+    PortContractError,
+)
+from nauts_drake.io import atomic_write_text, atomic_writer
+
+
+def test_failed_write_leaves_nothing(tmp_path):
+    target = tmp_path / "out" / "file.txt"
+    with pytest.raises(RuntimeError), atomic_writer(target) as f:
+        f.write("half of it")
+        raise RuntimeError("disk on fire")
+    assert not target.exists()
+    assert list(target.parent.iterdir()) == []
+
+
+def test_failed_write_keeps_the_previous_file(tmp_path):
+    target = tmp_path / "file.txt"
+    atomic_write_text(target, "old")
+    with pytest.raises(ValueError), atomic_writer(target) as f:
+        f.write("new")
+        raise ValueError
+    assert target.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt"]
+
+
+class _Good(ControllerBlock):
+    def ComputeTwist(self, context, estimated_state, observation, goal):
+        return np.array([np.nan, 5.0])
+
+
+class _MissingGoal(LeafSystem):
+    def __init__(self):
+        super().__init__()
+        self.DeclareVectorInputPort("estimated_state", 5)
+        self.DeclareVectorInputPort("observation", 12)
+        self.DeclareVectorOutputPort("twist_command", 3, lambda c, o: None)
+        self.set_name("broken_block")
+
+
+def test_contract_accepts_a_controller_block():
+    CheckControllerPorts(_Good(0.1, 12), observation_size=12)
+
+
+def test_contract_names_every_missing_and_missized_port():
+    with pytest.raises(PortContractError) as info:
+        CheckControllerPorts(_MissingGoal(), observation_size=12)
+    message = str(info.value)
+    assert "broken_block" in message
+    assert "missing input port 'goal'" in message
+    assert "output port 'twist_command' has size 3, the contract needs 2" in message
+
+
+def test_contract_catches_a_wrong_observation_size():
+    with pytest.raises(PortContractError, match="input port 'observation' has size 12, the "
+                       "contract needs 768"):
+        CheckControllerPorts(_Good(0.1, 12), observation_size=768)
+
+
+def test_clip_twist_never_passes_nan_and_respects_limits():
+    assert np.array_equal(ClipTwist([np.nan, 5.0]), [0.0, 2.0])
+    assert np.array_equal(ClipTwist([-3.0, -np.inf]), [-1.0, 0.0])
+    assert np.array_equal(ClipTwist([0.4, -0.3]), [0.4, -0.3])
+
+
+def test_controller_block_publishes_a_clipped_finite_command():
+    block = _Good(0.1, 12)
+    context = block.CreateDefaultContext()
+    block.get_input_port(0).FixValue(context, np.zeros(5))
+    block.get_input_port(1).FixValue(context, np.zeros(12))
+    block.get_input_port(2).FixValue(context, np.ones(2))
+    values = block.EvalUniquePeriodicDiscreteUpdate(context)
+    assert np.array_equal(values.get_vector(0).value(), [0.0, 2.0])

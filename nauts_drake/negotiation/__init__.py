@@ -4,7 +4,8 @@ Pure numerics (numpy, scipy, osqp); no Drake here. See docs/negotiation.md.
 
 * ``compute_regret`` / ``RegretConfig``: the regret of each policy's forecast (Eq. 2).
 * ``negotiation_objective`` and friends: the exact Eq. 4 objective and its parts.
-* ``solve`` / ``Negotiator`` / ``NegotiationConfig``: Alg. 1 (closed form) and the OSQP variant.
+* ``solve`` / ``Negotiator`` / ``NegotiationConfig``: Alg. 1 (closed form) and the OSQP variant;
+  ``solve_window``: Alg. 1 over a window of recent (o, r) pairs.
 """
 
 from nauts_drake.negotiation.objective import (
@@ -28,6 +29,7 @@ from nauts_drake.negotiation.solver import (
     Negotiator,
     OsqpWorkspace,
     solve,
+    solve_window,
 )
 
 __all__ = [
@@ -51,4 +53,5 @@ __all__ = [
     "negotiation_objective",
     "regret_moments",
     "solve",
+    "solve_window",
 ]

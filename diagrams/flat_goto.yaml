@@ -12,7 +12,12 @@ scenario:
   seed: 0
 controller: !GoToGoal
   cruise_speed: 0.8
-# estimator: the default is GroundTruthState (interim debug estimator until the EKF lands)
+# The EKF over IMU, wheel odometry and GPS gives `estimated_state` (`!GroundTruthState {}`
+# reads the plant: a debugging option only). GoToGoal does not read the camera observation, so
+# the camera is off here: the run is faster and `observation` is zeros.
+estimator: !Ekf {}
+sensors:
+  camera: {enabled: false}
 plant:
   time_step: 0.005
   discrete_contact_approximation: sap

@@ -18,7 +18,11 @@ scenario:
   seed: 7
 controller: !GoToGoal
   cruise_speed: 0.8
-# estimator: the default is GroundTruthState (interim debug estimator until the EKF lands)
+# The EKF over IMU, wheel odometry and GPS gives `estimated_state` (`!GroundTruthState {}`
+# reads the plant: a debugging option only). The camera feeds `observation`; GoToGoal ignores it.
+estimator: !Ekf {}
+sensors:
+  camera: {enabled: true, period: 0.2}
 plant:
   time_step: 0.005
   discrete_contact_approximation: sap

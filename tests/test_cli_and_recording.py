@@ -75,7 +75,7 @@ def test_recording_is_self_contained(recorded_run):
 def test_graph_export_names_the_blocks(recorded_run):
     _, files = recorded_run
     dot = files["svg"].with_suffix(".dot").read_text()
-    for block in ("controller", "skid_steer_driver", "GroundTruthState", "plant"):
+    for block in ("controller", "skid_steer_driver", "ekf", "imu", "gps", "plant"):
         assert block in dot
     if shutil.which("dot"):
         assert files["svg"].read_text().lstrip().startswith(("<?xml", "<svg"))

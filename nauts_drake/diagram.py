@@ -2,10 +2,15 @@
 
 Maps each config tag in a `DiagramSpec` to its block and wires the whole diagram:
 
-    plant (terrain + Husky) --husky_state--> estimator --estimated_state--> controller
-    observation source --observation--> controller <--goal-- goal source
+    plant (terrain + Husky) --> sensors (IMU, wheel odometry, GPS) --> EKF --estimated_state-->
+        controller
+    plant --> camera (RgbdSensor) --> ObservationEncoder --observation--> controller
+        (a zero source when the camera is disabled) <--goal-- goal source
     controller --twist_command--> skid_steer_driver --wheel_desired_state--> plant
-    estimator --estimated_state--> skid_steer_driver (yaw-rate feedback)
+    EKF --estimated_state--> skid_steer_driver (yaw-rate feedback)
+
+The estimator is the EKF (`estimator: !Ekf`); `!GroundTruthState` (reads the plant) exists
+only as an explicitly named debugging option.
 
 plus `TruePose` (privileged, for logs and metrics only), the signal loggers and, when asked, the
 Meshcat recorder. Controllers are checked against the port contract before they are wired.
@@ -20,8 +25,8 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem, OutputPort
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, VectorLogSink
 
 from nauts_drake.control.contract import (
     ESTIMATED_STATE,
@@ -33,18 +38,28 @@ from nauts_drake.control.contract import (
 from nauts_drake.control.go_to_goal import AddGoToGoalController
 from nauts_drake.control.scripted_twist import AddScriptedTwistController
 from nauts_drake.control.skid_steer_driver import WHEEL_DESIRED_STATE, AddSkidSteerDriver
+from nauts_drake.estimation.ekf import (
+    COVARIANCE,
+    COVARIANCE_DIAGONAL,
+    DIAGNOSTICS,
+    AddEkfEstimator,
+)
 from nauts_drake.recording import MeshcatRecorder
 from nauts_drake.scenario import (
     DiagramSpec,
+    Ekf,
     GoToGoal,
     GroundTruthState,
     RecordingConfig,
     ScriptedTwist,
 )
+from nauts_drake.sensors.gps import GPS, GPS_VALID
+from nauts_drake.sensors.suite import AddSensors, Sensors
 from nauts_drake.world.ground_truth import GroundTruthState as GroundTruthStateSystem
 from nauts_drake.world.ground_truth import TruePose
 from nauts_drake.world.husky import HUSKY, AddHusky
-from nauts_drake.world.terrain import AddTerrain, Heightfield
+from nauts_drake.world.terrain import Heightfield
+from nauts_drake.world.world import AddWorld, ConnectWorld, World
 
 ControllerBuilder = Callable[[DiagramBuilder, object, int], LeafSystem]
 
@@ -54,7 +69,14 @@ CONTROLLER_BUILDERS: dict[type, ControllerBuilder] = {
 }
 """Controller config class -> its `AddXxxController(builder, config, observation_size)`."""
 
-LOGGED_SIGNALS = ("true_pose", "estimated_state", "twist_command", "wheel_rate_command")
+LOGGED_SIGNALS = ("true_pose", "estimated_state", "twist_command", "wheel_rate_command",
+                  "ekf_covariance_diagonal", "ekf_covariance", "ekf_diagnostics", "gps",
+                  "gps_valid")
+"""Logged signals. ekf_covariance_diagonal (6): variances of [x, y, yaw, v, omega, gyro_bias];
+ekf_covariance (36): the full covariance, row-major; ekf_diagnostics: see
+nauts_drake.estimation.ekf.DIAGNOSTIC_NAMES; gps (4): [x, y, valid, t_sample] of the latest fix;
+gps_valid (1): 1 while the latest fix is valid. With `!GroundTruthState` the EKF signals are
+zeros."""
 
 
 @dc.dataclass
@@ -68,6 +90,15 @@ class BuiltDiagram:
     true_pose: TruePose
     loggers: dict[str, VectorLogSink]
     recorder: MeshcatRecorder | None
+    estimator: LeafSystem | None = None
+    sensors: Sensors | None = None
+    world: World | None = None
+    """The scenario's world: terrain map, obstacles, grass (see nauts_drake.world.world)."""
+
+    def terrain_type_at(self, x, y):
+        """Terrain type name of the ground under world (x, y) (privileged: for metrics and
+        demonstrators; arrays give arrays)."""
+        return self.world.terrain_type_at(x, y)
 
     def SetInitialState(self, context: Context) -> None:
         """Puts the Husky at the scenario's start pose, resting on the terrain."""
@@ -91,20 +122,22 @@ def build_diagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -
     """Builds the diagram that `spec` describes; with `recording`, adds a Meshcat recorder."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(spec.plant, builder)
-    heightfield = AddTerrain(plant, spec.scenario.terrain, spec.scenario.seed)
+    world = AddWorld(builder, plant, scene_graph, spec.scenario)
+    heightfield = world.heightfield
     husky = AddHusky(plant, wheel_damping_gain=spec.driver.wheel_damping_gain)
     plant.Finalize()
+    ConnectWorld(builder, world, plant, husky)
     husky_state = plant.get_state_output_port(husky)
 
     true_pose = builder.AddNamedSystem("true_pose", TruePose())
     builder.Connect(husky_state, true_pose.get_input_port())
-    estimator = _AddEstimator(builder, spec)
-    builder.Connect(husky_state, estimator.GetInputPort("husky_state"))
+    sensors = AddSensors(builder, plant, scene_graph, husky, spec.sensors, spec.observation,
+                         spec.scenario.seed)
+    estimator, estimator_logs = _AddEstimator(builder, spec, husky_state, sensors)
 
     observation_size = spec.observation.size
-    # Until the camera lands the observation is an explicit zero vector of the contract's size.
-    observation = builder.AddNamedSystem("observation_placeholder",
-                                         ConstantVectorSource(np.zeros(observation_size)))
+    observation = sensors.camera if sensors.camera is not None else builder.AddNamedSystem(
+        "observation_off (camera disabled)", ConstantVectorSource(np.zeros(observation_size)))
     goal = builder.AddNamedSystem("goal", ConstantVectorSource(np.asarray(spec.scenario.goal,
                                                                           float)))
     controller = _AddController(builder, spec, observation_size)
@@ -125,6 +158,9 @@ def build_diagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -
         "estimated_state": estimator.GetOutputPort(ESTIMATED_STATE),
         "twist_command": controller.GetOutputPort(TWIST_COMMAND),
         "wheel_rate_command": driver.GetOutputPort(WHEEL_DESIRED_STATE),
+        "gps": sensors.gps.GetOutputPort(GPS),
+        "gps_valid": sensors.gps.GetOutputPort(GPS_VALID),
+        **estimator_logs,
     }
     loggers = {}
     for name in LOGGED_SIGNALS:
@@ -138,7 +174,8 @@ def build_diagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -
     diagram.set_name("nauts_drake")
     return BuiltDiagram(spec=spec, diagram=diagram, plant=plant, husky=husky,
                         heightfield=heightfield, controller=controller, true_pose=true_pose,
-                        loggers=loggers, recorder=recorder)
+                        loggers=loggers, recorder=recorder, estimator=estimator,
+                        sensors=sensors, world=world)
 
 
 def StartPose(field: Heightfield, x: float, y: float, yaw: float,
@@ -152,10 +189,29 @@ def StartPose(field: Heightfield, x: float, y: float, yaw: float,
                           [x, y, ground + HUSKY.axle_height + clearance])
 
 
-def _AddEstimator(builder: DiagramBuilder, spec: DiagramSpec) -> LeafSystem:
+def _AddEstimator(builder: DiagramBuilder, spec: DiagramSpec, husky_state: OutputPort,
+                  sensors: Sensors) -> tuple[LeafSystem, dict[str, OutputPort]]:
+    """The estimator block, wired, and the sources of its logged signals."""
+    if isinstance(spec.estimator, Ekf):
+        ekf = AddEkfEstimator(builder, spec.estimator, spec.sensors.imu.period,
+                              spec.scenario.start)
+        builder.Connect(sensors.imu.get_output_port(), ekf.GetInputPort("imu"))
+        builder.Connect(sensors.odometry.get_output_port(), ekf.GetInputPort("wheel_odometry"))
+        builder.Connect(sensors.gps.GetOutputPort(GPS), ekf.GetInputPort("gps"))
+        return ekf, {"ekf_covariance_diagonal": ekf.GetOutputPort(COVARIANCE_DIAGONAL),
+                     "ekf_covariance": ekf.GetOutputPort(COVARIANCE),
+                     "ekf_diagnostics": ekf.GetOutputPort(DIAGNOSTICS)}
     if isinstance(spec.estimator, GroundTruthState):
-        return builder.AddNamedSystem("GroundTruthState (debug: reads the plant)",
-                                      GroundTruthStateSystem())
+        truth = builder.AddNamedSystem("GroundTruthState (debug: reads the plant)",
+                                       GroundTruthStateSystem())
+        builder.Connect(husky_state, truth.GetInputPort("husky_state"))
+        zeros = builder.AddNamedSystem("no_ekf_signals (GroundTruthState)",
+                                       ConstantVectorSource(np.zeros(36 + 6 + 8)))
+        split = builder.AddNamedSystem("no_ekf_signals_split", Demultiplexer([36, 6, 8]))
+        builder.Connect(zeros.get_output_port(), split.get_input_port())
+        return truth, {"ekf_covariance": split.get_output_port(0),
+                       "ekf_covariance_diagonal": split.get_output_port(1),
+                       "ekf_diagnostics": split.get_output_port(2)}
     raise TypeError(f"no estimator block for {type(spec.estimator).__name__}")
 
 

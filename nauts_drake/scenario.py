@@ -36,6 +36,8 @@ class FlatTerrain:
     """Coulomb friction coefficient (static = dynamic) of the ground."""
     color: list[float] = dc.field(default_factory=lambda: [0.55, 0.55, 0.52, 1.0])
     """Diffuse RGBA of the ground."""
+    terrain_type: str = "concrete"
+    """What `terrain_type_at` reports everywhere (a label: friction and colour come from here)."""
 
 
 @dc.dataclass
@@ -62,10 +64,200 @@ class RoughTerrain:
     """Heights fade to zero inside this radius around `flat_center` (the start pose), metres."""
     friction: float = 0.8
     color: list[float] = dc.field(default_factory=lambda: [0.42, 0.36, 0.26, 1.0])
+    terrain_type: str = "medium_rocks"
+    """What `terrain_type_at` reports everywhere (a label: friction and colour come from here)."""
 
 
-TerrainConfig = FlatTerrain | RoughTerrain
-"""Tagged variant in the diagram YAML: `terrain: !FlatTerrain {}` or `!RoughTerrain {...}`."""
+@dc.dataclass
+class TerrainPatch:
+    """A region of one terrain type in a `PatchworkTerrain`: a rectangle or an ellipse.
+
+    Every draw is seeded by the scenario seed: the centre, extents and yaw get uniform jitter, and
+    the border gets a smooth random wobble, so one seed gives one layout. With `count` > 1 the
+    patch is drawn that many times, each copy with its own jitter (a scatter of patches: use a
+    large `center_jitter`). Later patches cover earlier ones.
+    """
+
+    type: str = "short_grass"
+    """Terrain type name (`nauts_drake.world.terrain_types.TERRAIN_TYPES`)."""
+    shape: str = "rectangle"
+    """"rectangle" or "ellipse"."""
+    center: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    """Nominal centre [x, y] in the world frame, metres."""
+    size: list[float] = dc.field(default_factory=lambda: [4.0, 4.0])
+    """Nominal full extents [along the patch's x, along its y], metres (before `yaw`)."""
+    yaw: float = 0.0
+    """Rotation of the patch about world z, radians."""
+    center_jitter: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    """The centre moves by a uniform draw in [-j, j] along world x and y, metres."""
+    size_jitter: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    """Each extent changes by a uniform draw in [-j, j], metres."""
+    yaw_jitter: float = 0.0
+    """The yaw changes by a uniform draw in [-j, j], radians."""
+    edge_noise: float = 0.0
+    """Amplitude of the smooth random wobble of the border (about 2 m long waves), metres."""
+    count: int = 1
+    """Number of copies drawn (each with its own jitter)."""
+
+
+@dc.dataclass
+class RockField:
+    """Rigid rocks scattered over the ground of one terrain type.
+
+    Each rock is an ellipsoid welded to the world (rigid hydroelastic, so the compliant wheels and
+    chassis touch it; it does not touch the terrain), partly buried. "Diameter" is the rock's
+    largest horizontal extent; its height is 0.6-0.9 of that.
+    """
+
+    ground: str = "medium_rocks"
+    """Terrain type whose ground the rocks are scattered over (YAML reads a key `on` as true,
+    hence the name)."""
+    density: float = 0.5
+    """Rocks per square metre of that ground (the count is rounded from density x area)."""
+    diameter: list[float] = dc.field(default_factory=lambda: [0.10, 0.20])
+    """[min, max] diameter, metres (uniform)."""
+    buried: float = 0.35
+    """Fraction of each rock's height below the ground."""
+    inset: float = 0.0
+    """Rocks keep at least this far inside the area of `ground` (e.g. deep inside tall grass), m."""
+    min_spacing: float = 0.3
+    """Smallest centre-to-centre distance between rocks of this field, metres."""
+
+
+@dc.dataclass
+class TreeField:
+    """Static trees (world-welded trunks; the canopy is drawn for illustration only)."""
+
+    ground: str = "forest"
+    density: float = 0.04
+    """Trees per square metre of the `ground` type."""
+    trunk_radius: list[float] = dc.field(default_factory=lambda: [0.10, 0.25])
+    """[min, max] trunk radius, metres."""
+    height: list[float] = dc.field(default_factory=lambda: [5.0, 9.0])
+    """[min, max] tree height, metres."""
+    min_spacing: float = 2.2
+    """Smallest distance between trunk centres (keeps gaps the 0.67 m wide robot fits), m."""
+    look: str = "bark_brown"
+    """Bark texture: "bark_brown" (training forest) or "bark_birch" (unseen forest)."""
+
+
+@dc.dataclass
+class LogField:
+    """Fallen logs: horizontal cylinders welded to the world, partly sunk into the ground."""
+
+    ground: str = "forest"
+    density: float = 0.01
+    """Logs per square metre of the `ground` type."""
+    length: list[float] = dc.field(default_factory=lambda: [1.5, 3.0])
+    radius: list[float] = dc.field(default_factory=lambda: [0.08, 0.15])
+    buried: float = 0.3
+    """Fraction of the diameter below the ground."""
+    look: str = "log_brown"
+    """Texture: "log_brown" or "log_mossy"."""
+
+
+@dc.dataclass
+class BranchField:
+    """Light fallen branches: soft (compliant hydroelastic) boxes welded to the world that a
+    wheel presses flat as it rolls over, or, with `free: true`, free bodies the robot can push
+    (each costs about as much contact work as a wheel: see `nauts_drake.world.obstacles`)."""
+
+    ground: str = "leaf_litter"
+    density: float = 0.05
+    """Branches per square metre of the `ground` type."""
+    length: list[float] = dc.field(default_factory=lambda: [0.6, 1.4])
+    thickness: list[float] = dc.field(default_factory=lambda: [0.025, 0.05])
+    """[min, max] side of the square cross-section, metres."""
+    wood_density: float = 500.0
+    """kg/m^3 (a 1 m x 4 cm branch weighs 0.8 kg); used by free branches."""
+    free: bool = False
+
+
+@dc.dataclass
+class TallGrassField:
+    """Deformable tall grass over the ground of one terrain type (see `nauts_drake.world.grass`).
+
+    The grass is made of tufts (clumps of blades around one base). Each tuft bends as a
+    spring-damped rod when the robot's hull pushes it and springs back after; it pushes back on
+    the robot. Tufts are drawn for the camera and for recordings; they have no collision
+    geometry (the contact with the hull is computed by the grass system).
+    """
+
+    ground: str = "tall_grass"
+    density: float = 2.5
+    """Tufts per square metre."""
+    blades_per_tuft: int = 24
+    height: list[float] = dc.field(default_factory=lambda: [0.6, 1.2])
+    """[min, max] tuft height, metres."""
+    tuft_radius: float = 0.25
+    """Blades stand within this radius of the tuft's base, metres."""
+    blade_width: float = 0.055
+    """Width of a blade at its foot, metres (blades taper to 40% of it at the top)."""
+    stiffness: float = 48.0
+    """Bending stiffness of one tuft about its base, N*m/rad (up to `yield_angle`); at the
+    default heights a band resists a robot pushing through with about 0.36 x stiffness x
+    density newtons on average (about 43 N with the defaults)."""
+    yield_angle: float = 0.5
+    """Past this bend (rad) the blades buckle: the moment falls linearly to 20% of its peak at
+    twice this angle and stays there."""
+    natural_frequency: float = 4.0
+    """Spring-back natural frequency of a free tuft, rad/s."""
+    damping_ratio: float = 0.7
+    """Spring-back damping ratio."""
+    update_period: float = 0.02
+    """Period of the grass system's update (bending, forces, drawn poses), seconds."""
+    cell_size: float = 3.0
+    """Resting grass is drawn as one merged mesh per cell of this size, metres."""
+    wake_margin: float = 0.5
+    """A cell is drawn tuft by tuft while one of its tufts is bent, still moving, or within this
+    distance ahead of or beside the hull, metres."""
+    max_awake_tufts: int = 80
+    """Size of the pool of individually drawn tufts. Every drawn grass object costs about 4 us
+    per plant step once a camera renders the scene (measured), so this bounds the cost."""
+
+
+@dc.dataclass
+class PatchworkTerrain:
+    """Ground composed of typed patches, plus the objects scattered over them.
+
+    The ground is one heightfield (an open triangle mesh, as for `RoughTerrain`): the `base` type
+    everywhere, covered by `patches` in order. Each triangle takes the type at its centroid; the
+    triangles of one type form one rigid-hydroelastic collision mesh with that type's friction,
+    and `terrain_type_at(x, y)` answers from the same triangles. Heights blend the bump spectra
+    of the types (borders smoothed over about `blend` metres) plus a gentle `relief`, and fade to
+    level inside `flat_radius` of `flat_center`. No object is placed within `keep_clear` of the
+    scenario's start or goal. Everything random is drawn from the scenario seed alone.
+    """
+
+    size_x: float = 30.0
+    size_y: float = 20.0
+    center: list[float] = dc.field(default_factory=lambda: [10.0, 0.0])
+    resolution: float = 0.2
+    """Grid spacing of the ground mesh, metres."""
+    base: str = "short_grass"
+    """Terrain type wherever no patch lies."""
+    patches: list[TerrainPatch] = dc.field(default_factory=list)
+    blend: float = 0.4
+    """Width over which the bump spectra of neighbouring types blend, metres."""
+    relief: float = 0.0
+    """Largest |height| of the gentle large-scale undulation, metres."""
+    relief_wavelength: float = 15.0
+    """Typical wavelength of that undulation, metres."""
+    flat_center: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    flat_radius: float = 1.0
+    keep_clear: float = 1.5
+    """No object centre within this distance of the start or the goal (or of the robot's
+    footprint at the start), metres."""
+    rocks: list[RockField] = dc.field(default_factory=list)
+    trees: list[TreeField] = dc.field(default_factory=list)
+    logs: list[LogField] = dc.field(default_factory=list)
+    branches: list[BranchField] = dc.field(default_factory=list)
+    grass: list[TallGrassField] = dc.field(default_factory=list)
+
+
+TerrainConfig = FlatTerrain | RoughTerrain | PatchworkTerrain
+"""Tagged variant in the diagram YAML: `terrain: !FlatTerrain {}`, `!RoughTerrain {...}` or
+`!PatchworkTerrain {...}` (the scenarios in diagrams/ use the last)."""
 
 
 # --- Scenario -------------------------------------------------------------------------------
@@ -135,20 +327,207 @@ ControllerConfig = GoToGoal | ScriptedTwist
 """Tagged variant: `controller: !GoToGoal {...}` or `!ScriptedTwist {...}`."""
 
 
+# --- Sensors (nauts_drake.sensors) -------------------------------------------------------------
+# Every noise stream is seeded from `scenario.seed` and the sensor's name, so a scenario seed
+# decides the sensor noise as it decides the terrain.
+
+
+@dc.dataclass
+class ImuConfig:
+    """Gyroscope and accelerometer on base_link: truth + turn-on bias + bias random walk + white
+    noise, sampled every `period`. Measured in the sensor frame (axes of base_link)."""
+
+    period: float = 0.02
+    """Sample period, seconds (50 Hz); the EKF predicts at this rate."""
+    position: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.1])
+    """Sensor origin in base_link [x, y, z], metres (axes aligned with base_link)."""
+    gyro_noise_density: float = 0.003
+    """Gyro white noise, rad/s/sqrt(Hz) (per-sample std = density / sqrt(period))."""
+    gyro_bias_std: float = 0.003
+    """Std of each gyro axis's turn-on bias (what a start-up calibration leaves), rad/s."""
+    gyro_bias_walk: float = 1e-4
+    """Gyro bias random walk, rad/s/sqrt(s)."""
+    accel_noise_density: float = 0.02
+    """Accelerometer white noise, m/s^2/sqrt(Hz)."""
+    accel_bias_std: float = 0.05
+    """Std of each accelerometer axis's turn-on bias, m/s^2."""
+    accel_bias_walk: float = 1e-3
+    """Accelerometer bias random walk, m/s^2/sqrt(s)."""
+
+
+@dc.dataclass
+class GpsDropout:
+    """A window with no fix: the receiver reports `valid = 0` and NaN position."""
+
+    start: float = 0.0
+    """Simulation time the outage begins, seconds."""
+    duration: float = 10.0
+    """Length of the outage, seconds."""
+
+
+@dc.dataclass
+class GpsOutlier:
+    """A window of corrupted fixes (multipath, a bad solution): each valid fix is shifted by
+    `offset`. For fault-injection tests of the EKF's gate."""
+
+    start: float = 0.0
+    duration: float = 1.0
+    offset: list[float] = dc.field(default_factory=lambda: [20.0, 0.0])
+    """Added to the fix [dx, dy] in the world frame, metres."""
+
+
+@dc.dataclass
+class GpsConfig:
+    """Horizontal position fix of the antenna (at base_link's origin) in the world frame."""
+
+    period: float = 0.2
+    """Fix period, seconds (5 Hz)."""
+    noise_std: float = 0.5
+    """White noise std of each horizontal axis, metres."""
+    dropout_probability: float = 0.0
+    """Chance that any one fix is lost (independently of the others)."""
+    dropouts: list[GpsDropout] = dc.field(default_factory=list)
+    """Scheduled outages."""
+    outliers: list[GpsOutlier] = dc.field(default_factory=list)
+    """Scheduled corrupted fixes."""
+
+
+@dc.dataclass
+class WheelOdometryConfig:
+    """Forward speed and yaw rate from the four wheel-joint speeds with the skid-steer kinematic
+    model -- wrong whenever the wheels slip, as on the real robot."""
+
+    period: float = 0.02
+    """Sample period, seconds (50 Hz)."""
+    wheel_radius_multiplier: float = 1.0
+    """Wheel radius the odometry assumes, as a multiple of the true 0.1651 m."""
+    wheel_separation_multiplier: float = 1.875
+    """Effective track as a multiple of the geometric 0.5708 m (skid-steer wheels slip sideways
+    when turning; 1.875 is Clearpath's husky_control value)."""
+    speed_noise_std: float = 0.01
+    """White noise on the reported forward speed, m/s."""
+    yaw_rate_noise_std: float = 0.01
+    """White noise on the reported yaw rate, rad/s."""
+
+
+@dc.dataclass
+class CameraConfig:
+    """RGB-D camera (Drake `RgbdSensor`, `RenderEngineVtk`) at the front of base_link, pitched
+    down; its frames are encoded into the contract's `observation` (see `ObservationConfig`)."""
+
+    enabled: bool = True
+    """Off: no renderer, and `observation` is a constant zero vector (faster simulations for
+    controller blocks that do not read it)."""
+    period: float = 0.2
+    """Frame period, seconds (5 Hz); each frame is rendered, encoded and held."""
+    width: int = 64
+    """Rendered width, pixels: an integer multiple of `observation.width`."""
+    height: int = 48
+    """Rendered height, pixels: an integer multiple of `observation.height`."""
+    fov_y: float = 0.9
+    """Vertical field of view, radians (about 52 degrees)."""
+    position: list[float] = dc.field(default_factory=lambda: [0.45, 0.0, 0.40])
+    """Camera origin in base_link [x, y, z], metres (a short mast at the front)."""
+    pitch: float = 0.5
+    """Downward pitch of the optical axis below base_link's x axis, radians."""
+    depth_range: list[float] = dc.field(default_factory=lambda: [0.1, 10.0])
+    """[min, max] valid depth, metres; the depth channel is normalized over this range."""
+    backend: str = ""
+    """`RenderEngineVtkParams.backend`: "" (Drake's default) or "EGL" (headless)."""
+    render_robot: bool = False
+    """Whether the robot's own geometry is rendered. From the default mount none of it is in
+    view; leaving it out spares the renderer a pose update of its visuals at every plant step
+    (about 8% of the real-time factor). Turn it on for a mount that sees the robot."""
+
+
+@dc.dataclass
+class SensorsConfig:
+    """The robot's sensors. The controller sees the world only through these (via the EKF and
+    the camera observation)."""
+
+    imu: ImuConfig = dc.field(default_factory=ImuConfig)
+    gps: GpsConfig = dc.field(default_factory=GpsConfig)
+    odometry: WheelOdometryConfig = dc.field(default_factory=WheelOdometryConfig)
+    camera: CameraConfig = dc.field(default_factory=CameraConfig)
+
+
 # --- Estimation ------------------------------------------------------------------------------
 
 
 @dc.dataclass
 class GroundTruthState:
-    """DEBUG / interim estimator: publishes the plant's *true* state as `estimated_state`.
+    """DEBUG ONLY: publishes the plant's *true* state as `estimated_state`.
 
-    It reads privileged ground truth. It stands in until the EKF lands and afterwards stays only
-    as a debugging option; a diagram that uses it says so in its summary.
+    It reads privileged ground truth, so no controller result obtained with it counts; a diagram
+    that uses it says so in its summary. The shipped diagrams use `!Ekf`.
     """
 
 
-EstimatorConfig = GroundTruthState
-"""Tagged variant: `estimator: !GroundTruthState {}` (the EKF joins here)."""
+@dc.dataclass
+class Ekf:
+    """Extended Kalman filter over IMU, wheel odometry and GPS (nauts_drake.estimation.ekf).
+
+    State [x, y, yaw, v, omega, gyro_bias]; predicts at the IMU rate with a constant-speed,
+    constant-turn-rate model; updates with the gyro, the odometry and GPS, each gated by its
+    Mahalanobis distance. The prior mean is the scenario's start pose at rest. Defaults are
+    matched to the sensor defaults (see docs/estimation.md).
+    """
+
+    initial_position_std: float = 0.3
+    """Prior std of x and y about the scenario's start, metres."""
+    initial_yaw_std: float = 0.05
+    """Prior std of yaw about the scenario's start yaw, radians."""
+    initial_speed_std: float = 0.1
+    """Prior std of v (the robot starts at rest), m/s."""
+    initial_yaw_rate_std: float = 0.1
+    """Prior std of omega, rad/s."""
+    initial_gyro_bias_std: float = 0.01
+    """Prior std of the gyro bias, rad/s."""
+    position_noise: float = 0.02
+    """Process noise of x and y at rest, m/sqrt(s)."""
+    position_noise_per_speed: float = 0.1
+    """Extra process noise of x and y per unit speed (slip, terrain tilt), sqrt(s):
+    the std per sqrt(s) is position_noise + position_noise_per_speed * |v|."""
+    yaw_noise: float = 0.01
+    """Process noise of yaw, rad/sqrt(s)."""
+    speed_noise: float = 1.0
+    """Random walk of v (unmodelled acceleration), m/s/sqrt(s)."""
+    yaw_rate_noise: float = 2.0
+    """Random walk of omega, rad/s/sqrt(s)."""
+    gyro_bias_noise: float = 3e-4
+    """Random walk of the gyro bias, rad/s/sqrt(s)."""
+    gps_std: float = 0.5
+    """Assumed GPS noise per horizontal axis, metres."""
+    gyro_std: float = 0.03
+    """Assumed per-sample gyro noise (z axis), rad/s."""
+    odometry_speed_std: float = 0.03
+    """Assumed odometry speed noise at rest, m/s."""
+    odometry_speed_slip: float = 0.1
+    """Extra odometry speed std per unit reported speed (slip), dimensionless."""
+    odometry_speed_turn_slip: float = 1.0
+    """Extra odometry speed std per unit reported yaw rate (skid-steer wheels slip most in
+    turns), m/s per rad/s."""
+    odometry_yaw_rate_std: float = 0.05
+    """Assumed odometry yaw-rate noise when driving straight, rad/s."""
+    odometry_yaw_rate_slip: float = 1.5
+    """Extra odometry yaw-rate std per unit reported yaw rate (turning slip), dimensionless."""
+    odometry_yaw_rate_speed_slip: float = 1.0
+    """Extra odometry yaw-rate std per unit reported speed, rad/m. While the robot moves, the
+    wheel-speed difference says more about the driver's yaw-rate loop fighting the terrain than
+    about turning, so by default the odometry's yaw rate counts only near standstill (a
+    zero-rotation update that observes the gyro bias) and GPS heading observes the bias in
+    motion."""
+    gate_probability: float = 0.999
+    """A measurement whose Mahalanobis distance lies beyond this chi-square quantile is
+    rejected as an outlier."""
+    gate_reacquire_time: float = 2.0
+    """A sensor whose every measurement has been rejected for this long is trusted again: the
+    states it observes are reset to it (a diverged filter re-locks instead of ignoring its
+    sensors forever), seconds."""
+
+
+EstimatorConfig = Ekf | GroundTruthState
+"""Tagged variant: `estimator: !Ekf {...}` (the default) or `!GroundTruthState {}` (debug)."""
 
 
 # --- Observation, driver, failures, logging, recording --------------------------------------
@@ -158,7 +537,8 @@ EstimatorConfig = GroundTruthState
 class ObservationConfig:
     """Shape of the `observation` vector: a channels x height x width tensor, flattened C-order.
 
-    Until the camera lands the diagram feeds a zero observation of this size.
+    The camera's `ObservationEncoder` fills it (`nauts_drake.sensors.camera`); with the
+    camera disabled it is a zero vector of this size.
     """
 
     channels: int = 4
@@ -228,7 +608,8 @@ class DiagramSpec:
 
     scenario: ScenarioConfig = dc.field(default_factory=ScenarioConfig)
     controller: ControllerConfig = dc.field(default_factory=GoToGoal)
-    estimator: EstimatorConfig = dc.field(default_factory=GroundTruthState)
+    estimator: EstimatorConfig = dc.field(default_factory=Ekf)
+    sensors: SensorsConfig = dc.field(default_factory=SensorsConfig)
     observation: ObservationConfig = dc.field(default_factory=ObservationConfig)
     driver: DriverConfig = dc.field(default_factory=DriverConfig)
     failure: FailureConfig = dc.field(default_factory=FailureConfig)

@@ -28,7 +28,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 
 from nauts_drake.io import atomic_write_text
-from nauts_drake.scenario import FlatTerrain, RoughTerrain, TerrainConfig
+from nauts_drake.scenario import FlatTerrain, PatchworkTerrain, RoughTerrain, TerrainConfig
 
 
 class Heightfield:
@@ -66,6 +66,16 @@ class Heightfield:
         a, b = np.where(lower, fu, fw), np.where(lower, fw, fu)
         h = z00 + a * (z_side - z00) + b * (z11 - z_side)
         return float(h) if np.ndim(h) == 0 else h
+
+    def triangle_index(self, x, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(i, j, upper) of the mesh triangle under (x, y): grid cell (i, j), and whether it is
+        the upper triangle (00, 11, 01) rather than the lower (00, 10, 11). Clamped like
+        `height()`."""
+        u = np.clip((np.asarray(x, float) - self.x0) / self.dx, 0.0, self.z.shape[0] - 1)
+        w = np.clip((np.asarray(y, float) - self.y0) / self.dy, 0.0, self.z.shape[1] - 1)
+        i = np.minimum(np.floor(u).astype(int), self.z.shape[0] - 2)
+        j = np.minimum(np.floor(w).astype(int), self.z.shape[1] - 2)
+        return i, j, (u - i) < (w - j)
 
     def to_obj(self) -> str:
         """Wavefront OBJ text of the top surface, with per-vertex normals (VTK needs `vn`)."""
@@ -154,8 +164,16 @@ def AddTerrain(plant: MultibodyPlant, config: TerrainConfig, seed: int,
 
     Collision: the open top-surface mesh as rigid hydroelastic, Coulomb friction
     `config.friction`. Visual: the same mesh in `config.color` (illustration and perception
-    roles, so the camera sees it).
+    roles, so the camera sees it). A `PatchworkTerrain` registers one collision mesh per terrain
+    type and textured visual tiles instead (`nauts_drake.world.patchwork`; its objects and grass
+    come with `nauts_drake.world.world.AddWorld`).
     """
+    if isinstance(config, PatchworkTerrain):
+        from nauts_drake.world.patchwork import AddTerrainMap, MakeTerrainMap  # imports us
+
+        terrain_map = MakeTerrainMap(config, seed)
+        AddTerrainMap(plant, terrain_map, cache_dir)
+        return terrain_map.field
     field = MakeHeightfield(config, seed)
     mesh = Mesh(str(WriteHeightfieldObj(field, cache_dir)))
     props = ProximityProperties()

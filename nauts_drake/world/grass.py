@@ -1,0 +1,694 @@
+"""Tall grass: tufts that bend when the robot's hull pushes them and spring back.
+
+**Design (bounded cost).** A jointed multibody stalk costs about 0.013 ms per plant step, and a
+band that looks like tall grass needs thousands, so the grass is *not* part of the multibody
+plant. Instead one `TallGrass` system owns every tuft of a field:
+
+- *Bending.* Each tuft (several blades around one base) is a rod of height h hinged at its
+  base, with a bend vector beta (world x/y components: tilt angle times tilt direction). A free
+  tuft springs back as a damped oscillator (`natural_frequency`, `damping_ratio`, exact
+  discretization). The robot's hull -- a box from the bumper to the rear, the width of the
+  wheels, its underside at the chassis' height c above the tuft's base -- is a one-sided
+  constraint: a tuft whose base is e metres inside the hull's leading face must lean forward by
+  at least atan(e / c) (it passes under the front edge), capped at acos(c / h) (lying flat
+  under the chassis), and stays flat until the hull has left it by h sin(acos(c / h)). Only the
+  tufts near the robot or still moving are updated (vectorized numpy), every `update_period`.
+- *Resistance.* A tuft the leading face pushes pushes back: its base moment M(theta) = k theta
+  up to `yield_angle` (past it the blades buckle and M falls to a fifth, `BendingMoment`)
+  over an effective lever of at least a third of its height, horizontally against the push,
+  at the face's middle height. Tufts lying flat under the chassis carry no load (they lie
+  under the wheels); lift is neglected (a probe that applied the normal force at the
+  underside's edge pitched the robot's nose up by 30 degrees in a dense band). The sum is one
+  `ExternallyAppliedSpatialForce` on base_link, held between updates.
+- *Drawing (level of detail).* Once a camera renders the scene, every movable render object
+  costs about 4 us per plant step (SceneGraph re-poses it in the renderer at every step;
+  measured), and VTK about 35-60 us per object per frame. So resting grass is drawn as one
+  merged mesh per `cell_size` cell, and a cell with a tuft that is bent, still moving, or
+  within `wake_margin` of the hull is drawn instead tuft by tuft, from a fixed pool of
+  `max_awake_tufts` tuft geometries (each a tuft's blade mesh, posed by its bend); when the
+  pool is short, the nearest cells win and the others show their resting mesh. Hidden geometry
+  is parked far below the terrain. The poses go out as a `FramePoseVector` to
+  SceneGraph (this system is a geometry source); each update rewrites only the frames that
+  changed (a generation counter per frame, checked against a sentinel frame in the output).
+
+The camera (perception role) and recordings (illustration role) see the same tufts; recordings
+get a third of the blades in a plain colour (a recording embeds every mesh and texture). The
+tufts have no collision geometry: nothing but the hull model above touches them (rocks hidden
+in the grass are ordinary rigid obstacles).
+
+Measured costs and the return time are in docs/performance.md and docs/scenarios.md.
+
+Frames: world W, z up; base_link B (x forward, y left). Units SI.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import (
+    FramePoseVector,
+    GeometryFrame,
+    GeometryInstance,
+    IllustrationProperties,
+    Mesh,
+    PerceptionProperties,
+    SceneGraph,
+    SourceId,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
+from scipy.linalg import expm
+
+from nauts_drake.scenario import TallGrassField
+from nauts_drake.world.ground_truth import HUSKY_STATE_SIZE
+from nauts_drake.world.husky import HUSKY
+from nauts_drake.world.meshes import ObjBuilder, WorldCacheDir, WriteObj
+from nauts_drake.world.patchwork import Rng, TerrainMap
+from nauts_drake.world.textures import MeanColor
+
+VARIANTS = 8
+"""Distinct tuft meshes per field (their heights spread over the field's height range)."""
+HIDE_Z = -1000.0
+"""z of parked (hidden) grass geometry, metres: beyond every camera's far plane."""
+REST_ANGLE = 0.01
+"""Below this bend (rad) and rate (rad/s) a tuft is at rest (snapped upright)."""
+GRASS_MATERIAL = "grass_blades"
+ILLUSTRATION_BLADES = 1 / 3
+"""Fraction of each tuft's blades drawn for illustration (recordings)."""
+
+
+@dc.dataclass(frozen=True)
+class HullModel:
+    """The robot's hull as the grass feels it, in base_link B."""
+
+    front: float = 0.545
+    """x of the front bumper, metres."""
+    rear: float = -0.494
+    """x of the rear face, metres."""
+    half_width: float = HUSKY.track / 2 + 0.1143 / 2
+    """Half the width over the wheels, metres."""
+    underside: float = 0.07 - 0.2475 / 2
+    """z of the chassis' underside in B, metres (B's origin is at axle height)."""
+    face_height: float = 0.07
+    """z in B where the grass's push on the leading face acts (the chassis' middle), m."""
+
+
+HULL = HullModel()
+
+
+@dc.dataclass
+class GrassLayout:
+    """Where a field's tufts stand (all arrays have one row per tuft)."""
+
+    config: TallGrassField
+    base: np.ndarray
+    """(N, 3) foot of each tuft in the world, metres."""
+    yaw: np.ndarray
+    """(N,) rotation of each tuft's blade pattern about z, radians."""
+    variant: np.ndarray
+    """(N,) which of the VARIANTS tuft meshes it is drawn with."""
+    variant_height: np.ndarray
+    """(VARIANTS,) height of each variant, metres."""
+    cell: np.ndarray
+    """(N,) index of the drawing cell holding the tuft."""
+    cell_center: np.ndarray
+    """(C, 2) centre of each drawing cell, metres."""
+
+    @property
+    def height(self) -> np.ndarray:
+        return self.variant_height[self.variant]
+
+    def __len__(self) -> int:
+        return len(self.base)
+
+
+def PlaceGrass(field: TallGrassField, index: int, tmap: TerrainMap, seed: int,
+               keep_clear: list[tuple[float, float, float]]) -> GrassLayout:
+    """Tufts on a jittered grid over the `field.ground` ground (seeded), away from `keep_clear`
+    discs (x, y, radius)."""
+    rng = Rng(seed, "grass", index)
+    if field.density <= 0:
+        raise ValueError(f"grass density must be positive, got {field.density}")
+    f = tmap.field
+    spacing = 1.0 / np.sqrt(field.density)
+    xs = np.arange(f.x0 + spacing / 2, f.x_max, spacing)
+    ys = np.arange(f.y0 + spacing / 2, f.y_max, spacing)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    X = X.ravel() + rng.uniform(-0.4, 0.4, X.size) * spacing
+    Y = Y.ravel() + rng.uniform(-0.4, 0.4, Y.size) * spacing
+    keep = tmap.terrain_type_at(X, Y) == field.ground
+    for cx, cy, r in keep_clear:
+        keep &= np.hypot(X - cx, Y - cy) >= r
+    X, Y = X[keep], Y[keep]
+    n = len(X)
+    yaw = rng.uniform(-np.pi, np.pi, n)
+    variant = rng.integers(0, VARIANTS, n)
+    h_lo, h_hi = field.height
+    variant_height = np.linspace(h_lo, h_hi, VARIANTS)
+    base = np.stack([X, Y, f.height(X, Y) if n else np.zeros(0)], axis=1)
+    cs = max(field.cell_size, 0.5)
+    ci = np.floor((X - f.x0) / cs).astype(int)
+    cj = np.floor((Y - f.y0) / cs).astype(int)
+    keys, cell = np.unique(np.stack([ci, cj], 1), axis=0, return_inverse=True) if n else \
+        (np.zeros((0, 2), int), np.zeros(0, int))
+    cell_center = np.stack([f.x0 + (keys[:, 0] + 0.5) * cs, f.y0 + (keys[:, 1] + 0.5) * cs], 1)
+    return GrassLayout(field, base, yaw, variant, variant_height, cell.ravel(), cell_center)
+
+
+def TuftMesh(field: TallGrassField, height: float, rng: np.random.Generator
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One tuft's blades in the tuft frame (base at the origin, z up): (vertices, faces,
+    normals, uvs). Each blade is a flat strip leaning outwards, tapering to 40% of its foot's
+    width, up to `height` tall (two triangles)."""
+    n = max(field.blades_per_tuft, 1)
+    phi = rng.uniform(0, 2 * np.pi, n)
+    r = field.tuft_radius * np.sqrt(rng.uniform(0, 1, n))
+    lean = rng.uniform(0.05, 0.40, n)
+    lean_dir = phi + rng.normal(0, 0.4, n)
+    h = height * rng.uniform(0.75, 1.0, n)
+    h[np.argmax(h)] = height
+    w = field.blade_width * rng.uniform(0.7, 1.3, n)
+    foot = np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros(n)], 1)
+    d = np.stack([np.cos(lean_dir), np.sin(lean_dir), np.zeros(n)], 1)
+    side = np.stack([-d[:, 1], d[:, 0], np.zeros(n)], 1) * (w / 2)[:, None]
+    axis = np.sin(lean)[:, None] * d + np.cos(lean)[:, None] * [0, 0, 1]
+    top = foot + h[:, None] * axis
+    verts = np.stack([foot - side, foot + side, top + 0.4 * side, top - 0.4 * side], 1)
+    k = 4 * np.arange(n)[:, None]
+    faces = np.concatenate([k + [0, 1, 2], k + [0, 2, 3]])
+    normal = np.cross(side, axis)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    u0 = rng.uniform(0.05, 0.9, n)
+    uvs = np.stack([np.stack([u0, np.zeros(n)], 1), np.stack([u0 + 0.05, np.zeros(n)], 1),
+                    np.stack([u0 + 0.045, np.ones(n)], 1), np.stack([u0 + 0.005, np.ones(n)],
+                                                                     1)], 1)
+    return verts.reshape(-1, 3), faces, np.repeat(normal, 4, axis=0), uvs.reshape(-1, 2)
+
+
+def BendingMoment(theta: np.ndarray, stiffness: float, yield_angle: float) -> np.ndarray:
+    """Moment at a tuft's base (N*m) bent by theta (rad): stiffness * theta up to the yield
+    angle; past it the blades buckle and the moment falls linearly to 20% of its peak at twice
+    the yield angle, and stays there."""
+    theta = np.asarray(theta, float)
+    peak = stiffness * yield_angle
+    buckled = peak * np.maximum(0.2, 1.0 - 0.8 * (theta - yield_angle) / yield_angle)
+    return np.where(theta <= yield_angle, stiffness * theta, buckled)
+
+
+def ReturnTime(field: TallGrassField, from_angle: float = np.pi / 2,
+               to_angle: float = 0.1) -> float:
+    """Seconds a released tuft takes to spring back from `from_angle` to within `to_angle` of
+    upright for good (the discretized spring-back of `TallGrass`). Defaults: 0.72 s."""
+    w, z = field.natural_frequency, field.damping_ratio
+    Phi = expm(np.array([[0.0, 1.0], [-w * w, -2 * z * w]]) * field.update_period)
+    state, t, settled = np.array([from_angle, 0.0]), 0.0, 0.0
+    while t < 60.0:
+        state = Phi @ state
+        t += field.update_period
+        if abs(state[0]) >= to_angle:
+            settled = t
+        elif t - settled > 5.0 / (z * w):
+            break
+    return settled + field.update_period
+
+
+def _Yaw(angle: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.zeros(np.shape(angle) + (3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
+    return R
+
+
+def BendRotation(beta: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotations tilting +z towards the horizontal direction of `beta` (..., 2) by
+    |beta| radians (about the axis z x beta)."""
+    beta = np.asarray(beta, float)
+    theta = np.linalg.norm(beta, axis=-1)
+    safe = np.maximum(theta, 1e-12)
+    ax, ay = -beta[..., 1] / safe, beta[..., 0] / safe
+    K = np.zeros(beta.shape[:-1] + (3, 3))
+    K[..., 0, 2], K[..., 1, 2] = ay, -ax
+    K[..., 2, 0], K[..., 2, 1] = -ay, ax
+    K[..., 0, 1] = K[..., 1, 0] = 0.0
+    s, c = np.sin(theta)[..., None, None], np.cos(theta)[..., None, None]
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+class TallGrass(LeafSystem):
+    """One field of tall grass: tuft bending, the force it puts on the robot, and its drawing.
+
+    Input `husky_state` (21): the Husky instance's state (see `nauts_drake.world.ground_truth`).
+
+    Outputs
+    - `spatial_forces`: list with one `ExternallyAppliedSpatialForce` on base_link (the grass
+      pushing back), for the plant's applied-spatial-force input; held between updates.
+    - `geometry_pose`: `FramePoseVector` of this geometry source's frames, for SceneGraph.
+
+    Call `SetRobotBody(index)` before simulating (the base_link's BodyIndex).
+    """
+
+    def __init__(self, layout: GrassLayout, scene_graph: SceneGraph, cache_dir=None,
+                 seed: int = 0, name: str = "tall_grass"):
+        super().__init__()
+        self.layout = layout
+        cfg = layout.config
+        if not 0.0 < cfg.damping_ratio < 1.0 or cfg.natural_frequency <= 0:
+            raise ValueError("grass needs 0 < damping_ratio < 1 and natural_frequency > 0")
+        self._cfg = cfg
+        n, C = len(layout), len(layout.cell_center)
+        self._n, self._C = n, C
+        self._dt = cfg.update_period
+        self._k, self._yield = cfg.stiffness, cfg.yield_angle
+        self._h = layout.height
+        self._robot_body: BodyIndex | None = None
+        w, z = cfg.natural_frequency, cfg.damping_ratio
+        self._Phi = expm(np.array([[0.0, 1.0], [-w * w, -2 * z * w]]) * self._dt)
+        self._bins = _BinIndex(layout.base[:, :2], 1.0)
+        self._reach = np.sqrt(max(HULL.front, -HULL.rear) ** 2 + HULL.half_width ** 2) \
+            + float(np.max(self._h, initial=0.0)) + cfg.tuft_radius + cfg.wake_margin + 0.2
+
+        # --- Geometry: merged cells, the pool of individual tufts, one sentinel frame.
+        directory = WorldCacheDir(cache_dir, "grass")
+        rng = Rng(seed, "grass", 100)
+        tufts = [TuftMesh(cfg, float(h), rng) for h in layout.variant_height]
+        self.source_id: SourceId = scene_graph.RegisterSource(name)
+        self._cell_frames, self._slot_frames = [], []
+        self._members = [np.nonzero(layout.cell == c)[0] for c in range(C)]
+        self._cell_variants = np.array([np.bincount(layout.variant[m], minlength=VARIANTS)
+                                        for m in self._members]).reshape(C, VARIANTS)
+        # Recordings get a third of the blades (they embed every mesh; the camera gets all).
+        light = [_FewerBlades(t, ILLUSTRATION_BLADES) for t in tufts]
+        for c in range(C):
+            frame = scene_graph.RegisterFrame(self.source_id, GeometryFrame(f"{name}_cell_{c}"))
+            origin = np.append(layout.cell_center[c], 0.0)
+            for role, meshes in (("perception", tufts), ("illustration", light)):
+                mesh = ObjBuilder()
+                for i in self._members[c]:
+                    v, f, normals, uv = meshes[layout.variant[i]]
+                    R = _Yaw(layout.yaw[i])
+                    mesh.Add(GRASS_MATERIAL, v @ R.T + layout.base[i] - origin, f,
+                             normals @ R.T, uv)
+                self._Register(scene_graph, frame, WriteObj(mesh, "grass_cell", directory,
+                                                            _Colors(role)),
+                               f"{name}_cell_{c}_{role}", role)
+            self._cell_frames.append(frame)
+        variant_files = []
+        for k in range(VARIANTS):
+            files = {}
+            for role, meshes in (("perception", tufts), ("illustration", light)):
+                mesh = ObjBuilder()
+                mesh.Add(GRASS_MATERIAL, *meshes[k])
+                files[role] = WriteObj(mesh, "grass_tuft", directory, _Colors(role))
+            variant_files.append(files)
+        self._per_variant = int(np.ceil(max(cfg.max_awake_tufts, 0) / VARIANTS))
+        self._slot_variant = np.repeat(np.arange(VARIANTS), self._per_variant)
+        for j, k in enumerate(self._slot_variant):
+            frame = scene_graph.RegisterFrame(self.source_id, GeometryFrame(f"{name}_slot_{j}"))
+            for role, path in variant_files[k].items():
+                self._Register(scene_graph, frame, path, f"{name}_slot_{j}_{role}", role)
+            self._slot_frames.append(frame)
+        self._K = len(self._slot_frames)
+        self._sentinel = scene_graph.RegisterFrame(self.source_id,
+                                                   GeometryFrame(f"{name}_generation"))
+        self._frames = self._cell_frames + self._slot_frames
+
+        # --- State: one vector (see _Slices).
+        self._s = _Slices(n, self._K, C)
+        x0 = np.zeros(self._s.size)
+        x0[self._s.slot] = -1.0
+        x0[self._s.direction] = 1.0
+        self._state = self.DeclareDiscreteState(x0)
+        self._husky = self.DeclareVectorInputPort("husky_state", HUSKY_STATE_SIZE)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._Update)
+        self.DeclareAbstractOutputPort(
+            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._CalcForces, prerequisites_of_calc={self.xd_ticket()})
+        model = FramePoseVector()
+        for X, frame in zip(self._Poses(x0, np.arange(len(self._frames))), self._frames,
+                            strict=True):
+            model.set_value(frame, X)
+        model.set_value(self._sentinel, RigidTransform([0.0, 0.0, 0.0]))
+        self.DeclareAbstractOutputPort("geometry_pose", lambda: AbstractValue.Make(model),
+                                       self._CalcPoses, prerequisites_of_calc={self.xd_ticket()})
+
+    def _Register(self, scene_graph: SceneGraph, frame, path, name: str, role: str) -> None:
+        instance = GeometryInstance(RigidTransform(), Mesh(str(path)), name)
+        if role == "perception":
+            instance.set_perception_properties(PerceptionProperties())
+        else:
+            instance.set_illustration_properties(IllustrationProperties())
+        scene_graph.RegisterGeometry(self.source_id, frame, instance)
+
+    # --- Public helpers -----------------------------------------------------------------------
+
+    def SetRobotBody(self, body_index: BodyIndex) -> None:
+        """The body the grass pushes on (the Husky's base_link)."""
+        self._robot_body = body_index
+
+    def Deflections(self, context: Context) -> np.ndarray:
+        """|beta| of every tuft (rad) in this system's context."""
+        beta = self._Beta(context.get_discrete_state(self._state).get_value())
+        return np.linalg.norm(beta, axis=1)
+
+    def Force(self, context: Context) -> np.ndarray:
+        """[torque (3), force (3)] the grass applies to base_link, world frame, about its
+        origin (N*m, N)."""
+        return context.get_discrete_state(self._state).get_value()[self._s.wrench].copy()
+
+    def Held(self, context: Context) -> np.ndarray:
+        """Whether the hull holds each tuft bent (as of the last update)."""
+        return context.get_discrete_state(self._state).get_value()[self._s.held] > 0.5
+
+    def AwakeTufts(self, context: Context) -> np.ndarray:
+        """Indices of the tufts currently drawn individually."""
+        slot = context.get_discrete_state(self._state).get_value()[self._s.slot]
+        return np.sort(slot[slot >= 0].astype(int))
+
+    @property
+    def num_tufts(self) -> int:
+        return self._n
+
+    @property
+    def num_render_objects(self) -> int:
+        return len(self._frames)
+
+    # --- Update -------------------------------------------------------------------------------
+
+    def _Beta(self, x: np.ndarray) -> np.ndarray:
+        return x[self._s.beta].reshape(-1, 2)
+
+    def _Update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        x = context.get_discrete_state(self._state).get_value().copy()
+        s = self._s
+        beta = x[s.beta].reshape(-1, 2)
+        rate = x[s.rate].reshape(-1, 2)
+        q = self._husky.Eval(context)
+        R_WB = _QuatToMatrix(q[:4] / np.linalg.norm(q[:4]))
+        p_WB = q[4:7]
+        v_forward = float(R_WB[:, 0] @ q[14:17])
+        direction = x[s.direction][0]
+        if abs(v_forward) > 0.02:
+            direction = 1.0 if v_forward > 0 else -1.0
+        x[s.direction] = direction
+
+        near = self._bins.Query(p_WB[:2], self._reach)
+        moving = np.nonzero(np.any(beta != 0, axis=1) | np.any(rate != 0, axis=1))[0]
+        active = np.union1d(near, moving)
+        wrench = np.zeros(6)
+        changed = np.zeros(0, int)
+        imminent = np.zeros(0, int)
+        if len(active):
+            b0, r0 = beta[active], rate[active]
+            # Free spring-back (exact for the linear oscillator), then the hull constraint.
+            b = self._Phi[0, 0] * b0 + self._Phi[0, 1] * r0
+            r = self._Phi[1, 0] * b0 + self._Phi[1, 1] * r0
+            theta_req, u, lever, held, close, contact_B = self._HullConstraint(
+                active, R_WB, p_WB, direction)
+            proj = np.einsum("ij,ij->i", b, u)
+            lacking = held & (proj < theta_req)
+            b[lacking] += (theta_req[lacking] - proj[lacking])[:, None] * u[lacking]
+            r_proj = np.einsum("ij,ij->i", r, u)
+            fix = lacking & (r_proj < 0)
+            r[fix] -= r_proj[fix][:, None] * u[fix]
+            norm = np.linalg.norm(b, axis=1)
+            over = norm > np.pi / 2
+            b[over] *= (np.pi / 2 / norm[over])[:, None]
+            rest = ((np.linalg.norm(b, axis=1) < REST_ANGLE)
+                    & (np.linalg.norm(r, axis=1) < REST_ANGLE) & ~held)
+            b[rest], r[rest] = 0.0, 0.0
+            beta[active], rate[active] = b, r
+            changed = active[np.any(b != b0, axis=1)]
+            imminent = active[close]
+            pushing = held & (lever > 0)
+            wrench = self._Wrench(theta_req[pushing], u[pushing], lever[pushing],
+                                  contact_B[pushing], R_WB)
+        x[s.beta] = beta.ravel()
+        x[s.rate] = rate.ravel()
+        x[s.wrench] = wrench
+        x[s.held] = 0.0
+        if len(active):
+            x[s.held.start + active[held]] = 1.0
+        self._UpdateDrawing(x, p_WB, changed, imminent)
+        discrete_state.set_value(self._state, x)
+
+    def _HullConstraint(self, idx: np.ndarray, R_WB: np.ndarray, p_WB: np.ndarray,
+                        direction: float):
+        """For tufts `idx`: the bend the hull requires along the push direction (rad), the push
+        direction (world xy unit rows), the effective lever arm of a tuft the leading face pushes
+        (m; 0 for tufts lying flat under the chassis), whether the hull holds the tuft, whether
+        it is within `wake_margin` of being touched, and the contact point in B."""
+        base = self.layout.base[idx]
+        h = self._h[idx]
+        p_B = (base - p_WB) @ R_WB  # rows: R_WB^T (p - p_WB)
+        bx, by = p_B[:, 0], p_B[:, 1]
+        # Clearance of the chassis' underside above this tuft's foot (follows rocks, bumps).
+        c = np.maximum(HULL.underside - p_B[:, 2], 0.03)
+        lead = HULL.front if direction > 0 else HULL.rear
+        length = HULL.front - HULL.rear
+        e = direction * (lead - bx) + self._cfg.tuft_radius
+        beside = np.abs(by) - (HULL.half_width + self._cfg.tuft_radius)
+        flat = np.arccos(np.clip(c / h, 0.0, 1.0))
+        edge = np.arctan2(np.maximum(e, 0.0), c)
+        release = length + h * np.sin(flat)
+        theta = np.where(e <= 0, 0.0,
+                         np.where(e <= length, np.minimum(edge, flat),
+                                  np.where(e < release, flat, 0.0)))
+        held = (beside <= 0) & (theta > 0)
+        margin = self._cfg.wake_margin
+        close = (beside <= margin) & (e > -margin) & (e < release + margin)
+        under_edge = (e <= length) & (edge < flat)
+        # The leading face pushes a tuft over its lower part: lever at least a third of it.
+        lever = np.where(under_edge, np.maximum(np.hypot(np.maximum(e, 0), c), h / 3), 0.0)
+        contact_B = np.column_stack([np.full(len(idx), lead), by,
+                                     np.full(len(idx), HULL.face_height)])
+        heading = R_WB[:2, 0] * direction
+        heading = heading / max(np.linalg.norm(heading), 1e-9)
+        u = np.tile(heading, (len(idx), 1))
+        return np.where(held, theta, 0.0), u, lever, held, close, contact_B
+
+    def _Wrench(self, theta, u, lever, contact_B, R_WB) -> np.ndarray:
+        """[torque, force] on base_link about its origin (world frame) from the tufts its
+        leading face pushes: each M(theta) / lever, horizontal, against the push direction."""
+        if len(theta) == 0:
+            return np.zeros(6)
+        magnitude = BendingMoment(theta, self._k, self._yield) / lever
+        forces = -magnitude[:, None] * np.column_stack([u, np.zeros(len(u))])
+        torque = np.cross(contact_B @ R_WB.T, forces).sum(axis=0)
+        return np.concatenate([torque, forces.sum(axis=0)])
+
+    # --- Level of detail ----------------------------------------------------------------------
+
+    def _UpdateDrawing(self, x: np.ndarray, p_WB: np.ndarray, changed: np.ndarray,
+                       imminent: np.ndarray) -> None:
+        """Wakes and sleeps cells, assigns pool slots, and stamps the generation of every frame
+        whose pose changes."""
+        s = self._s
+        generation = x[s.generation][0] + 1.0
+        frame_gen = x[s.frame_gen]
+        slot = x[s.slot].astype(int)
+        awake = x[s.awake] > 0.5
+        beta = x[s.beta].reshape(-1, 2)
+        rate = x[s.rate].reshape(-1, 2)
+        half = max(self._cfg.cell_size, 0.5) / 2
+        d = np.hypot(np.maximum(np.abs(self.layout.cell_center[:, 0] - p_WB[0]) - half, 0),
+                     np.maximum(np.abs(self.layout.cell_center[:, 1] - p_WB[1]) - half, 0))
+        wanted = np.zeros(self._C, bool)
+        moving = np.any(beta != 0, axis=1) | np.any(rate != 0, axis=1)
+        wanted[self.layout.cell[moving]] = True
+        wanted[self.layout.cell[imminent]] = True
+        # The cells to draw tuft by tuft: wanted ones, nearest first, while the pool lasts.
+        target = np.zeros(self._C, bool)
+        left = np.full(VARIANTS, self._per_variant)
+        for c in np.nonzero(wanted)[0][np.argsort(d[wanted])]:
+            need = self._cell_variants[c]
+            if np.all(need <= left):
+                target[c] = True
+                left -= need
+        tuft_slot = np.full(self._n, -1)
+        tuft_slot[slot[slot >= 0]] = np.nonzero(slot >= 0)[0]
+        for c in np.nonzero(awake & ~target)[0]:  # back to the merged mesh
+            members = self._members[c]
+            freed = tuft_slot[members]
+            freed = freed[freed >= 0]
+            slot[freed] = -1
+            frame_gen[self._C + freed] = generation
+            tuft_slot[members] = -1
+            frame_gen[c] = generation
+        free = [list(np.nonzero((slot < 0) & (self._slot_variant == k))[0][::-1])
+                for k in range(VARIANTS)]
+        for c in np.nonzero(target & ~awake)[0]:  # from the merged mesh to single tufts
+            for i in self._members[c]:
+                j = free[self.layout.variant[i]].pop()
+                slot[j] = i
+                tuft_slot[i] = j
+                frame_gen[self._C + j] = generation
+            frame_gen[c] = generation
+        awake = target
+        # Drawn tufts that moved.
+        if len(changed):
+            moved = tuft_slot[changed]
+            frame_gen[self._C + moved[moved >= 0]] = generation
+        x[s.slot] = slot
+        x[s.awake] = awake
+        x[s.frame_gen] = frame_gen
+        x[s.generation] = generation
+
+    def _Poses(self, x: np.ndarray, frames: np.ndarray) -> list[RigidTransform]:
+        """Poses of the frames (indices into cells then slots) in state `x`."""
+        s = self._s
+        frames = np.asarray(frames, int)
+        p = np.zeros((len(frames), 3))
+        R = np.tile(np.eye(3), (len(frames), 1, 1))
+        cells = frames < self._C
+        cell_idx = frames[cells]
+        p[cells, :2] = self.layout.cell_center[cell_idx]
+        p[cells, 2] = np.where(x[s.awake][cell_idx] > 0.5, HIDE_Z, 0.0)
+        tuft = x[s.slot].astype(int)[frames[~cells] - self._C]
+        slot_p = np.tile([0.0, 0.0, HIDE_Z], (len(tuft), 1))
+        slot_R = np.tile(np.eye(3), (len(tuft), 1, 1))
+        used = tuft >= 0
+        if np.any(used):
+            i = tuft[used]
+            beta = x[s.beta].reshape(-1, 2)[i]
+            slot_R[used] = BendRotation(beta) @ _Yaw(self.layout.yaw[i])
+            slot_p[used] = self.layout.base[i]
+        p[~cells], R[~cells] = slot_p, slot_R
+        return [RigidTransform(RotationMatrix(Rk), pk) for Rk, pk in zip(R, p, strict=True)]
+
+    def _CalcPoses(self, context: Context, output: AbstractValue) -> None:
+        x = context.get_discrete_state(self._state).get_value()
+        poses: FramePoseVector = output.get_mutable_value()
+        generation = x[self._s.generation][0]
+        written = (poses.value(self._sentinel).translation()[0]
+                   if poses.has_id(self._sentinel) else -1.0)
+        frame_gen = x[self._s.frame_gen]
+        if written < 0 or written > generation:
+            frames = np.arange(len(self._frames))
+        else:
+            frames = np.nonzero(frame_gen > written)[0]
+        for f, X in zip(frames, self._Poses(x, frames), strict=True):
+            poses.set_value(self._frames[f], X)
+        poses.set_value(self._sentinel, RigidTransform([generation, 0.0, 0.0]))
+
+    def _CalcForces(self, context: Context, output: AbstractValue) -> None:
+        if self._robot_body is None:
+            raise RuntimeError("TallGrass.SetRobotBody() was not called")
+        wrench = context.get_discrete_state(self._state).get_value()[self._s.wrench]
+        force = ExternallyAppliedSpatialForce()
+        force.body_index = self._robot_body
+        force.p_BoBq_B = np.zeros(3)
+        force.F_Bq_W = SpatialForce(wrench[:3], wrench[3:])
+        output.set_value([force])
+
+
+# --- Helpers ---------------------------------------------------------------------------------
+
+
+@dc.dataclass(frozen=True)
+class _Slices:
+    """Layout of the grass state vector: bends (2N), bend rates (2N), slot -> tuft (K, -1
+    free), cell awake flags (C), frame generations (C + K), generation (1), push direction
+    (1, +1 forward / -1 backward), wrench on the robot (6), held by the hull flags (N)."""
+
+    n: int
+    k: int
+    c: int
+
+    @property
+    def beta(self) -> slice:
+        return slice(0, 2 * self.n)
+
+    @property
+    def rate(self) -> slice:
+        return slice(2 * self.n, 4 * self.n)
+
+    @property
+    def slot(self) -> slice:
+        return slice(4 * self.n, 4 * self.n + self.k)
+
+    @property
+    def awake(self) -> slice:
+        start = 4 * self.n + self.k
+        return slice(start, start + self.c)
+
+    @property
+    def frame_gen(self) -> slice:
+        start = 4 * self.n + self.k + self.c
+        return slice(start, start + self.c + self.k)
+
+    @property
+    def generation(self) -> slice:
+        start = 4 * self.n + 2 * (self.k + self.c)
+        return slice(start, start + 1)
+
+    @property
+    def direction(self) -> slice:
+        start = 4 * self.n + 2 * (self.k + self.c) + 1
+        return slice(start, start + 1)
+
+    @property
+    def wrench(self) -> slice:
+        start = 4 * self.n + 2 * (self.k + self.c) + 2
+        return slice(start, start + 6)
+
+    @property
+    def held(self) -> slice:
+        start = 4 * self.n + 2 * (self.k + self.c) + 8
+        return slice(start, start + self.n)
+
+    @property
+    def size(self) -> int:
+        return 5 * self.n + 2 * (self.k + self.c) + 8
+
+
+class _BinIndex:
+    """Points binned on a square grid, for "which points lie within r of p" queries."""
+
+    def __init__(self, points: np.ndarray, size: float):
+        self._size = size
+        self._points = np.asarray(points, float).reshape(-1, 2)
+        keys = np.floor(self._points / size).astype(int)
+        self._bins: dict[tuple[int, int], np.ndarray] = {}
+        if len(keys):
+            order = np.lexsort((keys[:, 1], keys[:, 0]))
+            uniq, start = np.unique(keys[order], axis=0, return_index=True)
+            ends = np.append(start[1:], len(order))
+            for key, a, b in zip(uniq, start, ends, strict=True):
+                self._bins[(int(key[0]), int(key[1]))] = order[a:b]
+
+    def Query(self, p: np.ndarray, r: float) -> np.ndarray:
+        lo = np.floor((np.asarray(p) - r) / self._size).astype(int)
+        hi = np.floor((np.asarray(p) + r) / self._size).astype(int)
+        found = [self._bins[(i, j)] for i in range(lo[0], hi[0] + 1)
+                 for j in range(lo[1], hi[1] + 1) if (i, j) in self._bins]
+        if not found:
+            return np.zeros(0, int)
+        idx = np.concatenate(found)
+        close = np.hypot(*(self._points[idx] - p[:2]).T) <= r
+        return np.sort(idx[close])
+
+
+def _QuatToMatrix(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _FewerBlades(tuft: tuple[np.ndarray, ...], fraction: float) -> tuple[np.ndarray, ...]:
+    """The first `fraction` of a `TuftMesh`'s blades (4 vertices and 2 faces each)."""
+    vertices, faces, normals, uvs = tuft
+    keep = max(int(round(len(vertices) // 4 * fraction)), 1)
+    kept_faces = faces[np.all(faces < 4 * keep, axis=1)]
+    return vertices[:4 * keep], kept_faces, normals[:4 * keep], uvs[:4 * keep]
+
+
+def _Colors(role: str) -> dict[str, tuple[float, float, float]] | None:
+    """Recordings draw the blades in the texture's mean colour (no texture to embed)."""
+    return None if role == "perception" else {GRASS_MATERIAL: MeanColor(GRASS_MATERIAL)}

@@ -1,0 +1,114 @@
+"""The terrain types: physical parameters and looks of each kind of ground.
+
+The paper's robot learns on concrete, short grass, gravel, medium rocks, large rocks and forest,
+and is tested in tall grass and in an unseen forest. Each `TerrainType` here is one kind of
+ground; `category` names which of the paper's seven types it belongs to (the unseen forest's
+leaf litter and wood chips are "forest" ground the training forest does not have).
+
+What each parameter does in the simulation:
+
+- `friction`: Coulomb coefficient (static = dynamic) of the type's ground mesh. Drake combines
+  it with the tyre's 0.8 as 2 mu_a mu_b / (mu_a + mu_b); `EffectiveFriction` gives the result.
+- `rolling_resistance`: soft ground. The ground is a *rigid* hydroelastic open mesh (an open
+  surface cannot carry a hydroelastic modulus; a closed or volume mesh made contact about 12x
+  slower), and on it SAP's contact dissipation (relaxation time) had no measurable effect on a
+  compliant body (probe: rebound and settling identical for 0 to 0.5 s). So softness is a
+  rolling-resistance force, coefficient x normal load, opposing the robot's motion
+  (`nauts_drake.world.soft_ground`), plus the type's bumps.
+- `bump_amplitude`, `bump_wavelengths`: the ground's relief, band-limited random heights whose
+  largest |height| is the amplitude (patchwork terrain blends the types' bumps at borders).
+- `look`: the texture (`nauts_drake.world.textures`) of the ground's visual mesh.
+
+Frames and units: SI; heights along world z.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+from nauts_drake.world.textures import MeanColor
+
+TYRE_FRICTION = 0.8
+"""Coulomb friction of the Husky's tyres (models/husky/husky.sdf)."""
+
+CATEGORIES = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks", "forest",
+              "tall_grass")
+"""The paper's seven terrain types."""
+
+
+@dc.dataclass(frozen=True)
+class TerrainType:
+    name: str
+    category: str
+    """One of `CATEGORIES`."""
+    friction: float
+    """Ground's Coulomb friction coefficient (before combination with the tyre's)."""
+    rolling_resistance: float
+    """Rolling-resistance coefficient (force / normal load), dimensionless."""
+    bump_amplitude: float
+    """Largest |height| of the type's bumps, metres."""
+    bump_wavelengths: tuple[float, float]
+    """[shortest, longest] wavelength of the bumps, metres."""
+    look: str
+    """Texture of the ground (a name in `nauts_drake.world.textures.LOOKS`)."""
+    in_training: bool = True
+    """Whether the training scenarios contain this ground (False: the unseen forest's)."""
+    description: str = ""
+
+    @property
+    def color(self) -> tuple[float, float, float]:
+        """Mean RGB of the look, in [0, 1]."""
+        return MeanColor(self.look)
+
+    @property
+    def effective_friction(self) -> float:
+        return EffectiveFriction(self.friction)
+
+
+def EffectiveFriction(ground: float, tyre: float = TYRE_FRICTION) -> float:
+    """Drake's combined Coulomb coefficient of a tyre on this ground."""
+    return 2.0 * ground * tyre / (ground + tyre)
+
+
+TERRAIN_TYPES: dict[str, TerrainType] = {t.name: t for t in (
+    TerrainType("concrete", "concrete", friction=1.0, rolling_resistance=0.015,
+                bump_amplitude=0.004, bump_wavelengths=(2.0, 6.0), look="concrete",
+                description="light grey slabs with joints; grippy, hard, nearly flat"),
+    TerrainType("short_grass", "short_grass", friction=0.7, rolling_resistance=0.05,
+                bump_amplitude=0.03, bump_wavelengths=(1.0, 4.0), look="short_grass",
+                description="mown lawn: green, slightly soft, gentle bumps"),
+    TerrainType("gravel", "gravel", friction=0.5, rolling_resistance=0.07,
+                bump_amplitude=0.025, bump_wavelengths=(0.3, 0.9), look="gravel",
+                description="grey pebbles: short, high-frequency bumps (needs a <= 0.1 m grid), "
+                            "lower friction"),
+    TerrainType("medium_rocks", "medium_rocks", friction=0.75, rolling_resistance=0.04,
+                bump_amplitude=0.04, bump_wavelengths=(1.0, 3.0), look="medium_rocks",
+                description="brown dirt; scenarios scatter 10-20 cm rocks on it"),
+    TerrainType("large_rocks", "large_rocks", friction=0.75, rolling_resistance=0.04,
+                bump_amplitude=0.06, bump_wavelengths=(1.5, 5.0), look="large_rocks",
+                description="dark stony dirt; scenarios scatter 20-35 cm rocks on it"),
+    TerrainType("forest", "forest", friction=0.6, rolling_resistance=0.07,
+                bump_amplitude=0.06, bump_wavelengths=(1.0, 5.0), look="forest",
+                description="training forest floor: dark soil and pine needles; trees, logs"),
+    TerrainType("tall_grass", "tall_grass", friction=0.5, rolling_resistance=0.08,
+                bump_amplitude=0.04, bump_wavelengths=(1.0, 4.0), look="tall_grass",
+                description="ground under tall grass: straw, soft, a little slippery"),
+    TerrainType("leaf_litter", "forest", friction=0.22, rolling_resistance=0.09,
+                bump_amplitude=0.03, bump_wavelengths=(0.8, 3.0), look="leaf_litter",
+                in_training=False,
+                description="unseen forest: wet autumn leaves, slippery and soft"),
+    TerrainType("wood_chips", "forest", friction=0.45, rolling_resistance=0.10,
+                bump_amplitude=0.03, bump_wavelengths=(0.6, 2.0), look="wood_chips",
+                in_training=False,
+                description="unseen forest: a wood-chip trail, soft"),
+)}
+"""Every terrain type, by name."""
+
+
+def GetTerrainType(name: str) -> TerrainType:
+    """The type called `name`; ValueError listing the known names otherwise."""
+    found = TERRAIN_TYPES.get(name)
+    if found is None:
+        raise ValueError(f"unknown terrain type {name!r}; known types: "
+                         + ", ".join(TERRAIN_TYPES))
+    return found

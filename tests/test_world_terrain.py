@@ -1,0 +1,179 @@
+"""Terrain types and patchwork terrain: looks tell the types apart, `terrain_type_at` agrees
+with the geometry registered, and the seed alone decides the world."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import itertools
+
+import numpy as np
+import pytest
+from pydrake.geometry import Role
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+from nauts_drake.scenario import (
+    PatchworkTerrain,
+    RockField,
+    ScenarioConfig,
+    TallGrassField,
+    TerrainPatch,
+    TreeField,
+)
+from nauts_drake.world.husky import AddHusky
+from nauts_drake.world.patchwork import MakeTerrainMap, TypeCollisionObj
+from nauts_drake.world.terrain_types import CATEGORIES, TERRAIN_TYPES, EffectiveFriction
+from nauts_drake.world.textures import LOOKS, MakeTexture
+from nauts_drake.world.world import AddWorld, ConnectWorld
+
+MIXED = PatchworkTerrain(
+    size_x=16.0, size_y=10.0, center=[6.0, 0.0], resolution=0.25, base="short_grass",
+    patches=[
+        TerrainPatch(type="gravel", center=[3.0, 2.0], size=[4.0, 3.0], edge_noise=0.3),
+        TerrainPatch(type="tall_grass", center=[9.0, -1.0], size=[3.0, 6.0], yaw=0.3,
+                     center_jitter=[0.5, 0.5]),
+        TerrainPatch(type="leaf_litter", shape="ellipse", center=[6.0, 3.0], size=[3.0, 2.0],
+                     count=2, center_jitter=[3.0, 1.0]),
+        TerrainPatch(type="medium_rocks", center=[12.0, 3.0], size=[3.0, 3.0]),
+        TerrainPatch(type="forest", center=[2.0, -3.0], size=[3.0, 3.0]),
+    ],
+    rocks=[RockField(ground="medium_rocks", density=1.0, diameter=[0.1, 0.2])],
+    trees=[TreeField(ground="forest", density=0.3, min_spacing=1.0)],
+    grass=[TallGrassField(density=2.0)],
+)
+SCENARIO = ScenarioConfig(terrain=MIXED, start=[0.0, 0.0, 0.0], goal=[12.0, 0.0], seed=5)
+
+
+def _build(scenario: ScenarioConfig):
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(
+        time_step=0.005, discrete_contact_approximation="sap"), builder)
+    world = AddWorld(builder, plant, scene_graph, scenario)
+    husky = AddHusky(plant)
+    plant.Finalize()
+    ConnectWorld(builder, world, plant, husky)
+    diagram = builder.Build()
+    return world, plant, scene_graph, diagram
+
+
+def _parse_obj(text: str):
+    verts, faces = [], []
+    for line in text.splitlines():
+        if line.startswith("v "):
+            verts.append([float(v) for v in line.split()[1:4]])
+        elif line.startswith("f "):
+            faces.append([int(tok.split("/")[0]) - 1 for tok in line.split()[1:]])
+    return np.array(verts), np.array(faces)
+
+
+def test_the_seven_paper_types_are_all_there():
+    assert {t.category for t in TERRAIN_TYPES.values()} == set(CATEGORIES)
+    for t in TERRAIN_TYPES.values():
+        assert t.look in LOOKS
+        assert 0 < t.friction <= 1.0 and t.rolling_resistance >= 0
+    unseen = {t.name for t in TERRAIN_TYPES.values() if not t.in_training}
+    assert unseen == {"leaf_litter", "wood_chips"}
+    # Slippery and grippy grounds as the docs say (effective = combined with the tyre).
+    assert EffectiveFriction(TERRAIN_TYPES["leaf_litter"].friction) < 0.4
+    assert EffectiveFriction(TERRAIN_TYPES["concrete"].friction) > 0.85
+    assert TERRAIN_TYPES["gravel"].friction < TERRAIN_TYPES["short_grass"].friction
+
+
+def test_looks_tell_the_types_apart():
+    """Mean colour or grain (pixel spread) of every two ground looks differ clearly."""
+    stats = {}
+    for name, t in TERRAIN_TYPES.items():
+        image = MakeTexture(t.look).astype(float) / 255
+        stats[name] = (image.reshape(-1, 3).mean(axis=0), image.std())
+    for (a, (ma, sa)), (b, (mb, sb)) in itertools.combinations(stats.items(), 2):
+        assert np.linalg.norm(ma - mb) > 0.06 or abs(sa - sb) > 0.03, (a, b)
+
+
+def test_textures_tile_seamlessly():
+    for look in ("gravel", "short_grass", "leaf_litter"):
+        image = MakeTexture(look).astype(float)
+        inner = np.abs(np.diff(image, axis=1)).mean()
+        seam = np.abs(image[:, 0] - image[:, -1]).mean()
+        assert seam < 2.5 * inner, look
+
+
+def test_terrain_type_at_agrees_with_each_collision_mesh():
+    tmap = MakeTerrainMap(MIXED, 5)
+    assert set(tmap.type_names) == {"short_grass", "gravel", "tall_grass", "leaf_litter",
+                                    "medium_rocks", "forest"}
+    rng = np.random.default_rng(0)
+    for k, name in enumerate(tmap.type_names):
+        verts, faces = _parse_obj(TypeCollisionObj(tmap, k))
+        assert len(faces) == tmap.type_counts()[name]
+        for face in faces[rng.choice(len(faces), min(200, len(faces)), replace=False)]:
+            w = rng.dirichlet([1.0, 1.0, 1.0])
+            p = w @ verts[face]
+            assert tmap.terrain_type_at(p[0], p[1]) == name
+            assert tmap.field.height(p[0], p[1]) == pytest.approx(p[2], abs=1e-3)
+    total = sum(tmap.type_counts().values())
+    assert total == tmap.field.triangle_count()
+
+
+def test_registered_friction_and_objects_match_the_map():
+    world, plant, scene_graph, _ = _build(SCENARIO)
+    inspector = scene_graph.model_inspector()
+    found = set()
+    for gid in inspector.GetAllGeometryIds(Role.kProximity):
+        name = inspector.GetName(gid)
+        if "terrain_" not in name:
+            continue
+        ground = name.split("terrain_")[-1]
+        props = inspector.GetProximityProperties(gid)
+        mu = props.GetProperty("material", "coulomb_friction")
+        assert mu.static_friction() == pytest.approx(TERRAIN_TYPES[ground].friction)
+        assert props.HasProperty("hydroelastic", "compliance_type")  # rigid hydroelastic
+        found.add(ground)
+    assert found == set(world.terrain_map.type_names)
+    rocks, trees = world.obstacles.rocks, world.obstacles.trees
+    assert len(rocks) >= 5 and len(trees) >= 1
+    assert all(world.terrain_type_at(*r.center[:2]) == "medium_rocks" for r in rocks)
+    assert all(world.terrain_type_at(*t.position[:2]) == "forest" for t in trees)
+    tufts = world.grass_layouts[0].base
+    assert len(tufts) > 20
+    assert set(world.terrain_type_at(tufts[:, 0], tufts[:, 1])) == {"tall_grass"}
+    for x, y in (SCENARIO.start[:2], SCENARIO.goal):
+        assert all(np.hypot(r.center[0] - x, r.center[1] - y) >= MIXED.keep_clear for r in rocks)
+
+
+def _geometry_poses(scenario: ScenarioConfig) -> dict[str, np.ndarray]:
+    _, _, scene_graph, diagram = _build(scenario)
+    context = diagram.CreateDefaultContext()
+    query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
+    inspector = query.inspector()
+    return {inspector.GetName(g): query.GetPoseInWorld(g).GetAsMatrix4()
+            for g in inspector.GetAllGeometryIds()}
+
+
+def test_same_seed_same_world_different_seed_different_layout():
+    a = _build(SCENARIO)[0]
+    b = _build(SCENARIO)[0]
+    c = _build(dc.replace(SCENARIO, seed=6))[0]
+    assert a.Fingerprint() == b.Fingerprint() != c.Fingerprint()
+    assert sorted(p.name for p in a.mesh_paths) == sorted(p.name for p in b.mesh_paths)
+    poses_a, poses_b = _geometry_poses(SCENARIO), _geometry_poses(SCENARIO)
+    assert poses_a.keys() == poses_b.keys()
+    assert all(np.array_equal(poses_a[k], poses_b[k]) for k in poses_a)
+    rocks_a = np.array([r.center for r in a.obstacles.rocks])
+    rocks_c = np.array([r.center for r in c.obstacles.rocks])
+    assert rocks_a.shape != rocks_c.shape or np.max(np.abs(rocks_a - rocks_c)) > 0.1
+    assert not np.array_equal(a.terrain_map.tri_type, c.terrain_map.tri_type)
+    assert np.max(np.abs(a.heightfield.z - c.heightfield.z)) > 0.005
+
+
+def test_adding_objects_does_not_move_the_ground():
+    bare = MakeTerrainMap(dc.replace(MIXED, rocks=[], trees=[], grass=[]), 5)
+    full = MakeTerrainMap(MIXED, 5)
+    assert np.array_equal(bare.field.z, full.field.z)
+    assert np.array_equal(bare.tri_type, full.tri_type)
+
+
+def test_start_is_level_and_unknown_types_are_refused():
+    tmap = MakeTerrainMap(MIXED, 5)
+    assert abs(tmap.field.height(0.0, 0.0)) < 1e-9
+    with pytest.raises(ValueError, match="unknown terrain type 'lava'"):
+        MakeTerrainMap(dc.replace(MIXED, patches=[TerrainPatch(type="lava")]), 0)

@@ -1,6 +1,6 @@
 """Real-time factor of the terrain world: against the number of grass stalks, and per scenario.
 
-    python benchmarks/terrain_rtf.py                 # both tables (about 6 minutes, 2 cores)
+    python benchmarks/terrain_rtf.py                 # both tables (about 10 minutes, 2 cores)
     python benchmarks/terrain_rtf.py --stalks-only   # or --scenarios-only
     python benchmarks/terrain_rtf.py --dynamic 0 100 500 2000 --json out/terrain_rtf.json
 
@@ -206,7 +206,9 @@ def RunScenario(name: str, camera: bool, duration: float | None) -> dict:
     total = time.perf_counter() - t0
     return {"scenario": name, "camera": camera, "sim_s": round(result.sim_time_s, 1),
             "build_s": round(total - result.wall_s, 2), "rtf": round(result.real_time_factor, 2),
-            "verdict": "goal" if result.reached_goal else result.failure}
+            "verdict": "goal" if result.reached_goal else (
+                result.failure if duration is None or result.failure != "timeout"
+                else "(cut)")}
 
 
 def main(argv=None) -> int:

@@ -1,7 +1,7 @@
 # Test scenario "tall grass" (paper Sec. IV-B): start and goal 40 m apart on short grass, with a
 # band of deformable tall grass (0.6-1.2 m) across the straight line between them. Rocks hide in
 # the grass (at least 2 m inside its edge, invisible to the camera); the band leaves an open
-# strip on the +y side: the way around is about 47 m. Seeded: band position, size, angle and
+# strip on the +y side: the way around is about 49 m. Seeded: band position, size, angle and
 # border, tufts and rocks.
 # nauts-drake simulate diagrams/tall_grass.yaml --record out/tall_grass.html
 scenario:

@@ -1,7 +1,8 @@
 """Tall grass: tufts that bend when the robot's hull pushes them and spring back.
 
-**Design (bounded cost).** A jointed multibody stalk costs about 0.013 ms per plant step, and a
-band that looks like tall grass needs thousands, so the grass is *not* part of the multibody
+**Design (bounded cost).** A jointed multibody stalk costs about 1.2 ms per simulated second
+(benchmarks/terrain_rtf.py: 500 of them take the robot from RTF 7.4 to 1.2, 2000 to 0.07), and
+a band that looks like tall grass needs thousands, so the grass is *not* part of the multibody
 plant. Instead one `TallGrass` system owns every tuft of a field:
 
 - *Bending.* Each tuft (several blades around one base) is a rod of height h hinged at its
@@ -27,9 +28,9 @@ plant. Instead one `TallGrass` system owns every tuft of a field:
   within `wake_margin` of the hull is drawn instead tuft by tuft, from a fixed pool of
   `max_awake_tufts` tuft geometries (each a tuft's blade mesh, posed by its bend); when the
   pool is short, the nearest cells win and the others show their resting mesh. Hidden geometry
-  is parked far below the terrain. The poses go out as a `FramePoseVector` to
-  SceneGraph (this system is a geometry source); each update rewrites only the frames that
-  changed (a generation counter per frame, checked against a sentinel frame in the output).
+  is parked far below the terrain. The poses go out as a `FramePoseVector` to SceneGraph (this
+  system is a geometry source); each update rewrites only the frames that changed (a
+  generation counter per frame, checked against a sentinel frame in the output).
 
 The camera (perception role) and recordings (illustration role) see the same tufts; recordings
 get a third of the blades in a plain colour (a recording embeds every mesh and texture). The

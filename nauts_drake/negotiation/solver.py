@@ -186,10 +186,7 @@ def solve(
     if r.ndim != 2 or r.shape[0] == 0 or r.shape[1] == 0:
         raise ValueError(f"r must be (N, T) with N, T >= 1, got shape {r.shape}")
     n, q = r.shape[0], o.size
-    if V0 is not None:
-        V0 = np.asarray(V0, dtype=np.float64)
-        if V0.shape != (n, q):
-            raise ValueError(f"V0 must be ({n}, {q}), got {V0.shape}")
+    V0 = _checked_v0(V0, n, q)
 
     def fail(status: NegotiationStatus, message: str) -> NegotiationResult:
         return _fallback_result(n, q, V0, fallback_weights, status, message)
@@ -394,10 +391,7 @@ def solve_window(
     if n == 0 or any(x.ndim != 2 or x.shape[0] != n or x.shape[1] == 0 for x in regs):
         raise ValueError("every regret array must be (N, T_t) with the same N >= 1")
     m, q = obs.shape
-    if V0 is not None:
-        V0 = np.asarray(V0, dtype=np.float64)
-        if V0.shape != (n, q):
-            raise ValueError(f"V0 must be ({n}, {q}), got {V0.shape}")
+    V0 = _checked_v0(V0, n, q)
 
     def fail(status: NegotiationStatus, message: str) -> NegotiationResult:
         return _fallback_result(n, q, V0, fallback_weights, status, message)
@@ -627,3 +621,13 @@ def _check_config(config: NegotiationConfig) -> None:
         raise ValueError("window must be >= 1; window > 1 needs alg1 with constraint='lagrange'")
     if not np.isfinite(config.w_min) or not config.ridge_floor > 0.0:
         raise ValueError("w_min must be finite and ridge_floor > 0")
+
+
+def _checked_v0(V0: np.ndarray | None, n: int, q: int) -> np.ndarray | None:
+    """V0 as float64 (N, q), or None; a wrong shape is a programming error."""
+    if V0 is None:
+        return None
+    V0 = np.asarray(V0, dtype=np.float64)
+    if V0.shape != (n, q):
+        raise ValueError(f"V0 must be ({n}, {q}), got {V0.shape}")
+    return V0

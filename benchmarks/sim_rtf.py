@@ -1,11 +1,13 @@
-"""Real-time factor of the rough_goto diagram: 5 ms vs 10 ms plant steps, recording off vs on.
+"""Real-time factor of the rough_goto diagram: plant step, recording, and sensing, side by side.
 
     python benchmarks/sim_rtf.py [--repeats 3] [--duration 15] [--diagram diagrams/rough_goto.yaml]
 
-Every configuration simulates the same `duration` seconds of the same seeded world with the
-same controller, `repeats` times, interleaved (so machine noise spreads evenly); it prints the
-median RTF of each and its ratio to the 5 ms / no-recording baseline. Recording includes the
-HTML export (written to a temporary folder).
+Rows: the shipped diagram (EKF + camera at 5 Hz) at 5 ms and 10 ms plant steps, each with the
+recording off and on; then, at 5 ms without recording, the camera off, and the foundation's
+configuration (GroundTruthState, camera off). Every row simulates the same `duration` seconds of
+the same seeded world with the same controller, `repeats` times, interleaved (so machine noise
+spreads evenly); it prints the median RTF and its ratio to the first row. "sim RTF" times
+`AdvanceTo` alone; "end-to-end" adds building the diagram and the HTML export.
 """
 
 from __future__ import annotations
@@ -20,7 +22,19 @@ import time
 from pathlib import Path
 
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import DiagramSpec, LoadDiagramSpec
+from nauts_drake.scenario import DiagramSpec, GroundTruthState, LoadDiagramSpec
+
+
+@dc.dataclass(frozen=True)
+class Row:
+    step: float
+    record: bool
+    sensing: str  # "shipped", "camera off", "ground truth, camera off"
+
+
+ROWS = [Row(0.005, False, "shipped"), Row(0.005, True, "shipped"),
+        Row(0.010, False, "shipped"), Row(0.010, True, "shipped"),
+        Row(0.005, False, "camera off"), Row(0.005, False, "ground truth, camera off")]
 
 
 def main() -> int:
@@ -34,41 +48,45 @@ def main() -> int:
     base = LoadDiagramSpec(args.diagram)
     # A long time limit so the goal is the only early stop; duration caps the run.
     base = dc.replace(base, scenario=dc.replace(base.scenario, time_limit=1e3))
-    configs = [(step, record) for step in (0.005, 0.010) for record in (False, True)]
-    rtf: dict[tuple[float, bool], list[float]] = {c: [] for c in configs}
-    sim_rtf: dict[tuple[float, bool], list[float]] = {c: [] for c in configs}
-    sizes: dict[tuple[float, bool], int] = {}
-    Simulate(_WithStep(base, 0.01), duration=1.0)  # warm-up: imports, mesh cache
+    end_to_end: dict[Row, list[float]] = {row: [] for row in ROWS}
+    sim: dict[Row, list[float]] = {row: [] for row in ROWS}
+    sizes: dict[Row, int] = {}
+    Simulate(_Spec(base, ROWS[2]), duration=1.0)  # warm-up: imports, mesh cache
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(args.repeats):
-            for step, record in configs:
-                spec = _WithStep(base, step)
-                html = Path(tmp) / "rec.html" if record else None
+            for row in ROWS:
+                html = Path(tmp) / "rec.html" if row.record else None
                 start = time.perf_counter()
-                result = Simulate(spec, duration=args.duration, record=html)
-                wall = time.perf_counter() - start  # build + sim + export
-                rtf[(step, record)].append(result.sim_time_s / wall)
-                sim_rtf[(step, record)].append(result.real_time_factor)
-                if record:
-                    sizes[(step, record)] = result.recording_bytes or 0
+                result = Simulate(_Spec(base, row), duration=args.duration, record=html)
+                end_to_end[row].append(result.sim_time_s / (time.perf_counter() - start))
+                sim[row].append(result.real_time_factor)
+                if row.record:
+                    sizes[row] = result.recording_bytes or 0
 
-    print(f"rough_goto real-time factor, {args.duration:.0f} s simulated, median of "
-          f"{args.repeats}. 'sim RTF': AdvanceTo only; 'end-to-end': build + sim + export.")
-    print(f"{'time step':>10} {'recording':>10} {'sim RTF':>8} {'ratio':>6} {'end-to-end':>11} "
-          f"{'html MB':>8}")
-    baseline = statistics.median(sim_rtf[(0.005, False)])
-    for step, record in configs:
-        median = statistics.median(sim_rtf[(step, record)])
-        size = f"{sizes[(step, record)] / 1e6:8.1f}" if record else f"{'-':>8}"
-        print(f"{step * 1e3:8.0f}ms {'on' if record else 'off':>10} {median:8.2f} "
-              f"{median / baseline:6.2f} {statistics.median(rtf[(step, record)]):11.2f} {size}")
+    print(f"{Path(args.diagram).stem} real-time factor, {args.duration:.0f} s simulated, "
+          f"median of {args.repeats}")
+    print(f"{'step':>5} {'recording':>9} {'sensing':>26} {'sim RTF':>8} {'ratio':>6} "
+          f"{'end-to-end':>10} {'html MB':>8}")
+    baseline = statistics.median(sim[ROWS[0]])
+    for row in ROWS:
+        median = statistics.median(sim[row])
+        size = f"{sizes[row] / 1e6:8.1f}" if row.record else f"{'-':>8}"
+        print(f"{row.step * 1e3:3.0f}ms {'on' if row.record else 'off':>9} {row.sensing:>26} "
+              f"{median:8.2f} {median / baseline:6.2f} "
+              f"{statistics.median(end_to_end[row]):10.2f} {size}")
     return 0
 
 
-def _WithStep(spec: DiagramSpec, step: float) -> DiagramSpec:
-    plant = copy.deepcopy(spec.plant)  # a Drake config struct, not a dataclass
-    plant.time_step = step
-    return dc.replace(spec, plant=plant)
+def _Spec(base: DiagramSpec, row: Row) -> DiagramSpec:
+    plant = copy.deepcopy(base.plant)  # a Drake config struct, not a dataclass
+    plant.time_step = row.step
+    spec = dc.replace(base, plant=plant)
+    if row.sensing != "shipped":
+        camera = dc.replace(spec.sensors.camera, enabled=False)
+        spec = dc.replace(spec, sensors=dc.replace(spec.sensors, camera=camera))
+    if row.sensing.startswith("ground truth"):
+        spec = dc.replace(spec, estimator=GroundTruthState())
+    return spec
 
 
 if __name__ == "__main__":

@@ -9,11 +9,11 @@ Maps each config tag in a `DiagramSpec` to its block and wires the whole diagram
     controller --twist_command--> skid_steer_driver --wheel_desired_state--> plant
     EKF --estimated_state--> skid_steer_driver (yaw-rate feedback)
 
-The estimator is the EKF (`estimator: !Ekf`); `!GroundTruthState` (reads the plant) exists
-only as an explicitly named debugging option.
-
 plus `TruePose` (privileged, for logs and metrics only), the signal loggers and, when asked, the
 Meshcat recorder. Controllers are checked against the port contract before they are wired.
+
+The estimator is the EKF (`estimator: !Ekf`); `!GroundTruthState` (reads the plant) exists
+only as an explicitly named debugging option.
 """
 
 from __future__ import annotations

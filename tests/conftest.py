@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from nauts_drake.scenario import DiagramSpec, LoadDiagramSpec
+from nauts_drake.scenario import DiagramSpec, FlatTerrain, LoadDiagramSpec, ScenarioConfig
 
 REPO = Path(__file__).resolve().parents[1]
 DIAGRAMS = REPO / "diagrams"
@@ -25,3 +25,9 @@ def load(name: str) -> DiagramSpec:
 
 def with_controller(spec: DiagramSpec, controller) -> DiagramSpec:
     return dc.replace(spec, controller=controller)
+
+
+def flat_scenario(size: float) -> ScenarioConfig:
+    """A size x size flat square centred on the start, with a goal too far to reach."""
+    return ScenarioConfig(terrain=FlatTerrain(size_x=size, size_y=size), goal=[100.0, 0.0],
+                          time_limit=30.0)

@@ -16,15 +16,13 @@ import pytest
 from nauts_drake.run import Simulate
 from nauts_drake.scenario import (
     DiagramSpec,
-    FlatTerrain,
     ScenarioConfig,
     ScriptedTwist,
     TwistSegment,
 )
-from tests.conftest import load
+from tests.conftest import flat_scenario, load
 
-FLAT = ScenarioConfig(terrain=FlatTerrain(size_x=30, size_y=30), goal=[100.0, 0.0],
-                      time_limit=30.0)
+FLAT = flat_scenario(30)
 
 
 def _scripted(scenario: ScenarioConfig, *segments: TwistSegment):

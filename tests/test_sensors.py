@@ -20,14 +20,12 @@ from nauts_drake.scenario import (
     CameraConfig,
     DiagramSpec,
     Ekf,
-    FlatTerrain,
     GpsConfig,
     GpsDropout,
     GpsOutlier,
     GroundTruthState,
     ImuConfig,
     ObservationConfig,
-    ScenarioConfig,
     ScriptedTwist,
     SensorsConfig,
     TwistSegment,
@@ -46,10 +44,9 @@ from nauts_drake.sensors.imu import ImuSensor
 from nauts_drake.sensors.noise import BLOCK, NoiseStream
 from nauts_drake.sensors.wheel_odometry import WheelOdometry
 from nauts_drake.world.husky import HUSKY
-from tests.conftest import DIAGRAMS, load
+from tests.conftest import DIAGRAMS, flat_scenario, load
 
-FLAT = ScenarioConfig(terrain=FlatTerrain(size_x=20, size_y=20), goal=[100.0, 0.0],
-                      time_limit=30.0)
+FLAT = flat_scenario(20)
 
 
 def _run_source_into(system, inputs: list[np.ndarray], duration: float, period: float,

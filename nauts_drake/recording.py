@@ -52,14 +52,22 @@ class MeshcatRecorder:
         self._recording = True
 
     def SetView(self, start_xy: np.ndarray, goal_xyz: np.ndarray) -> None:
-        """Camera above and behind the start, looking at the middle of the route; no grid."""
+        """Camera above and behind the start, looking at the middle of the route; no grid.
+
+        Lighting: Meshcat's two point lights sit near the origin and leave a large terrain dark
+        with two bright spots, so they are switched off and the ambient and fill lights raised.
+        """
         start = np.append(np.asarray(start_xy, float)[:2], goal_xyz[2])
         middle = (start + goal_xyz) / 2
         route = goal_xyz - start
-        back = -route / max(np.linalg.norm(route), 1e-9)
-        eye = start + 0.6 * np.linalg.norm(route) * back + np.array([0.0, 0.0, 6.0])
+        length = max(float(np.linalg.norm(route)), 1e-9)
+        eye = start - 0.35 * route + np.array([0.0, 0.0, 3.0 + 0.45 * length])
         self.meshcat.SetProperty("/Grid", "visible", False)
         self.meshcat.SetProperty("/Axes", "visible", False)
+        for light in ("PointLightNegativeX", "PointLightPositiveX"):
+            self.meshcat.SetProperty(f"/Lights/{light}", "visible", False)
+        self.meshcat.SetProperty("/Lights/AmbientLight/<object>", "intensity", 0.9)
+        self.meshcat.SetProperty("/Lights/FillLight/<object>", "intensity", 0.9)
         self.meshcat.SetCameraPose(eye, middle)
 
     def AddGoalMarker(self, x: float, y: float, z: float, radius: float) -> None:

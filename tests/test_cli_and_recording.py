@@ -133,13 +133,25 @@ def test_recording_renders_in_headless_chromium(recorded_run, tmp_path):
         pytest.skip("chromium not installed (apt-get install chromium)")
     _, files = recorded_run
     shot = tmp_path / "shot.png"
-    proc = subprocess.run(
-        [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         f"--user-data-dir={tmp_path / 'profile'}", "--window-size=640,480",
-         "--virtual-time-budget=10000", f"--screenshot={shot}", files["html"].as_uri()],
-        capture_output=True, text=True, timeout=180)
-    assert shot.exists(), proc.stderr[-2000:]
+    # Headless Chromium now and then hangs on a WebGL page with only a virtual-time budget;
+    # `--timeout` bounds the page's load, and a hung browser is retried in a fresh profile.
+    log = ""
+    for attempt in range(3):
+        try:
+            proc = subprocess.run(
+                [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync", f"--user-data-dir={tmp_path / f'profile{attempt}'}",
+                 "--window-size=640,480", "--virtual-time-budget=10000", "--timeout=20000",
+                 f"--screenshot={shot}", files["html"].as_uri()],
+                capture_output=True, text=True, timeout=90)
+            log = proc.stderr
+        except subprocess.TimeoutExpired:
+            log = f"attempt {attempt + 1}: chromium did not finish in 90 s"
+            continue
+        if shot.exists():
+            break
+    assert shot.exists(), log[-2000:]
     image = imread(shot)[..., :3]
     assert image.std() > 0.05  # not a uniform page
     # The scene: many distinct colours (terrain shading, robot), not a blank canvas + text.

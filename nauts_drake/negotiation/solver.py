@@ -273,12 +273,10 @@ def solve(
             return fail(NegotiationStatus.SOLVER_ERROR, "subproblem solve failed")
         e_norm = exploration_norm_of_weights(w)
         trace.append(objective(w, e_norm))
-        rho_new = config.lambda4 / (2.0 * e_norm)
-        if abs(rho_new - rho) <= config.tolerance * max(rho, rho_new):
-            rho = rho_new
+        rho, settled = _reweight(rho, e_norm, config)
+        if settled:
             status = NegotiationStatus.CONVERGED
             break
-        rho = rho_new
 
     weights = np.array(w)
     return NegotiationResult(
@@ -465,12 +463,10 @@ def solve_window(
         e_norm = (math.inf if row_sq.min() <= 0.0 else
                   math.sqrt(float(row_sq.sum())) * float(np.sum(1.0 / np.sqrt(row_sq))))
         trace.append(objective(y @ coords.T, e_norm))
-        rho_new = config.lambda4 / (2.0 * e_norm)
-        if abs(rho_new - rho) <= config.tolerance * max(rho, rho_new):
-            rho = rho_new
+        rho, settled = _reweight(rho, e_norm, config)
+        if settled:
             status = NegotiationStatus.CONVERGED
             break
-        rho = rho_new
 
     weights = y @ z_now
     return NegotiationResult(
@@ -631,3 +627,9 @@ def _checked_v0(V0: np.ndarray | None, n: int, q: int) -> np.ndarray | None:
     if V0.shape != (n, q):
         raise ValueError(f"V0 must be ({n}, {q}), got {V0.shape}")
     return V0
+
+
+def _reweight(rho: float, e_norm: float, config: NegotiationConfig) -> tuple[float, bool]:
+    """Alg. 1's reweighting rho = lambda4 / (2 ||V||_E), and whether it has settled."""
+    rho_new = config.lambda4 / (2.0 * e_norm)
+    return rho_new, abs(rho_new - rho) <= config.tolerance * max(rho, rho_new)

@@ -6,7 +6,7 @@ the config's patches (drawn with seeded jitter and wobbly borders), each triangl
 type at its centroid. The same per-triangle types decide
 
 - the collision geometry: the triangles of one type form one open, rigid-hydroelastic mesh
-  with that type's friction (`AddTerrainMap`);
+  with that type's friction (`AddTerrainCollision`);
 - the look: the visual mesh is cut into square tiles, each one OBJ with one textured material
   per type (`TerrainVisualTiles`);
 - `TerrainMap.terrain_type_at(x, y)`, the answer metrics and demonstrators use.
@@ -85,6 +85,12 @@ class TerrainMap:
         if self.tri_type.shape != expected:
             raise ValueError(f"tri_type has shape {self.tri_type.shape}, expected {expected}")
         self._distance_cache: dict[str, np.ndarray] = {}
+
+    @classmethod
+    def Uniform(cls, field: Heightfield, type_name: str) -> TerrainMap:
+        """Every triangle of `field` of the one type `type_name`."""
+        shape = (field.z.shape[0] - 1, field.z.shape[1] - 1, 2)
+        return cls(field, (type_name,), np.zeros(shape, np.uint8))
 
     def type_index_at(self, x, y) -> np.ndarray | int:
         i, j, upper = self.field.triangle_index(x, y)
@@ -190,9 +196,7 @@ def DrawPatches(patches: list[TerrainPatch], seed: int) -> list[PatchDraw]:
 def MakeTerrainMap(config, seed: int) -> TerrainMap:
     """The terrain map a terrain config (any `TerrainConfig`) and a scenario seed decide."""
     if isinstance(config, FlatTerrain | RoughTerrain):
-        field = MakeHeightfield(config, seed)
-        shape = (field.z.shape[0] - 1, field.z.shape[1] - 1, 2)
-        return TerrainMap(field, (config.terrain_type,), np.zeros(shape, np.uint8))
+        return TerrainMap.Uniform(MakeHeightfield(config, seed), config.terrain_type)
     if not isinstance(config, PatchworkTerrain):
         raise TypeError(f"unknown terrain config {type(config).__name__}")
     if config.resolution <= 0 or config.size_x <= 0 or config.size_y <= 0:
@@ -407,11 +411,3 @@ def AddVisualTiles(plant: MultibodyPlant, tiles: list[VisualTile],
             plant.RegisterVisualGeometry(plant.world_body(), instance)
             paths.append(path)
     return paths
-
-
-def AddTerrainMap(plant: MultibodyPlant, tmap: TerrainMap,
-                  cache_dir: Path | None = None) -> list[Path]:
-    """Collision meshes per type and textured visual tiles of the bare ground; returns every
-    mesh path."""
-    return (AddTerrainCollision(plant, tmap, cache_dir)
-            + AddVisualTiles(plant, TerrainVisualTiles(tmap), cache_dir))

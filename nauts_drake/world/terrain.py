@@ -54,11 +54,7 @@ class Heightfield:
 
     def height(self, x: float | np.ndarray, y: float | np.ndarray) -> float | np.ndarray:
         """Ground height (m) under world point (x, y); points off the patch get the edge height."""
-        u = np.clip((np.asarray(x, float) - self.x0) / self.dx, 0.0, self.z.shape[0] - 1)
-        w = np.clip((np.asarray(y, float) - self.y0) / self.dy, 0.0, self.z.shape[1] - 1)
-        i = np.minimum(np.floor(u).astype(int), self.z.shape[0] - 2)
-        j = np.minimum(np.floor(w).astype(int), self.z.shape[1] - 2)
-        fu, fw = u - i, w - j
+        i, j, fu, fw = self._Locate(x, y)
         z00 = self.z[i, j]
         z11 = self.z[i + 1, j + 1]
         lower = fu >= fw  # triangle (00, 10, 11) vs (00, 11, 01)
@@ -71,11 +67,17 @@ class Heightfield:
         """(i, j, upper) of the mesh triangle under (x, y): grid cell (i, j), and whether it is
         the upper triangle (00, 11, 01) rather than the lower (00, 10, 11). Clamped like
         `height()`."""
+        i, j, fu, fw = self._Locate(x, y)
+        return i, j, fu < fw
+
+    def _Locate(self, x, y) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Grid cell (i, j) under (x, y), clamped to the patch, and the fractions (fu, fw) of
+        the point inside it along x and y."""
         u = np.clip((np.asarray(x, float) - self.x0) / self.dx, 0.0, self.z.shape[0] - 1)
         w = np.clip((np.asarray(y, float) - self.y0) / self.dy, 0.0, self.z.shape[1] - 1)
         i = np.minimum(np.floor(u).astype(int), self.z.shape[0] - 2)
         j = np.minimum(np.floor(w).astype(int), self.z.shape[1] - 2)
-        return i, j, (u - i) < (w - j)
+        return i, j, u - i, w - j
 
     def to_obj(self) -> str:
         """Wavefront OBJ text of the top surface, with per-vertex normals (VTK needs `vn`)."""
@@ -158,24 +160,22 @@ def _default_cache_dir() -> Path:
     return Path(root) / "terrain"
 
 
-def AddTerrain(plant: MultibodyPlant, config: TerrainConfig, seed: int,
-               cache_dir: Path | None = None) -> Heightfield:
-    """Registers the terrain on the plant's world body; returns its heightfield.
+def AddTerrain(plant: MultibodyPlant, config: FlatTerrain | RoughTerrain, seed: int,
+               cache_dir: Path | None = None) -> tuple[Heightfield, Path]:
+    """Registers a single-type terrain on the plant's world body; returns its heightfield and
+    the path of its mesh file.
 
     Collision: the open top-surface mesh as rigid hydroelastic, Coulomb friction
     `config.friction`. Visual: the same mesh in `config.color` (illustration and perception
-    roles, so the camera sees it). A `PatchworkTerrain` registers one collision mesh per terrain
-    type and textured visual tiles instead (`nauts_drake.world.patchwork`; its objects and grass
-    come with `nauts_drake.world.world.AddWorld`).
+    roles, so the camera sees it). A `PatchworkTerrain` (one collision mesh per terrain type,
+    textured tiles, objects and grass) is built by `nauts_drake.world.world.AddWorld`.
     """
     if isinstance(config, PatchworkTerrain):
-        from nauts_drake.world.patchwork import AddTerrainMap, MakeTerrainMap  # imports us
-
-        terrain_map = MakeTerrainMap(config, seed)
-        AddTerrainMap(plant, terrain_map, cache_dir)
-        return terrain_map.field
+        raise TypeError("AddTerrain builds FlatTerrain and RoughTerrain; a PatchworkTerrain is "
+                        "built by nauts_drake.world.world.AddWorld")
     field = MakeHeightfield(config, seed)
-    mesh = Mesh(str(WriteHeightfieldObj(field, cache_dir)))
+    path = WriteHeightfieldObj(field, cache_dir)
+    mesh = Mesh(str(path))
     props = ProximityProperties()
     AddRigidHydroelasticProperties(props)
     AddContactMaterial(friction=CoulombFriction(config.friction, config.friction),
@@ -184,4 +184,4 @@ def AddTerrain(plant: MultibodyPlant, config: TerrainConfig, seed: int,
     plant.RegisterCollisionGeometry(world, RigidTransform(), mesh, "terrain", props)
     plant.RegisterVisualGeometry(world, RigidTransform(), mesh, "terrain_visual",
                                  np.asarray(config.color, dtype=float))
-    return field
+    return field, path

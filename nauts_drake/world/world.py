@@ -39,7 +39,7 @@ from nauts_drake.world.patchwork import (
     TerrainVisualTiles,
 )
 from nauts_drake.world.soft_ground import RollingResistance
-from nauts_drake.world.terrain import AddTerrain, Heightfield, WriteHeightfieldObj
+from nauts_drake.world.terrain import AddTerrain, Heightfield
 
 START_FOOTPRINT = 0.6
 """Radius around the start pose kept clear of objects beyond `keep_clear`, metres."""
@@ -84,11 +84,9 @@ def AddWorld(builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneG
     config = scenario.terrain
     seed = scenario.seed
     if not isinstance(config, PatchworkTerrain):
-        field = AddTerrain(plant, config, seed, cache_dir)
-        tmap = TerrainMap(field, (config.terrain_type,),
-                          np.zeros((field.z.shape[0] - 1, field.z.shape[1] - 1, 2), np.uint8))
-        return World(scenario, tmap, ObstacleLayout(), [], [], [],
-                     [WriteHeightfieldObj(field, cache_dir)], scene_graph)
+        field, mesh_path = AddTerrain(plant, config, seed, cache_dir)
+        tmap = TerrainMap.Uniform(field, config.terrain_type)
+        return World(scenario, tmap, ObstacleLayout(), [], [], [], [mesh_path], scene_graph)
     tmap = MakeTerrainMap(config, seed)
     sx, sy = scenario.start[:2]
     gx, gy = scenario.goal[:2]

@@ -26,7 +26,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem, OutputPort
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from nauts_drake.control.contract import (
     ESTIMATED_STATE,
@@ -41,7 +41,9 @@ from nauts_drake.control.skid_steer_driver import WHEEL_DESIRED_STATE, AddSkidSt
 from nauts_drake.estimation.ekf import (
     COVARIANCE,
     COVARIANCE_DIAGONAL,
+    DIAGNOSTIC_NAMES,
     DIAGNOSTICS,
+    STATE_SIZE,
     AddEkfEstimator,
 )
 from nauts_drake.recording import MeshcatRecorder
@@ -205,13 +207,11 @@ def _AddEstimator(builder: DiagramBuilder, spec: DiagramSpec, husky_state: Outpu
         truth = builder.AddNamedSystem("GroundTruthState (debug: reads the plant)",
                                        GroundTruthStateSystem())
         builder.Connect(husky_state, truth.GetInputPort("husky_state"))
-        zeros = builder.AddNamedSystem("no_ekf_signals (GroundTruthState)",
-                                       ConstantVectorSource(np.zeros(36 + 6 + 8)))
-        split = builder.AddNamedSystem("no_ekf_signals_split", Demultiplexer([36, 6, 8]))
-        builder.Connect(zeros.get_output_port(), split.get_input_port())
-        return truth, {"ekf_covariance": split.get_output_port(0),
-                       "ekf_covariance_diagonal": split.get_output_port(1),
-                       "ekf_diagnostics": split.get_output_port(2)}
+        sizes = {"ekf_covariance": STATE_SIZE * STATE_SIZE,
+                 "ekf_covariance_diagonal": STATE_SIZE, "ekf_diagnostics": len(DIAGNOSTIC_NAMES)}
+        return truth, {name: builder.AddNamedSystem(
+            f"{name} (zeros: GroundTruthState)", ConstantVectorSource(np.zeros(size)))
+            .get_output_port() for name, size in sizes.items()}
     raise TypeError(f"no estimator block for {type(spec.estimator).__name__}")
 
 

@@ -18,7 +18,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from nauts_drake.world.ground_truth import HUSKY_STATE_SIZE
+from nauts_drake.world.ground_truth import HUSKY_STATE_SIZE, PlanarState
 from nauts_drake.world.husky import HUSKY
 from nauts_drake.world.patchwork import TerrainMap
 from nauts_drake.world.terrain_types import GetTerrainType
@@ -59,12 +59,11 @@ class RollingResistance(LeafSystem):
 
     def _Update(self, context: Context, discrete_state: DiscreteValues) -> None:
         q = self._husky.Eval(context)
-        w, qx, qy, qz = q[:4] / np.linalg.norm(q[:4])
-        yaw = np.arctan2(2 * (w * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+        x, y, yaw = PlanarState(q)[:3]
         v = np.array([q[14], q[15], 0.0])
         speed = np.linalg.norm(v[:2])
         scale = 1.0 / max(speed, SMOOTHING_SPEED)
-        force = -self.Coefficient(q[4], q[5], yaw) * self._weight * v * scale
+        force = -self.Coefficient(x, y, yaw) * self._weight * v * scale
         discrete_state.set_value(self._force, force)
 
     def _CalcForces(self, context: Context, output: AbstractValue) -> None:

@@ -1,66 +1,181 @@
-"""The `nauts-drake` command.
+"""The `nauts-drake` command: simulate diagram specs, export their graphs, list the blocks.
 
-    nauts-drake simulate DIAGRAM [--seed N] [--controller TAG] [--duration S]
-                                 [--record HTML] [--logs NPZ] [--graph SVG] [--quiet]
-    nauts-drake diagram DIAGRAM --graph out.svg
+    nauts-drake simulate DIAGRAM [--set FIELD=VALUE]... [--seed N] [--controller TAG]
+                         [--duration S] [--record HTML] [--logs NPZ] [--graph SVG|PNG|DOT]
+    nauts-drake diagram DIAGRAM --graph SVG|PNG|DOT [--set FIELD=VALUE]... [--controller TAG]
+    nauts-drake blocks [--kind controller|estimator|terrain]
 
-`simulate` prints progress on stderr and, as its last line of stdout, one JSON object:
-reached_goal, failure, time_s, distance_m, sim_time_s, wall_s, real_time_factor.
-Exit status: 0 when the run completed (whatever its verdict), 2 for bad input.
+`simulate` prints progress on stderr and, as its last line of stdout, one JSON object (see
+`nauts_drake.run.RunResult.Summary`). Exit status: 0 when the run completed (whatever its
+verdict), 2 for bad input (nothing is written), 130 on Ctrl-C and 143 on SIGTERM (temporary
+files removed, nothing half-written).
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses as dc
+import contextlib
 import json
+import logging
+import signal
 import sys
+from pathlib import Path
 
+from nauts_drake.blocks import KIND_FIELDS, KINDS, Entries
 from nauts_drake.control.contract import PortContractError
-from nauts_drake.scenario import ControllerConfigFromTag, DiagramSpec, LoadDiagramSpec
+from nauts_drake.io import CheckDistinctPaths, CheckOutputPath, OutputPathError
+from nauts_drake.scenario import DiagramSpec, LoadDiagramSpec
 from nauts_drake.schema_check import SpecError
+
+GRAPH_SUFFIXES = (".svg", ".png", ".dot")
+
+DESCRIPTION = """\
+NAUTS (negotiation between navigation policies for unstructured terrain) as a Drake
+systems-diagram controller. A Husky-like robot drives over rough terrain in Drake's contact
+simulator; the controller block named in the diagram YAML steers it from an EKF estimate and a
+camera observation."""
+
+EPILOG = """\
+examples:
+  nauts-drake simulate diagrams/rough_goto.yaml --record out/rough_goto.html \\
+      --logs out/rough_goto.npz --graph out/rough_goto.dot
+  nauts-drake simulate diagrams/tall_grass.yaml --seed 3 --set controller.cruise_speed=0.5
+  nauts-drake blocks
+  nauts-drake SUBCOMMAND --help   (the options of one subcommand)"""
+
+
+def BuildParser() -> argparse.ArgumentParser:
+    blocks_line = "\n".join(f"  {kind + ':':<12}{', '.join(e.tag for e in Entries(kind))}"
+                            for kind in KINDS)
+    parser = argparse.ArgumentParser(
+        prog="nauts-drake", description=DESCRIPTION,
+        epilog=f"swappable blocks by YAML tag (details: nauts-drake blocks):\n{blocks_line}\n\n"
+        + EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    commands = parser.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
+
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--verbose", action="store_true",
+                        help="show Drake's informational log lines (e.g. the Meshcat URL)")
+
+    spec_args = argparse.ArgumentParser(add_help=False)
+    spec_args.add_argument("diagram", help="diagram spec YAML, e.g. diagrams/rough_goto.yaml "
+                           "(diagrams/ ships the scenarios)")
+    spec_args.add_argument("--set", dest="overrides", action="append", default=[],
+                           metavar="FIELD=VALUE",
+                           help="override one field of the spec, dotted, with a YAML value, "
+                           "checked by the same schema (repeatable), e.g. scenario.goal=[30,5] "
+                           "or controller.cruise_speed=0.5 or 'controller=!ScriptedTwist {}'")
+    spec_args.add_argument("--controller", metavar="TAG",
+                           help="swap the controller block by its YAML tag (case-insensitive, "
+                           "e.g. gotogoal) with that block's defaults; see `nauts-drake blocks`")
+
+    sim = commands.add_parser(
+        "simulate", parents=[spec_args, common], help="simulate a diagram spec to its verdict",
+        description="Build the diagram a spec describes, simulate it until the trial is decided "
+        "(goal reached, flipped, stuck, timeout) or --duration runs out, and print a JSON "
+        "summary as the last line of stdout. Output files are checked before the run and "
+        "written atomically after it.")
+    sim.add_argument("--seed", type=int, help="override scenario.seed (it decides terrain, "
+                     "obstacles, grass and sensor noise), an integer >= 0")
+    sim.add_argument("--duration", type=float, metavar="S",
+                     help="stop after S simulated seconds (> 0); a run stopped this way "
+                     "reports \"stopped\": \"duration\", not a failure")
+    sim.add_argument("--record", metavar="HTML",
+                     help="write a self-contained HTML recording (Drake's Meshcat; opens from "
+                     "disk with no network)")
+    sim.add_argument("--logs", metavar="NPZ",
+                     help="write the logged signals as a compressed .npz (see the README)")
+    sim.add_argument("--graph", metavar="SVG|PNG|DOT",
+                     help="write the diagram's graph: the Graphviz .dot text always (beside an "
+                     ".svg/.png), rendered when Graphviz's `dot` is installed")
+    sim.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+    graph = commands.add_parser(
+        "diagram", parents=[spec_args, common], help="build a diagram and export its graph",
+        description="Build the diagram a spec describes (no simulation) and write its graph.")
+    graph.add_argument("--graph", required=True, metavar="SVG|PNG|DOT",
+                       help="output file: .dot text, or .svg/.png rendered by Graphviz (the "
+                       ".dot is written beside it)")
+
+    blocks = commands.add_parser(
+        "blocks", parents=[common], help="list the swappable blocks by YAML tag",
+        description="List the registered blocks that a diagram spec can name by tag "
+        "(controller, estimator, terrain).")
+    blocks.add_argument("--kind", choices=KINDS, help="list only this kind of block")
+    return parser
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that `finally` blocks and temp-file cleanup run."""
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="nauts-drake", description=__doc__.split("\n")[0])
-    commands = parser.add_subparsers(dest="command", required=True)
-
-    sim = commands.add_parser("simulate", help="simulate a diagram spec to its verdict")
-    sim.add_argument("diagram", help="diagram YAML, e.g. diagrams/rough_goto.yaml")
-    sim.add_argument("--seed", type=int, help="override scenario.seed")
-    sim.add_argument("--controller", help="swap the controller block by its YAML tag "
-                     "(case-insensitive, e.g. gotogoal); uses that block's defaults")
-    sim.add_argument("--duration", type=float, help="stop after this many sim seconds")
-    sim.add_argument("--record", metavar="HTML", help="write a self-contained HTML recording")
-    sim.add_argument("--logs", metavar="NPZ", help="write the logged signals")
-    sim.add_argument("--graph", metavar="SVG", help="write the diagram graph (.svg/.png/.dot)")
-    sim.add_argument("--quiet", action="store_true", help="no progress on stderr")
-
-    graph = commands.add_parser("diagram", help="build a diagram and export its graph")
-    graph.add_argument("diagram")
-    graph.add_argument("--graph", required=True, metavar="SVG")
-    args = parser.parse_args(argv)
-
+    args = BuildParser().parse_args(argv)
+    if not args.verbose:
+        logging.getLogger("drake").setLevel(logging.WARNING)
+    previous = signal.signal(signal.SIGTERM, _RaiseTerminated)
     try:
+        if args.command == "blocks":
+            return _ListBlocks(args)
         spec = _LoadSpec(args)
+        outputs = _CheckOutputs(args)
         if args.command == "simulate":
-            return _Simulate(spec, args)
+            return _Simulate(spec, args, outputs)
         return _ExportGraph(spec, args)
-    except (SpecError, PortContractError, FileNotFoundError) as e:
+    except (SpecError, PortContractError, OutputPathError) as e:
         print(f"nauts-drake: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("\nnauts-drake: interrupted (Ctrl-C); no output was written", file=sys.stderr)
+        return 130
+    except Terminated:
+        print("\nnauts-drake: terminated (SIGTERM); no output was written", file=sys.stderr)
+        return 143
+    finally:
+        with contextlib.suppress(ValueError):  # not the main thread (e.g. under a test runner)
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _RaiseTerminated(signum, frame) -> None:
+    raise Terminated()
 
 
 def _LoadSpec(args: argparse.Namespace) -> DiagramSpec:
-    spec = LoadDiagramSpec(args.diagram)
+    overrides: list[str | tuple[str, str]] = list(args.overrides)
     if getattr(args, "seed", None) is not None:
-        spec = dc.replace(spec, scenario=dc.replace(spec.scenario, seed=args.seed))
-    if getattr(args, "controller", None):
-        spec = dc.replace(spec, controller=ControllerConfigFromTag(args.controller))
-    return spec
+        overrides.append((f"--seed {args.seed}", f"scenario.seed={args.seed}"))
+    if args.controller:
+        from nauts_drake.blocks import EntryFromTag, UnknownBlockError
+
+        try:
+            tag = EntryFromTag("controller", args.controller).tag
+        except UnknownBlockError as e:
+            raise SpecError(f"--controller: {e}") from e
+        overrides.append((f"--controller {args.controller}", f"controller=!{tag} {{}}"))
+    duration = getattr(args, "duration", None)
+    if duration is not None and not duration > 0:  # also NaN
+        raise SpecError(f"--duration {duration}: must be a positive number of seconds")
+    return LoadDiagramSpec(args.diagram, overrides)
 
 
-def _Simulate(spec: DiagramSpec, args: argparse.Namespace) -> int:
+def _CheckOutputs(args: argparse.Namespace) -> dict[str, Path]:
+    """Every output path, checked before any work; a graph's .dot counts as an output too."""
+    wanted = {"--record": (getattr(args, "record", None), (".html",)),
+              "--logs": (getattr(args, "logs", None), (".npz",)),
+              "--graph": (args.graph, GRAPH_SUFFIXES)}
+    outputs: dict[str, Path] = {}
+    for argument, (path, suffixes) in wanted.items():
+        if path:
+            outputs[argument] = CheckOutputPath(path, suffixes, argument)
+    if "--graph" in outputs and outputs["--graph"].suffix != ".dot":
+        dot = Path(args.graph).with_suffix(".dot")
+        outputs["--graph (its .dot)"] = CheckOutputPath(dot, (".dot",), "--graph (its .dot)")
+    CheckDistinctPaths(outputs, {"the diagram spec": Path(args.diagram)})
+    return outputs
+
+
+def _Simulate(spec: DiagramSpec, args: argparse.Namespace, outputs: dict[str, Path]) -> int:
     from nauts_drake.run import Simulate
 
     if not args.quiet:
@@ -68,10 +183,11 @@ def _Simulate(spec: DiagramSpec, args: argparse.Namespace) -> int:
               f"estimator {type(spec.estimator).__name__}, seed {spec.scenario.seed}",
               file=sys.stderr)
     result = Simulate(spec, duration=args.duration, record=args.record, logs=args.logs,
-                      graph=args.graph, progress=not args.quiet)
-    for label, path in (("recording", args.record), ("logs", args.logs), ("graph", args.graph)):
+                      graph=args.graph, progress=not args.quiet, diagram=args.diagram)
+    for label, path in (("recording", args.record), ("logs", args.logs)):
         if path:
             print(f"wrote {label}: {path}", file=sys.stderr)
+    _ReportGraph(result.graph_files, result.graph_note)
     print(json.dumps(result.Summary()))
     return 0
 
@@ -80,8 +196,24 @@ def _ExportGraph(spec: DiagramSpec, args: argparse.Namespace) -> int:
     from nauts_drake.diagram import build_diagram
     from nauts_drake.recording import WriteDiagramGraph
 
-    WriteDiagramGraph(build_diagram(spec).diagram, args.graph)
-    print(f"wrote graph: {args.graph}", file=sys.stderr)
+    written = WriteDiagramGraph(build_diagram(spec).diagram, args.graph)
+    _ReportGraph(list(written.files), written.note)
+    return 0
+
+
+def _ReportGraph(files: list[Path], note: str | None) -> None:
+    for path in files:
+        print(f"wrote graph: {path}", file=sys.stderr)
+    if note:
+        print(f"nauts-drake: note: {note}", file=sys.stderr)
+
+
+def _ListBlocks(args: argparse.Namespace) -> int:
+    for kind in (args.kind,) if args.kind else KINDS:
+        print(f"{kind} blocks (diagram YAML `{KIND_FIELDS[kind]}: !Tag {{...}}`):")
+        for entry in Entries(kind):
+            flag = "  [privileged: reads ground truth]" if entry.privileged else ""
+            print(f"  {entry.tag:<20} {entry.summary}{flag}")
     return 0
 
 

@@ -19,15 +19,15 @@ only as an explicitly named debugging option.
 from __future__ import annotations
 
 import dataclasses as dc
-from collections.abc import Callable
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem, OutputPort
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
+from nauts_drake.blocks import EntryFor
 from nauts_drake.control.contract import (
     ESTIMATED_STATE,
     GOAL,
@@ -35,41 +35,16 @@ from nauts_drake.control.contract import (
     TWIST_COMMAND,
     CheckControllerPorts,
 )
-from nauts_drake.control.go_to_goal import AddGoToGoalController
-from nauts_drake.control.scripted_twist import AddScriptedTwistController
 from nauts_drake.control.skid_steer_driver import WHEEL_DESIRED_STATE, AddSkidSteerDriver
-from nauts_drake.estimation.ekf import (
-    COVARIANCE,
-    COVARIANCE_DIAGONAL,
-    DIAGNOSTIC_NAMES,
-    DIAGNOSTICS,
-    STATE_SIZE,
-    AddEkfEstimator,
-)
+from nauts_drake.estimation.estimators import EstimatorBlock, EstimatorInputs
 from nauts_drake.recording import MeshcatRecorder
-from nauts_drake.scenario import (
-    DiagramSpec,
-    Ekf,
-    GoToGoal,
-    GroundTruthState,
-    RecordingConfig,
-    ScriptedTwist,
-)
+from nauts_drake.scenario import DiagramSpec, RecordingConfig
 from nauts_drake.sensors.gps import GPS, GPS_VALID
 from nauts_drake.sensors.suite import AddSensors, Sensors
-from nauts_drake.world.ground_truth import GroundTruthState as GroundTruthStateSystem
 from nauts_drake.world.ground_truth import TruePose
 from nauts_drake.world.husky import HUSKY, AddHusky
 from nauts_drake.world.terrain import Heightfield
 from nauts_drake.world.world import AddWorld, ConnectWorld, World
-
-ControllerBuilder = Callable[[DiagramBuilder, object, int], LeafSystem]
-
-CONTROLLER_BUILDERS: dict[type, ControllerBuilder] = {
-    GoToGoal: AddGoToGoalController,
-    ScriptedTwist: AddScriptedTwistController,
-}
-"""Controller config class -> its `AddXxxController(builder, config, observation_size)`."""
 
 LOGGED_SIGNALS = ("true_pose", "estimated_state", "twist_command", "wheel_rate_command",
                   "ekf_covariance_diagonal", "ekf_covariance", "ekf_diagnostics", "gps",
@@ -88,11 +63,11 @@ class BuiltDiagram:
     plant: MultibodyPlant
     husky: ModelInstanceIndex
     heightfield: Heightfield
-    controller: LeafSystem
+    controller: System
     true_pose: TruePose
     loggers: dict[str, VectorLogSink]
     recorder: MeshcatRecorder | None
-    estimator: LeafSystem | None = None
+    estimator: System | None = None
     sensors: Sensors | None = None
     world: World | None = None
     """The scenario's world: terrain map, obstacles, grass (see nauts_drake.world.world)."""
@@ -108,6 +83,15 @@ class BuiltDiagram:
         self.plant.SetFreeBodyPose(self.plant.GetMyMutableContextFromRoot(context),
                                    self.plant.GetBodyByName("base_link", self.husky),
                                    StartPose(self.heightfield, x, y, yaw))
+
+    def LogFinalSample(self, context: Context) -> None:
+        """Logs the signals at the context's time if the last periodic sample is older (a run
+        stopped by its verdict ends between samples; the logs must hold the deciding pose)."""
+        for logger in self.loggers.values():
+            logger_context = logger.GetMyContextFromRoot(context)
+            times = logger.FindLog(context).sample_times()
+            if len(times) == 0 or times[-1] < context.get_time() - 1e-9:
+                logger.ForcedPublish(logger_context)
 
     def Logs(self, context: Context) -> dict[str, np.ndarray]:
         """The logged signals: `t` (K,) and each signal (K, size), sampled together."""
@@ -135,7 +119,9 @@ def build_diagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -
     builder.Connect(husky_state, true_pose.get_input_port())
     sensors = AddSensors(builder, plant, scene_graph, husky, spec.sensors, spec.observation,
                          spec.scenario.seed)
-    estimator, estimator_logs = _AddEstimator(builder, spec, husky_state, sensors)
+    estimator_block: EstimatorBlock = EntryFor(spec.estimator).Builder()(
+        builder, spec.estimator, EstimatorInputs(spec, husky_state, sensors))
+    estimator = estimator_block.system
 
     observation_size = spec.observation.size
     observation = sensors.camera if sensors.camera is not None else builder.AddNamedSystem(
@@ -162,7 +148,7 @@ def build_diagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -
         "wheel_rate_command": driver.GetOutputPort(WHEEL_DESIRED_STATE),
         "gps": sensors.gps.GetOutputPort(GPS),
         "gps_valid": sensors.gps.GetOutputPort(GPS_VALID),
-        **estimator_logs,
+        **estimator_block.logs,
     }
     loggers = {}
     for name in LOGGED_SIGNALS:
@@ -191,35 +177,8 @@ def StartPose(field: Heightfield, x: float, y: float, yaw: float,
                           [x, y, ground + HUSKY.axle_height + clearance])
 
 
-def _AddEstimator(builder: DiagramBuilder, spec: DiagramSpec, husky_state: OutputPort,
-                  sensors: Sensors) -> tuple[LeafSystem, dict[str, OutputPort]]:
-    """The estimator block, wired, and the sources of its logged signals."""
-    if isinstance(spec.estimator, Ekf):
-        ekf = AddEkfEstimator(builder, spec.estimator, spec.sensors.imu.period,
-                              spec.scenario.start)
-        builder.Connect(sensors.imu.get_output_port(), ekf.GetInputPort("imu"))
-        builder.Connect(sensors.odometry.get_output_port(), ekf.GetInputPort("wheel_odometry"))
-        builder.Connect(sensors.gps.GetOutputPort(GPS), ekf.GetInputPort("gps"))
-        return ekf, {"ekf_covariance_diagonal": ekf.GetOutputPort(COVARIANCE_DIAGONAL),
-                     "ekf_covariance": ekf.GetOutputPort(COVARIANCE),
-                     "ekf_diagnostics": ekf.GetOutputPort(DIAGNOSTICS)}
-    if isinstance(spec.estimator, GroundTruthState):
-        truth = builder.AddNamedSystem("GroundTruthState (debug: reads the plant)",
-                                       GroundTruthStateSystem())
-        builder.Connect(husky_state, truth.GetInputPort("husky_state"))
-        sizes = {"ekf_covariance": STATE_SIZE * STATE_SIZE,
-                 "ekf_covariance_diagonal": STATE_SIZE, "ekf_diagnostics": len(DIAGNOSTIC_NAMES)}
-        return truth, {name: builder.AddNamedSystem(
-            f"{name} (zeros: GroundTruthState)", ConstantVectorSource(np.zeros(size)))
-            .get_output_port() for name, size in sizes.items()}
-    raise TypeError(f"no estimator block for {type(spec.estimator).__name__}")
-
-
-def _AddController(builder: DiagramBuilder, spec: DiagramSpec,
-                   observation_size: int) -> LeafSystem:
-    add = CONTROLLER_BUILDERS.get(type(spec.controller))
-    if add is None:
-        raise TypeError(f"no controller block for {type(spec.controller).__name__}")
-    controller = add(builder, spec.controller, observation_size)
+def _AddController(builder: DiagramBuilder, spec: DiagramSpec, observation_size: int) -> System:
+    """The controller block its registry entry builds, checked against the port contract."""
+    controller = EntryFor(spec.controller).Builder()(builder, spec.controller, observation_size)
     CheckControllerPorts(controller, observation_size)
     return controller

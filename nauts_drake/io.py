@@ -24,16 +24,22 @@ def _current_umask() -> int:
 _UMASK = _current_umask()
 
 
+def _TempBeside(path: Path) -> tuple[int, str]:
+    """A new hidden temp file in `path`'s folder (created if missing), with the usual mode."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.chmod(tmp_name, 0o666 & ~_UMASK)  # mkstemp makes 0600
+    return fd, tmp_name
+
+
 @contextlib.contextmanager
 def atomic_writer(path: str | Path, mode: str = "w") -> Iterator[IO]:
     """Yields a file object; on a clean exit the data lands at `path`, on an error nowhere."""
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_writer mode must be 'w' or 'wb', got {mode!r}")
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp_name = _TempBeside(path)
     try:
-        os.chmod(tmp_name, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual mode
         with os.fdopen(fd, mode) as f:
             yield f
             f.flush()
@@ -55,12 +61,99 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         f.write(data)
 
 
-def atomic_write_npz(path: str | Path, arrays: dict) -> None:
-    """Writes `arrays` as a compressed .npz, atomically."""
+def NpzBytes(arrays: dict) -> bytes:
+    """`arrays` as the bytes of a compressed .npz file."""
     import io
 
     import numpy as np
 
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
-    atomic_write_bytes(path, buffer.getvalue())
+    return buffer.getvalue()
+
+
+def atomic_write_npz(path: str | Path, arrays: dict) -> None:
+    """Writes `arrays` as a compressed .npz, atomically."""
+    atomic_write_bytes(path, NpzBytes(arrays))
+
+
+class OutputBatch:
+    """Files that appear together or not at all (one run's logs, recording and graph).
+
+    `Stage` writes each file's data to a hidden temp file beside its destination (flushed and
+    fsynced); leaving the `with` block cleanly renames them all into place, and leaving it by an
+    exception (an error, Ctrl-C, SIGTERM) removes every temp file and touches no destination.
+    """
+
+    def __init__(self) -> None:
+        self._staged: list[tuple[str, Path]] = []
+
+    def Stage(self, path: str | Path, data: bytes) -> None:
+        path = Path(path)
+        fd, tmp_name = _TempBeside(path)
+        self._staged.append((tmp_name, path))
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+
+    def __enter__(self) -> OutputBatch:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        try:
+            if kind is None:
+                for tmp_name, path in self._staged:
+                    os.replace(tmp_name, path)
+        finally:
+            for tmp_name, _ in self._staged:
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(tmp_name)
+            self._staged.clear()
+
+
+class OutputPathError(ValueError):
+    """An output path that cannot be written, or would overwrite an input or another output."""
+
+
+def CheckOutputPath(path: str | Path, suffixes: tuple[str, ...], argument: str) -> Path:
+    """Checks, before any work, that `path` can be written as a file; returns it resolved.
+
+    Refuses (with `OutputPathError` naming `argument` and the path): a suffix not in `suffixes`,
+    an existing directory, a parent that is a file, and a folder where no file can be created
+    (permissions, a read-only file system). Missing parent folders are fine (they are created
+    when the file is written) as long as the nearest existing one is writable. Leaves nothing
+    behind.
+    """
+    path = Path(path)
+    where = f"{argument} {path}"
+    if path.suffix.lower() not in suffixes:
+        raise OutputPathError(f"{where}: the file name must end in {' or '.join(suffixes)}")
+    if path.is_dir():
+        raise OutputPathError(f"{where}: is an existing directory; give a file name")
+    ancestor = path.parent.absolute()
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise OutputPathError(f"{where}: {ancestor} is a file, not a folder")
+    try:  # the only sure test of writability (root, ACLs, read-only mounts)
+        fd, probe = tempfile.mkstemp(prefix=".nauts-drake-probe.", dir=ancestor)
+    except OSError as e:
+        raise OutputPathError(f"{where}: cannot create files in {ancestor}: "
+                              f"{e.strerror}") from e
+    os.close(fd)
+    os.unlink(probe)
+    return path.resolve()
+
+
+def CheckDistinctPaths(outputs: dict[str, Path], inputs: dict[str, Path]) -> None:
+    """Refuses outputs that would overwrite an input or each other (keys name the arguments)."""
+    seen: dict[Path, str] = {}
+    for argument, path in inputs.items():
+        seen[Path(path).resolve()] = argument
+    for argument, path in outputs.items():
+        resolved = Path(path).resolve()
+        if resolved in seen:
+            raise OutputPathError(f"{argument} {path}: would overwrite {seen[resolved]} "
+                                  f"({resolved}); give another file name")
+        seen[resolved] = argument

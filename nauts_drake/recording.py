@@ -10,9 +10,9 @@ Every file is written atomically (temp file + rename, `nauts_drake.io`).
 
 from __future__ import annotations
 
+import dataclasses as dc
 import shutil
 import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +29,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from nauts_drake.io import atomic_write_bytes, atomic_write_text
+from nauts_drake.io import OutputBatch, atomic_write_bytes
 from nauts_drake.scenario import RecordingConfig
 
 
@@ -74,39 +74,56 @@ class MeshcatRecorder:
         self.meshcat.SetObject("/goal", Cylinder(radius, 0.05), Rgba(0.1, 0.8, 0.2, 0.5))
         self.meshcat.SetTransform("/goal", RigidTransform([x, y, z + 0.03]))
 
-    def ExportHtml(self, path: str | Path) -> int:
-        """Stops the recording, publishes it and writes the self-contained HTML; returns bytes."""
+    def Html(self) -> bytes:
+        """Stops the recording, publishes it and returns the self-contained HTML page."""
         if self._recording:
             self.visualizer.StopRecording()
             self.visualizer.PublishRecording()
             self._recording = False
-        html = self.meshcat.StaticHtml()
-        data = html.encode()
+        return self.meshcat.StaticHtml().encode()
+
+    def ExportHtml(self, path: str | Path) -> int:
+        """`Html()` written atomically to `path`; returns its size in bytes."""
+        data = self.Html()
         atomic_write_bytes(path, data)
         return len(data)
 
 
-def WriteDiagramGraph(diagram: Diagram, path: str | Path, max_depth: int = 1) -> Path:
-    """Writes the diagram's Graphviz graph: `.dot` text always; `.svg`/`.png` via Graphviz.
+@dc.dataclass
+class DiagramGraph:
+    files: dict[Path, bytes]
+    """Path -> content: the `.dot` text, and the rendered `.svg`/`.png` when Graphviz is there."""
+    note: str | None = None
+    """Why a rendering was skipped and how to make it (None when everything asked was made)."""
 
-    For an `.svg` or `.png` path the `.dot` is written beside it too. Raises RuntimeError with a
-    clear message when Graphviz's `dot` is not installed (Debian package `graphviz`).
+
+def MakeDiagramGraph(diagram: Diagram, path: str | Path, max_depth: int = 1) -> DiagramGraph:
+    """The diagram's Graphviz graph for `path`: `.dot` text always; `.svg`/`.png` rendered by
+    Graphviz's `dot`, with the `.dot` beside it. Without `dot` (Debian package `graphviz`) only
+    the `.dot` is made and the note says how to render it: a missing renderer never costs a run.
     """
     path = Path(path)
-    dot_text = diagram.GetGraphvizString(max_depth=max_depth)
-    dot_path = path.with_suffix(".dot")
-    atomic_write_text(dot_path, dot_text)
-    if path.suffix == ".dot":
-        return path
-    if path.suffix not in (".svg", ".png"):
+    if path.suffix not in (".dot", ".svg", ".png"):
         raise ValueError(f"graph path must end in .dot, .svg or .png, got {path}")
+    dot_text = diagram.GetGraphvizString(max_depth=max_depth).encode()
+    dot_path = path.with_suffix(".dot")
+    if path.suffix == ".dot":
+        return DiagramGraph({dot_path: dot_text})
     dot = shutil.which("dot")
     if dot is None:
-        raise RuntimeError(f"cannot render {path}: Graphviz 'dot' is not installed "
-                           f"(apt-get install graphviz); the graph text is in {dot_path}")
-    with tempfile.TemporaryDirectory() as tmp:
-        rendered = Path(tmp) / f"graph{path.suffix}"
-        subprocess.run([dot, f"-T{path.suffix[1:]}", str(dot_path), "-o", str(rendered)],
-                       check=True, capture_output=True, timeout=120)
-        atomic_write_bytes(path, rendered.read_bytes())
-    return path
+        return DiagramGraph({dot_path: dot_text},
+                            f"Graphviz 'dot' is not installed, so {path} was not rendered; the "
+                            f"graph is in {dot_path} (render it with: dot -T{path.suffix[1:]} "
+                            f"{dot_path} -o {path}; Debian: apt-get install graphviz)")
+    rendered = subprocess.run([dot, f"-T{path.suffix[1:]}"], input=dot_text, check=True,
+                              capture_output=True, timeout=120).stdout
+    return DiagramGraph({dot_path: dot_text, path: rendered})
+
+
+def WriteDiagramGraph(diagram: Diagram, path: str | Path, max_depth: int = 1) -> DiagramGraph:
+    """`MakeDiagramGraph`, its files written together (atomically)."""
+    graph = MakeDiagramGraph(diagram, path, max_depth)
+    with OutputBatch() as batch:
+        for file, data in graph.files.items():
+            batch.Stage(file, data)
+    return graph

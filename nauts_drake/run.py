@@ -16,44 +16,66 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
+from nauts_drake.blocks import EntryFor
 from nauts_drake.diagram import BuiltDiagram, build_diagram
 from nauts_drake.evaluation.metrics import EvaluateTrial, TrialJudge
-from nauts_drake.io import atomic_write_npz
-from nauts_drake.recording import WriteDiagramGraph
+from nauts_drake.io import NpzBytes, OutputBatch
+from nauts_drake.recording import MakeDiagramGraph
 from nauts_drake.scenario import DiagramSpec
 
 JUDGE_PERIOD = 0.05
 """How often (sim seconds) the monitor checks the trial's verdict."""
 
 
+SUMMARY_KEYS = ("diagram", "seed", "controller", "estimator", "privileged", "reached_goal",
+                "failure", "stopped", "time_s", "distance_m", "sim_time_s", "wall_s",
+                "real_time_factor")
+"""The keys of `RunResult.Summary()`, in order."""
+
+
 @dc.dataclass
 class RunResult:
     reached_goal: bool
     failure: str | None
+    """None on success or when stopped early; else "flipped", "stuck" or "timeout"."""
+    stopped: str | None
+    """"duration" when `duration` ended the run before any verdict, else None."""
     time_s: float
     distance_m: float
     sim_time_s: float
     wall_s: float
     real_time_factor: float
+    diagram: str | None
+    """The spec's file, as given (None for a spec built in Python)."""
+    seed: int
+    controller: str
+    """The controller block's YAML tag."""
+    estimator: str
+    privileged: bool
+    """True when a block of the diagram reads the plant's state or privileged world knowledge
+    (the debug `GroundTruthState`, the demonstrators): such a result is not a controller result."""
     logs: dict[str, np.ndarray] = dc.field(repr=False)
     recording_bytes: int | None = None
+    graph_files: list[Path] = dc.field(default_factory=list)
+    graph_note: str | None = None
+    """Why a graph rendering was skipped (Graphviz missing) and how to make it."""
 
     def Summary(self) -> dict:
-        """The JSON-able summary the CLI prints (everything but the logs)."""
-        keys = ("reached_goal", "failure", "time_s", "distance_m", "sim_time_s", "wall_s",
-                "real_time_factor")
+        """The JSON-able summary the CLI prints (SUMMARY_KEYS; floats rounded)."""
         return {k: (round(v, 4) if isinstance(v, float) else v)
-                for k, v in ((k, getattr(self, k)) for k in keys)}
+                for k, v in ((k, getattr(self, k)) for k in SUMMARY_KEYS)}
 
 
 def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Path | None = None,
              logs: str | Path | None = None, graph: str | Path | None = None,
-             progress: bool = False) -> RunResult:
+             progress: bool = False, diagram: str | Path | None = None) -> RunResult:
     """Builds and runs `spec`. Stops at the trial's verdict, at `duration` (sim seconds), or at
-    the scenario's time limit, whichever comes first. Writes the requested files atomically."""
+    the scenario's time limit, whichever comes first. Writes the requested files atomically,
+    all at the end, so that one run's files always belong together. `diagram` names the spec's
+    file in the summary."""
+    if duration is not None and not duration > 0:
+        raise ValueError(f"duration must be a positive number of seconds, got {duration}")
     built = build_diagram(spec, recording=spec.recording if record else None)
-    if graph:
-        WriteDiagramGraph(built.diagram, graph)
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(spec.simulator, simulator)
     context = simulator.get_mutable_context()
@@ -78,17 +100,31 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
         print(file=sys.stderr)
 
     sim_time = context.get_time()
+    built.LogFinalSample(context)
     log_data = built.Logs(context)
     summary = EvaluateTrial(log_data["t"], log_data["true_pose"], np.asarray(scenario.goal),
-                            scenario.goal_radius, scenario.time_limit, spec.failure)
+                            scenario.goal_radius, scenario.time_limit, spec.failure,
+                            end_time=sim_time)
+    controller, estimator = EntryFor(spec.controller), EntryFor(spec.estimator)
     result = RunResult(reached_goal=summary.reached_goal, failure=summary.failure,
-                       time_s=summary.time_s, distance_m=summary.distance_m, sim_time_s=sim_time,
-                       wall_s=wall, real_time_factor=sim_time / wall if wall > 0 else float("inf"),
-                       logs=log_data)
-    if logs:
-        atomic_write_npz(logs, log_data)
-    if record and built.recorder:
-        result.recording_bytes = built.recorder.ExportHtml(record)
+                       stopped=summary.stopped, time_s=summary.time_s,
+                       distance_m=summary.distance_m, sim_time_s=sim_time, wall_s=wall,
+                       real_time_factor=sim_time / wall if wall > 0 else float("inf"),
+                       diagram=None if diagram is None else str(diagram),
+                       seed=scenario.seed, controller=controller.tag, estimator=estimator.tag,
+                       privileged=controller.privileged or estimator.privileged, logs=log_data)
+    with OutputBatch() as outputs:  # all of them or none (an error, Ctrl-C, SIGTERM)
+        if logs:
+            outputs.Stage(logs, NpzBytes(log_data))
+        if record and built.recorder:
+            html = built.recorder.Html()
+            result.recording_bytes = len(html)
+            outputs.Stage(record, html)
+        if graph:
+            drawn = MakeDiagramGraph(built.diagram, graph)
+            for path, data in drawn.files.items():
+                outputs.Stage(path, data)
+            result.graph_files, result.graph_note = list(drawn.files), drawn.note
     return result
 
 

@@ -11,17 +11,30 @@ Units: SI throughout (metres, seconds, radians, m/s, rad/s); world frame W with 
 """
 
 
+import copy as copy_module
 import dataclasses as dc
+import math
 from pathlib import Path
+from typing import Any
 
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 
-from nauts_drake.schema_check import SpecError, check_yaml_against_schema
+from nauts_drake.blocks import ConfigUnion, EntryFromTag, RegisterBlock, UnknownBlockError
+from nauts_drake.schema_check import (
+    ApplyOverrides,
+    CheckAgainstSchema,
+    DumpDocument,
+    FieldLocations,
+    Overrides,
+    ReadYamlDocument,
+    SpecError,
+)
 
 # --- Terrain --------------------------------------------------------------------------------
 
+@RegisterBlock("terrain", "nauts_drake.world.world:AddUniformWorld")
 @dc.dataclass
 class FlatTerrain:
     """A flat square of ground at z = 0 (still a rigid-hydroelastic mesh)."""
@@ -40,6 +53,7 @@ class FlatTerrain:
     """What `terrain_type_at` reports everywhere (a label: friction and colour come from here)."""
 
 
+@RegisterBlock("terrain", "nauts_drake.world.world:AddUniformWorld")
 @dc.dataclass
 class RoughTerrain:
     """A seeded random heightfield: a sum of sinusoidal bumps over a band of wavelengths.
@@ -216,6 +230,7 @@ class TallGrassField:
     per plant step once a camera renders the scene (measured), so this bounds the cost."""
 
 
+@RegisterBlock("terrain", "nauts_drake.world.world:AddPatchworkWorld")
 @dc.dataclass
 class PatchworkTerrain:
     """Ground composed of typed patches, plus the objects scattered over them.
@@ -255,7 +270,7 @@ class PatchworkTerrain:
     grass: list[TallGrassField] = dc.field(default_factory=list)
 
 
-TerrainConfig = FlatTerrain | RoughTerrain | PatchworkTerrain
+TerrainConfig = ConfigUnion("terrain")
 """Tagged variant in the diagram YAML: `terrain: !FlatTerrain {}`, `!RoughTerrain {...}` or
 `!PatchworkTerrain {...}` (the scenarios in diagrams/ use the last)."""
 
@@ -283,6 +298,7 @@ class ScenarioConfig:
 # --- Controller blocks (all honour the port contract in nauts_drake.control.contract) --------
 
 
+@RegisterBlock("controller", "nauts_drake.control.go_to_goal:AddGoToGoalController")
 @dc.dataclass
 class GoToGoal:
     """Heading-proportional pursuit of the goal, using only `estimated_state` and `goal`."""
@@ -314,6 +330,7 @@ class TwistSegment:
     omega: float = 0.0
 
 
+@RegisterBlock("controller", "nauts_drake.control.scripted_twist:AddScriptedTwistController")
 @dc.dataclass
 class ScriptedTwist:
     """A timed sequence of twists (open loop; for tests and demos). Zero twist after the end."""
@@ -323,8 +340,9 @@ class ScriptedTwist:
         default_factory=lambda: [TwistSegment(duration=5.0, v=0.8, omega=0.0)])
 
 
-ControllerConfig = GoToGoal | ScriptedTwist
-"""Tagged variant: `controller: !GoToGoal {...}` or `!ScriptedTwist {...}`."""
+ControllerConfig = ConfigUnion("controller")
+"""Tagged variant of every registered controller block: `controller: !GoToGoal {...}`, ...
+(`nauts-drake blocks` lists them)."""
 
 
 # --- Sensors (nauts_drake.sensors) -------------------------------------------------------------
@@ -454,15 +472,7 @@ class SensorsConfig:
 # --- Estimation ------------------------------------------------------------------------------
 
 
-@dc.dataclass
-class GroundTruthState:
-    """DEBUG ONLY: publishes the plant's *true* state as `estimated_state`.
-
-    It reads privileged ground truth, so no controller result obtained with it counts; a diagram
-    that uses it says so in its summary. The shipped diagrams use `!Ekf`.
-    """
-
-
+@RegisterBlock("estimator", "nauts_drake.estimation.estimators:AddEkf")
 @dc.dataclass
 class Ekf:
     """Extended Kalman filter over IMU, wheel odometry and GPS (nauts_drake.estimation.ekf).
@@ -526,7 +536,18 @@ class Ekf:
     sensors forever), seconds."""
 
 
-EstimatorConfig = Ekf | GroundTruthState
+@RegisterBlock("estimator", "nauts_drake.estimation.estimators:AddGroundTruthEstimator",
+               privileged=True)
+@dc.dataclass
+class GroundTruthState:
+    """DEBUG ONLY: publishes the plant's *true* state as `estimated_state`.
+
+    It reads privileged ground truth, so no controller result obtained with it counts; a diagram
+    that uses it says so in its summary. The shipped diagrams use `!Ekf`.
+    """
+
+
+EstimatorConfig = ConfigUnion("estimator")
 """Tagged variant: `estimator: !Ekf {...}` (the default) or `!GroundTruthState {}` (debug)."""
 
 
@@ -619,29 +640,211 @@ class DiagramSpec:
     simulator: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
 
 
-CONTROLLER_TAGS: dict[str, type] = {cls.__name__.lower(): cls for cls in (GoToGoal, ScriptedTwist)}
-"""Lower-case YAML tag -> controller config class (for `--controller`, case-insensitive)."""
-
-
 def ControllerConfigFromTag(tag: str) -> ControllerConfig:
     """The default config of the controller block whose YAML tag is `tag` (case-insensitive)."""
-    cls = CONTROLLER_TAGS.get(tag.lower().lstrip("!"))
-    if cls is None:
-        known = ", ".join(c.__name__ for c in CONTROLLER_TAGS.values())
-        raise SpecError(f"unknown controller block {tag!r}; known blocks: {known}")
-    return cls()
-
-
-def LoadDiagramSpec(path: str | Path) -> DiagramSpec:
-    """Reads a diagram YAML; any unknown, missing-tag or ill-typed field raises `SpecError`
-    naming the file, the line and the dotted field."""
-    path = Path(path)
     try:
-        text = path.read_text()
+        return EntryFromTag("controller", tag).config()
+    except UnknownBlockError as e:
+        raise SpecError(str(e)) from e
+
+
+def LoadDiagramSpec(path: str | Path,
+                    overrides: Overrides = None) -> DiagramSpec:
+    """Reads a diagram YAML, with `overrides` layered on top, and checks it.
+
+    `overrides` are dotted fields with YAML values, as `nauts-drake --set` takes them
+    (`["scenario.goal=[30, 5]", "controller.cruise_speed=0.5"]`), or a mapping of dotted
+    fields to Python values (`{"scenario.seed": 3}`); a field inside a tagged block keeps the
+    block (`controller.cruise_speed` changes the document's controller), a value with a tag
+    swaps it (`controller=!ScriptedTwist {}`).
+
+    Raises `SpecError`, naming the file and line (or the override) and the dotted field, for an
+    unreadable, binary, empty or malformed file, a duplicate key, an unknown, ill-typed or
+    wrongly tagged field, and a value out of range (`SpecProblems`).
+    """
+    path = Path(path)
+    filename = str(path)
+    try:
+        data = path.read_bytes()
     except OSError as e:
         raise SpecError(f"{path}: cannot read diagram spec: {e.strerror}") from e
-    check_yaml_against_schema(text, DiagramSpec, str(path))
+    root = ApplyOverrides(ReadYamlDocument(data, filename), overrides)
+    CheckAgainstSchema(root, DiagramSpec, filename)
     try:
-        return yaml_load_typed(schema=DiagramSpec, data=text)
-    except Exception as e:  # the check above should have caught it; still name the file
+        spec = yaml_load_typed(schema=DiagramSpec, data=DumpDocument(root))
+    except Exception as e:  # the checks above should have caught it; still name the file
         raise SpecError(f"{path}: {e}") from e
+    problems = SpecProblems(spec)
+    if problems:
+        field, message = problems[0]
+        where = FieldLocations(root, filename).get(field, f"{filename} (default value)")
+        raise SpecError(f"{where}: field '{field}': {message}")
+    return spec
+
+
+# --- Value ranges ---------------------------------------------------------------------------
+
+MAX_TERRAIN_TRIANGLES = 1_000_000
+"""Most ground-mesh triangles a spec may ask for (40 m x 40 m at 0.08 m). Writing the mesh alone
+takes about 0.43 kB per triangle (measured), Drake's hydroelastic copy more, and the contact
+query slows with it."""
+MESH_BYTES_PER_TRIANGLE = 430
+SEED_MAX = 2**32 - 1
+USABLE_CONTACT_APPROXIMATIONS = ("sap", "lagged")
+"""The wheel servos are Drake's implicit PD, which only these discrete solvers honour."""
+
+
+def SpecProblems(spec: DiagramSpec) -> list[tuple[str, str]]:
+    """(dotted field, what is wrong) for every value out of range, in document order.
+
+    The schema check has already made sure of types; this checks what types cannot say: positive
+    periods and sizes, lengths of pose lists, a goal on the terrain, a mesh that fits in memory,
+    camera and observation sizes that divide, and Drake's enumerated strings against Drake's own
+    lists.
+    """
+    problems: list[tuple[str, str]] = []
+
+    def need(ok: bool, field: str, message: str) -> None:
+        if not ok:
+            problems.append((field, message))
+
+    s = spec.scenario
+    need(0 <= s.seed <= SEED_MAX, "scenario.seed",
+         f"must be an integer in [0, {SEED_MAX}], got {s.seed}")
+    need(len(s.start) == 3, "scenario.start",
+         f"must be [x, y, yaw] (3 values), got {len(s.start)} values")
+    need(len(s.goal) == 2, "scenario.goal",
+         f"must be [x, y] (2 values), got {len(s.goal)} values")
+    need(s.goal_radius > 0, "scenario.goal_radius", f"must be positive, got {s.goal_radius}")
+    need(s.time_limit > 0, "scenario.time_limit", f"must be positive, got {s.time_limit}")
+    problems += _TerrainProblems(s)
+    for field, value in _PositiveFields(spec):
+        need(value > 0, field, f"must be positive, got {value}")
+
+    camera, observation = spec.sensors.camera, spec.observation
+    need(observation.channels in (1, 3, 4), "observation.channels",
+         f"must be 4 (RGB-D), 3 (RGB) or 1 (depth), got {observation.channels}")
+    for name in ("width", "height"):
+        rendered, encoded = getattr(camera, name), getattr(observation, name)
+        need(encoded > 0, f"observation.{name}", f"must be positive, got {encoded}")
+        need(rendered > 0 and encoded > 0 and rendered % encoded == 0,
+             f"sensors.camera.{name}",
+             f"must be a positive multiple of observation.{name} ({encoded}), got {rendered}")
+    need(0 < camera.fov_y < math.pi, "sensors.camera.fov_y",
+         f"must lie in (0, pi) radians, got {camera.fov_y}")
+    need(len(camera.depth_range) == 2 and 0 < camera.depth_range[0] < camera.depth_range[-1],
+         "sensors.camera.depth_range", f"must be [min, max] with 0 < min < max, got "
+         f"{camera.depth_range}")
+
+    plant = spec.plant
+    need(plant.time_step > 0, "plant.time_step",
+         f"must be positive (a discrete plant; SAP runs only discrete), got {plant.time_step}")
+    for field, message in _DrakePlantProblems(plant):
+        need(False, field, message)
+    need(plant.discrete_contact_approximation in USABLE_CONTACT_APPROXIMATIONS
+         or any(f == "plant.discrete_contact_approximation" for f, _ in problems),
+         "plant.discrete_contact_approximation",
+         f"must be one of {', '.join(USABLE_CONTACT_APPROXIMATIONS)} (the wheel servos are "
+         f"implicit PD, which other solvers ignore), got {plant.discrete_contact_approximation!r}")
+    schemes = _IntegrationSchemes()
+    need(spec.simulator.integration_scheme in schemes, "simulator.integration_scheme",
+         f"unknown integration scheme {spec.simulator.integration_scheme!r}; Drake's schemes: "
+         + ", ".join(schemes))
+    return problems
+
+
+def _TerrainProblems(s: ScenarioConfig) -> list[tuple[str, str]]:
+    problems: list[tuple[str, str]] = []
+    t = s.terrain
+    for name in ("size_x", "size_y"):
+        if getattr(t, name) <= 0:
+            problems.append((f"scenario.terrain.{name}", f"must be positive, got "
+                             f"{getattr(t, name)}"))
+    resolution = getattr(t, "resolution", None)
+    if resolution is not None and resolution <= 0:
+        problems.append(("scenario.terrain.resolution", f"must be positive, got {resolution}"))
+    if problems:
+        return problems
+    if len(t.center) != 2:
+        return [("scenario.terrain.center", f"must be [x, y], got {len(t.center)} values")]
+    if resolution is not None:
+        triangles = 2 * math.ceil(t.size_x / resolution) * math.ceil(t.size_y / resolution)
+        if triangles > MAX_TERRAIN_TRIANGLES:
+            gigabytes = triangles * MESH_BYTES_PER_TRIANGLE / 1e9
+            problems.append(("scenario.terrain.resolution",
+                             f"{resolution} m over {t.size_x} m x {t.size_y} m makes a mesh of "
+                             f"about {triangles:,} triangles (about {gigabytes:.1f} GB to "
+                             f"build); the limit is {MAX_TERRAIN_TRIANGLES:,} (a coarser "
+                             f"resolution or a smaller terrain)"))
+    x_range = (t.center[0] - t.size_x / 2, t.center[0] + t.size_x / 2)
+    y_range = (t.center[1] - t.size_y / 2, t.center[1] + t.size_y / 2)
+    for field, point in (("scenario.start", s.start[:2]), ("scenario.goal", s.goal[:2])):
+        if len(point) == 2 and not (x_range[0] <= point[0] <= x_range[1]
+                                    and y_range[0] <= point[1] <= y_range[1]):
+            problems.append((field, f"({point[0]}, {point[1]}) lies outside the terrain "
+                             f"(x in [{x_range[0]}, {x_range[1]}], y in [{y_range[0]}, "
+                             f"{y_range[1]}])"))
+    return problems
+
+
+def _PositiveFields(spec: DiagramSpec) -> list[tuple[str, float]]:
+    """Every `period`, `*_period` and `publish_rate` field anywhere in the spec (any block)."""
+    found: list[tuple[str, float]] = []
+
+    def walk(value: Any, path: str) -> None:
+        if dc.is_dataclass(value):
+            for f in dc.fields(value):
+                child = getattr(value, f.name)
+                child_path = f"{path}.{f.name}" if path else f.name
+                if (f.name == "period" or f.name.endswith("_period")
+                        or f.name == "publish_rate") and isinstance(child, int | float):
+                    found.append((child_path, child))
+                walk(child, child_path)
+        elif isinstance(value, list):
+            for k, item in enumerate(value):
+                walk(item, f"{path}[{k}]")
+
+    walk(spec, "")
+    return found
+
+
+def _DrakePlantProblems(plant: MultibodyPlantConfig) -> list[tuple[str, str]]:
+    """Drake's own verdict on the plant config's enumerated strings: it builds an empty plant,
+    which parses them (about 0.1 ms)."""
+    from pydrake.multibody.plant import AddMultibodyPlant
+    from pydrake.systems.framework import DiagramBuilder
+
+    try:
+        AddMultibodyPlant(_WithPositiveStep(plant), DiagramBuilder())
+    except RuntimeError as e:
+        message = str(e)
+        for field in ("contact_model", "discrete_contact_approximation",
+                      "contact_surface_representation"):
+            if field in message:
+                return [(f"plant.{field}", f"{message} (Drake 1.51 knows: "
+                         f"{_DRAKE_PLANT_CHOICES[field]})")]
+        return [("plant", message)]
+    return []
+
+
+_DRAKE_PLANT_CHOICES = {
+    "contact_model": "point, hydroelastic, hydroelastic_with_fallback",
+    "discrete_contact_approximation": "tamsi, sap, similar, lagged",
+    "contact_surface_representation": "triangle, polygon",
+}
+
+
+def _WithPositiveStep(plant: MultibodyPlantConfig) -> MultibodyPlantConfig:
+    copy = copy_module.copy(plant)
+    # Judged on their own above; only the strings are parsed here (and Drake warns on tamsi).
+    if not copy.time_step > 0:
+        copy.time_step = 1e-3
+    if copy.discrete_contact_approximation == "tamsi":
+        copy.discrete_contact_approximation = "sap"
+    return copy
+
+
+def _IntegrationSchemes() -> list[str]:
+    from pydrake.systems.analysis import GetIntegrationSchemes
+
+    return list(GetIntegrationSchemes())

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -17,11 +18,9 @@ from pydrake.systems.framework import DiagramBuilder
 import nauts_drake.io as io_module
 from nauts_drake.cli import main
 from nauts_drake.recording import MeshcatRecorder
+from nauts_drake.run import SUMMARY_KEYS
 from nauts_drake.scenario import RecordingConfig
 from tests.conftest import DIAGRAMS, REPO
-
-SUMMARY_KEYS = {"reached_goal", "failure", "time_s", "distance_m", "sim_time_s", "wall_s",
-                "real_time_factor"}
 
 
 def _last_json(text: str) -> dict:
@@ -45,11 +44,17 @@ def recorded_run(tmp_path_factory):
 def test_simulate_prints_one_json_summary_last(recorded_run):
     proc, _ = recorded_run
     summary = _last_json(proc.stdout)
-    assert set(summary) == SUMMARY_KEYS
+    assert list(summary) == list(SUMMARY_KEYS)
     assert summary["sim_time_s"] == pytest.approx(4.0, abs=0.06)
-    assert summary["failure"] == "timeout"  # stopped by --duration before the goal
+    # Stopped by --duration before the goal: not a failure (FR must not count it).
+    assert summary["failure"] is None and summary["stopped"] == "duration"
+    assert not summary["reached_goal"]
     assert summary["distance_m"] > 1.5
+    assert summary["diagram"].endswith("flat_goto.yaml") and summary["seed"] == 0
+    assert (summary["controller"], summary["estimator"]) == ("GoToGoal", "Ekf")
+    assert summary["privileged"] is False
     assert "t =" in proc.stderr  # progress goes to stderr
+    assert "Meshcat listening" not in proc.stderr  # Drake's INFO lines only with --verbose
 
 
 def test_logs_hold_the_contract_signals(recorded_run):
@@ -67,9 +72,10 @@ def test_recording_is_self_contained(recorded_run):
     _, files = recorded_run
     html = files["html"].read_text()
     assert "<script" in html
-    lowered = html.lower()
-    assert 'src="http' not in lowered and "src='http" not in lowered
-    assert "<link" not in lowered or 'href="http' not in lowered
+    # Nothing fetched from the network: no src/href to a remote URL in any quoting.
+    remote = re.findall(r"""<(?:script|link|img|iframe)\b[^>]*\b(?:src|href)\s*=\s*["']?"""
+                        r"""(?:https?:)?//""", html, flags=re.IGNORECASE)
+    assert remote == []
 
 
 def test_graph_export_names_the_blocks(recorded_run):
@@ -79,6 +85,8 @@ def test_graph_export_names_the_blocks(recorded_run):
         assert block in dot
     if shutil.which("dot"):
         assert files["svg"].read_text().lstrip().startswith(("<?xml", "<svg"))
+    else:  # no Graphviz: the run still succeeds; only the .dot is written
+        assert not files["svg"].exists()
 
 
 def test_controller_flag_swaps_the_block(capsys):

@@ -53,8 +53,12 @@ def test_turns_in_place():
     yaw_turned = np.unwrap(pose[:, 5])[-1]
     assert yaw_turned > 0.75 * 4.0
     assert np.max(np.hypot(pose[:, 0], pose[:, 1])) < 0.15
-    twist = result.logs["twist_command"]
-    assert np.all(np.isfinite(twist))
+    # The controller commanded a pure spin; the robot's own yaw rate followed it (the driver's
+    # yaw-rate loop), while the forward speed stayed near zero.
+    estimate = result.logs["estimated_state"]
+    spinning = result.logs["t"] > 1.0
+    assert np.median(estimate[spinning, 4]) == pytest.approx(1.0, abs=0.15)
+    assert np.max(np.abs(estimate[spinning, 3])) < 0.1
 
 
 def test_reaches_goal_on_flat_ground():

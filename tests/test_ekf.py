@@ -39,9 +39,9 @@ from nauts_drake.estimation.ekf import (
     EkfEstimator,
     FilterState,
     GateThreshold,
-    WrapAngle,
 )
 from nauts_drake.scenario import Ekf, GpsDropout, GpsOutlier
+from nauts_drake.signals import WrapAngle
 
 CONFIG = Ekf()
 

@@ -48,8 +48,18 @@ class _MissingGoal(LeafSystem):
         self.set_name("broken_block")
 
 
-def test_contract_accepts_a_controller_block():
-    CheckControllerPorts(_Good(0.1, 12), observation_size=12)
+def test_contract_accepts_every_registered_controller_block():
+    """Each registered controller, built by its registry entry, has exactly the contract."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from nauts_drake.blocks import Entries
+
+    assert CheckControllerPorts(_Good(0.1, 12), observation_size=12) is None
+    for entry in Entries("controller"):
+        block = entry.Builder()(DiagramBuilder(), entry.config(), 768)
+        CheckControllerPorts(block, observation_size=768)
+        assert block.GetInputPort("observation").size() == 768
+        assert block.GetOutputPort("twist_command").size() == 2
 
 
 def test_contract_names_every_missing_and_missized_port():

@@ -25,18 +25,23 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem, System
 
+from nauts_drake.signals import (
+    ESTIMATED_STATE,
+    ESTIMATED_STATE_SIZE,
+    GOAL,
+    GOAL_SIZE,
+    OBSERVATION,
+    TWIST_COMMAND,
+    TWIST_SIZE,
+)
 from nauts_drake.world.husky import HUSKY_LIMITS
 
-ESTIMATED_STATE = "estimated_state"
-OBSERVATION = "observation"
-GOAL = "goal"
-TWIST_COMMAND = "twist_command"
+__all__ = ["ESTIMATED_STATE", "ESTIMATED_STATE_SIZE", "GOAL", "GOAL_SIZE", "OBSERVATION",
+           "TWIST_COMMAND", "TWIST_SIZE", "LOCAL_PLAN", "POLICY_WEIGHTS", "PortContractError",
+           "CheckControllerPorts", "ClipTwist", "ControllerBlock"]
+
 LOCAL_PLAN = "local_plan"
 POLICY_WEIGHTS = "policy_weights"
-
-ESTIMATED_STATE_SIZE = 5
-GOAL_SIZE = 2
-TWIST_SIZE = 2
 
 
 class PortContractError(ValueError):

@@ -12,6 +12,7 @@ from pydrake.systems.framework import Context, DiagramBuilder
 
 from nauts_drake.control.contract import ControllerBlock
 from nauts_drake.scenario import GoToGoal
+from nauts_drake.signals import WrapAngle
 
 
 class GoToGoalController(ControllerBlock):
@@ -38,11 +39,6 @@ def GoToGoalTwist(config: GoToGoal, estimated_state: np.ndarray, goal: np.ndarra
     ramp = min(1.0, distance / config.slow_radius) if config.slow_radius > 0 else 1.0
     speed = max(config.cruise_speed * ramp, min(config.min_speed, config.cruise_speed))
     return np.array([speed * max(0.0, np.cos(error)), omega])
-
-
-def WrapAngle(angle: float) -> float:
-    """angle wrapped to [-pi, pi)."""
-    return float((angle + np.pi) % (2 * np.pi) - np.pi)
 
 
 def AddGoToGoalController(builder: DiagramBuilder, config: GoToGoal,

@@ -26,7 +26,13 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 
-from nauts_drake.control.contract import ESTIMATED_STATE, TWIST_COMMAND, ClipTwist
+from nauts_drake.control.contract import (
+    ESTIMATED_STATE,
+    ESTIMATED_STATE_SIZE,
+    TWIST_COMMAND,
+    TWIST_SIZE,
+    ClipTwist,
+)
 from nauts_drake.scenario import DriverConfig
 from nauts_drake.world.husky import HUSKY, HUSKY_LIMITS, WHEEL_SIDE
 
@@ -39,8 +45,8 @@ class SkidSteerDriver(LeafSystem):
         if config.period <= 0:
             raise ValueError(f"driver period must be positive, got {config.period}")
         self._config = config
-        self.DeclareVectorInputPort(TWIST_COMMAND, 2)
-        self.DeclareVectorInputPort(ESTIMATED_STATE, 5)
+        self.DeclareVectorInputPort(TWIST_COMMAND, TWIST_SIZE)
+        self.DeclareVectorInputPort(ESTIMATED_STATE, ESTIMATED_STATE_SIZE)
         # Internal: [rate-limited v, rate-limited omega, yaw-rate integral term].
         self._loop_index = self.DeclareDiscreteState(3)
         self._wheels_index = self.DeclareDiscreteState(8)

@@ -52,15 +52,15 @@ import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 
 from nauts_drake.scenario import Ekf
-from nauts_drake.sensors.gps import GPS, GPS_POSITION, GPS_STAMP, GPS_VALID_INDEX
-from nauts_drake.sensors.imu import IMU, IMU_GYRO_Z, IMU_STAMP
-from nauts_drake.sensors.wheel_odometry import ODOMETRY_STAMP, WHEEL_ODOMETRY
+from nauts_drake.sensors.gps import GPS, GPS_POSITION, GPS_SIZE, GPS_STAMP, GPS_VALID_INDEX
+from nauts_drake.sensors.imu import IMU, IMU_GYRO_Z, IMU_SIZE, IMU_STAMP
+from nauts_drake.sensors.wheel_odometry import ODOMETRY_SIZE, ODOMETRY_STAMP, WHEEL_ODOMETRY
+from nauts_drake.signals import ESTIMATED_STATE, ESTIMATED_STATE_SIZE, WrapAngle
 
 STATE_NAMES = ("x", "y", "yaw", "v", "omega", "gyro_bias")
 STATE_SIZE = 6
 X, Y, YAW, V, OMEGA, BIAS = range(STATE_SIZE)
 
-ESTIMATED_STATE = "estimated_state"
 COVARIANCE = "covariance"
 COVARIANCE_DIAGONAL = "covariance_diagonal"
 DIAGNOSTICS = "diagnostics"
@@ -79,11 +79,6 @@ _H_GYRO = np.array([[0.0, 0, 0, 0, 1, 1]])
 _H_ODOMETRY = np.array([[0.0, 0, 0, 1, 0, 0], [0.0, 0, 0, 0, 1, 0]])
 _H_GPS = np.array([[1.0, 0, 0, 0, 0, 0], [0.0, 1, 0, 0, 0, 0]])
 _SENSORS = ("gyro", "odometry", "gps")
-
-
-def WrapAngle(angle: float) -> float:
-    """angle wrapped to [-pi, pi)."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def GateThreshold(probability: float, dimension: int) -> float:
@@ -383,12 +378,12 @@ class EkfEstimator(LeafSystem):
         self._period = period
         initial = self._core.InitialState(start)
 
-        self.DeclareVectorInputPort(IMU, 7)
-        self.DeclareVectorInputPort(WHEEL_ODOMETRY, 3)
-        self.DeclareVectorInputPort(GPS, 4)
+        self.DeclareVectorInputPort(IMU, IMU_SIZE)
+        self.DeclareVectorInputPort(WHEEL_ODOMETRY, ODOMETRY_SIZE)
+        self.DeclareVectorInputPort(GPS, GPS_SIZE)
         self._mean = self.DeclareDiscreteState(initial.mean)
         self._covariance = self.DeclareDiscreteState(initial.covariance.ravel())
-        self._estimate = self.DeclareDiscreteState(initial.mean[:5])
+        self._estimate = self.DeclareDiscreteState(initial.mean[:ESTIMATED_STATE_SIZE])
         self._diagonal = self.DeclareDiscreteState(np.diag(initial.covariance))
         self._diagnostics = self.DeclareDiscreteState(initial.diagnostics)
         self._book = self.DeclareDiscreteState(_PackBook(initial))
@@ -420,7 +415,7 @@ class EkfEstimator(LeafSystem):
                               self.get_input_port(2).Eval(context))
         discrete_state.set_value(self._mean, new.mean)
         discrete_state.set_value(self._covariance, new.covariance.ravel())
-        discrete_state.set_value(self._estimate, new.mean[:5])
+        discrete_state.set_value(self._estimate, new.mean[:ESTIMATED_STATE_SIZE])
         discrete_state.set_value(self._diagonal, np.diag(new.covariance))
         discrete_state.set_value(self._diagnostics, new.diagnostics)
         discrete_state.set_value(self._book, _PackBook(new))

@@ -7,6 +7,9 @@ A trial ends at the first of: the goal reached (planar distance <= goal radius),
 uses it to stop a run early, and `EvaluateTrial` replays a log through the very same judge, so
 online and offline verdicts agree.
 
+A run that ends before any of these (cut short by `--duration`) is not a failure: its summary
+says `failure: None, stopped: "duration"`, and FR does not count it.
+
 Metrics: TT = time to reach the goal (s), DT = distance travelled, the planar path length of the
 true trajectory until the goal (m). FR and AT are campaign-level (later).
 """
@@ -27,11 +30,13 @@ FAILURES = ("flipped", "stuck", "timeout")
 class TrialSummary:
     reached_goal: bool
     failure: str | None
-    """None on success, else one of "flipped", "stuck", "timeout"."""
+    """None on success or when stopped early, else one of "flipped", "stuck", "timeout"."""
     time_s: float
     """Sim time at which the trial ended (goal reached, failure, or the end of the run)."""
     distance_m: float
     """Planar path length travelled until then."""
+    stopped: str | None = None
+    """"duration" when the run was cut short before any verdict (then failure is None)."""
 
 
 class TrialJudge:
@@ -82,21 +87,28 @@ class TrialJudge:
         return float(np.linalg.norm(xy - xy_old)) < self._failure.stuck_distance
 
     def Summary(self) -> TrialSummary:
+        """The verdict so far; with none yet, the run was stopped early ("duration")."""
         reached = self.verdict == "goal"
-        return TrialSummary(reached_goal=reached,
-                            failure=None if reached else (self.verdict or "timeout"),
-                            time_s=self.time, distance_m=self.distance)
+        failure = None if reached else self.verdict
+        return TrialSummary(reached_goal=reached, failure=failure, time_s=self.time,
+                            distance_m=self.distance,
+                            stopped="duration" if self.verdict is None else None)
 
 
 def EvaluateTrial(t: np.ndarray, true_pose: np.ndarray, goal: np.ndarray, goal_radius: float,
-                  time_limit: float, failure: FailureConfig) -> TrialSummary:
+                  time_limit: float, failure: FailureConfig,
+                  end_time: float | None = None) -> TrialSummary:
     """The verdict for a logged trial (t: (K,), true_pose: (K, 6)), same rules as online.
 
-    A log that ends before any verdict (a run stopped early by `--duration`) counts as
-    "timeout": it did not reach the goal in the time it was given.
+    `end_time` is when the simulation stopped (default: the last sample). A log with no verdict
+    is a "timeout" if the run went on to the time limit (the logger's last sample may fall just
+    before it), else a run stopped early (`stopped: "duration"`, no failure).
     """
     judge = TrialJudge(goal, goal_radius, time_limit, failure)
     for tk, pose in zip(t, true_pose, strict=True):
         if judge.Observe(float(tk), pose) is not None:
             break
+    end = float(t[-1]) if end_time is None else end_time
+    if judge.verdict is None and end >= time_limit - 1e-9:
+        judge.verdict = "timeout"
     return judge.Summary()

@@ -46,8 +46,8 @@ from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, L
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F, ImageRgba8U, RgbdSensor
 
 from nauts_drake.scenario import CameraConfig, ObservationConfig
+from nauts_drake.signals import OBSERVATION
 
-OBSERVATION = "observation"
 RENDERER_NAME = "nauts_drake_vtk"
 CHANNEL_NAMES: dict[int, tuple[str, ...]] = {
     4: ("red", "green", "blue", "depth"),

@@ -17,6 +17,8 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
+from nauts_drake.signals import ESTIMATED_STATE, ESTIMATED_STATE_SIZE
+
 HUSKY_STATE_SIZE = 21
 
 
@@ -26,7 +28,7 @@ class GroundTruthState(LeafSystem):
     def __init__(self):
         super().__init__()
         state = self.DeclareVectorInputPort("husky_state", HUSKY_STATE_SIZE)
-        self.DeclareVectorOutputPort("estimated_state", 5, self._Calc,
+        self.DeclareVectorOutputPort(ESTIMATED_STATE, ESTIMATED_STATE_SIZE, self._Calc,
                                      prerequisites_of_calc={state.ticket()})
 
     def _Calc(self, context: Context, output: BasicVector) -> None:

@@ -69,5 +69,8 @@ def AddHusky(plant: MultibodyPlant, wheel_damping_gain: float = 30.0,
     for name in WHEEL_NAMES:
         # The SDF parser makes one actuator per joint with an effort limit, named as the joint.
         actuator = plant.GetJointActuatorByName(f"{name}_wheel_joint", instance)
+        if actuator.effort_limit() != WHEEL_EFFORT_LIMIT:
+            raise ValueError(f"{HUSKY_SDF}: {name}_wheel_joint effort limit "
+                             f"{actuator.effort_limit()} N*m, expected {WHEEL_EFFORT_LIMIT}")
         actuator.set_controller_gains(PdControllerGains(p=0.0, d=wheel_damping_gain))
     return instance

@@ -28,6 +28,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Mu
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
+from nauts_drake.blocks import EntryFor
 from nauts_drake.scenario import PatchworkTerrain, ScenarioConfig
 from nauts_drake.world.grass import GrassLayout, PlaceGrass, TallGrass
 from nauts_drake.world.obstacles import AddObstacles, ObstacleLayout, PlaceObstacles
@@ -80,13 +81,26 @@ class World:
 def AddWorld(builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneGraph,
              scenario: ScenarioConfig, cache_dir: Path | None = None) -> World:
     """Registers the scenario's world on `plant` (not yet finalized) and adds its systems to
-    `builder`; call `ConnectWorld` once the Husky is in and the plant finalized."""
+    `builder`; call `ConnectWorld` once the Husky is in and the plant finalized. The terrain
+    block's builder comes from the block registry (`nauts_drake.blocks`)."""
+    add = EntryFor(scenario.terrain).Builder()
+    return add(builder, plant, scene_graph, scenario, cache_dir)
+
+
+def AddUniformWorld(builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneGraph,
+                    scenario: ScenarioConfig, cache_dir: Path | None = None) -> World:
+    """A `FlatTerrain` or `RoughTerrain`: one mesh of one terrain type, nothing on it."""
+    config = scenario.terrain
+    field, mesh_path = AddTerrain(plant, config, scenario.seed, cache_dir)
+    tmap = TerrainMap.Uniform(field, config.terrain_type)
+    return World(scenario, tmap, ObstacleLayout(), [], [], [], [mesh_path], scene_graph)
+
+
+def AddPatchworkWorld(builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneGraph,
+                      scenario: ScenarioConfig, cache_dir: Path | None = None) -> World:
+    """A `PatchworkTerrain`: typed ground patches, obstacles, textured tiles and tall grass."""
     config = scenario.terrain
     seed = scenario.seed
-    if not isinstance(config, PatchworkTerrain):
-        field, mesh_path = AddTerrain(plant, config, seed, cache_dir)
-        tmap = TerrainMap.Uniform(field, config.terrain_type)
-        return World(scenario, tmap, ObstacleLayout(), [], [], [], [mesh_path], scene_graph)
     tmap = MakeTerrainMap(config, seed)
     sx, sy = scenario.start[:2]
     gx, gy = scenario.goal[:2]

@@ -156,10 +156,13 @@ def test_non_finite_inputs_give_nan_where_they_reach():
 
 
 def test_config_is_yaml_loadable_plain_dataclass():
-    import dataclasses
+    from pydrake.common.yaml import yaml_load_typed
 
-    for f in dataclasses.fields(RegretConfig):
-        assert f.type in (str, float, int, bool), f
+    config = yaml_load_typed(schema=RegretConfig,
+                             data="variant: progress\nangle_cap: 5.0\nprogress_weight: 2.5\n")
+    assert config.variant == "progress"
+    assert (config.angle_cap, config.progress_weight) == (5.0, 2.5)
+    assert config.min_displacement == RegretConfig().min_displacement  # defaults kept
 
 
 _finite = st.floats(-3.0, 3.0, allow_nan=False, allow_infinity=False)

@@ -1,0 +1,125 @@
+"""The block registry: one entry per swappable block, from which everything else is derived.
+
+A swappable block (a controller, an estimator, a terrain) is one `BlockEntry`: its *kind*, its
+config dataclass (whose class name is the block's YAML tag, `!GoToGoal`), the `AddXxx` builder
+that adds it to a `DiagramBuilder`, and whether it reads privileged ground truth. The YAML union
+of a kind (`ControllerConfig` in `nauts_drake.scenario`), `--controller TAG`, the CLI's
+`nauts-drake blocks` list and the diagram builder's dispatch are all read from here, so adding a
+block is its config class with a `@RegisterBlock(...)` line above it plus its module.
+
+The builder is named as `"module:function"` and imported only when a diagram is built: the
+config classes live on floor 1 (`nauts_drake.scenario`) and most builders on higher floors
+(`nauts_drake.control`, `nauts_drake.policies`), which floor 1 must not import.
+
+Builder signature by kind (each returns the system it added; any `System`, a Diagram too):
+- controller: `AddXxx(builder, config, observation_size) -> System` with the contract ports of
+  `nauts_drake.control.contract`;
+- estimator: `AddXxx(builder, config, inputs: EstimatorInputs) -> EstimatorBlock`;
+- terrain: `AddXxx(builder, plant, scene_graph, scenario, cache_dir) -> World`
+  (`nauts_drake.world.world`).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import functools
+import importlib
+import typing
+from collections.abc import Callable
+
+KINDS = ("controller", "estimator", "terrain")
+"""The kinds of swappable block, in the order `nauts-drake blocks` lists them."""
+KIND_FIELDS = {"controller": "controller", "estimator": "estimator",
+               "terrain": "scenario.terrain"}
+"""The diagram-spec field that names a block of each kind."""
+
+
+class UnknownBlockError(ValueError):
+    """A block tag that no registry entry has (the message lists the known tags)."""
+
+
+@dc.dataclass(frozen=True)
+class BlockEntry:
+    kind: str
+    """One of KINDS."""
+    config: type
+    """The config dataclass; `config.__name__` is the YAML tag."""
+    builder: str
+    """"module:function" of the `AddXxx` builder (imported when a diagram is built)."""
+    privileged: bool = False
+    """The block reads the plant's true state or privileged world knowledge (demonstrators,
+    the debug `GroundTruthState`): results obtained with it say so in their summary."""
+
+    @property
+    def tag(self) -> str:
+        return self.config.__name__
+
+    @property
+    def summary(self) -> str:
+        """The first line of the config's docstring."""
+        doc = (self.config.__doc__ or "").strip()
+        return doc.splitlines()[0] if doc else ""
+
+    def Builder(self) -> Callable:
+        """The `AddXxx` function, imported on first use."""
+        return _Resolve(self.builder)
+
+
+_ENTRIES: dict[str, dict[str, BlockEntry]] = {kind: {} for kind in KINDS}
+
+
+def RegisterBlock(kind: str, builder: str, privileged: bool = False) -> Callable[[type], type]:
+    """Class decorator: registers a config dataclass as a block of `kind` built by `builder`."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown block kind {kind!r}; kinds: {', '.join(KINDS)}")
+    if ":" not in builder:
+        raise ValueError(f"builder must be 'module:function', got {builder!r}")
+
+    def register(config: type) -> type:
+        if not dc.is_dataclass(config):
+            raise TypeError(f"{config.__name__}: a block config must be a dataclass")
+        entries = _ENTRIES[kind]
+        if config.__name__ in entries:
+            raise ValueError(f"{kind} block {config.__name__} is registered twice")
+        entries[config.__name__] = BlockEntry(kind, config, builder, privileged)
+        return config
+
+    return register
+
+
+def Entries(kind: str) -> list[BlockEntry]:
+    """The registered blocks of `kind`, in registration order."""
+    return list(_ENTRIES[kind].values())
+
+
+def ConfigUnion(kind: str) -> typing.Any:
+    """`A | B | ...` of the kind's config classes (the first is what an untagged YAML reads)."""
+    configs = tuple(entry.config for entry in Entries(kind))
+    if not configs:
+        raise ValueError(f"no {kind} block is registered")
+    return functools.reduce(lambda a, b: a | b, configs)
+
+
+def EntryFor(config: object) -> BlockEntry:
+    """The registry entry of a config instance (any kind)."""
+    for entries in _ENTRIES.values():
+        entry = entries.get(type(config).__name__)
+        if entry is not None and entry.config is type(config):
+            return entry
+    raise UnknownBlockError(f"{type(config).__name__} is not a registered block config")
+
+
+def EntryFromTag(kind: str, tag: str) -> BlockEntry:
+    """The entry whose tag is `tag` (case-insensitive, a leading "!" allowed)."""
+    wanted = tag.strip().lstrip("!").lower()
+    for entry in Entries(kind):
+        if entry.tag.lower() == wanted:
+            return entry
+    known = ", ".join(entry.tag for entry in Entries(kind))
+    raise UnknownBlockError(f"unknown {kind} block {tag!r}; known blocks: {known}")
+
+
+@functools.cache
+def _Resolve(builder: str) -> Callable:
+    module_name, _, function = builder.partition(":")
+    return getattr(importlib.import_module(module_name), function)

@@ -42,7 +42,9 @@ weights are never NaN. ``N = 1`` gives ``w = [1]``.
 
 import collections
 import enum
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -187,9 +189,7 @@ def solve(
         raise ValueError(f"r must be (N, T) with N, T >= 1, got shape {r.shape}")
     n, q = r.shape[0], o.size
     V0 = _checked_v0(V0, n, q)
-
-    def fail(status: NegotiationStatus, message: str) -> NegotiationResult:
-        return _fallback_result(n, q, V0, fallback_weights, status, message)
+    fail = functools.partial(_fallback_result, n, q, V0, fallback_weights)
 
     # One reduction each doubles as the finiteness check: max|r| and o.o are NaN or Inf
     # exactly when an entry is (or, for o.o, when it overflows).
@@ -214,11 +214,7 @@ def solve(
     if config.solver == "osqp" and n * config.w_min > 1.0 + 1e-12:
         return fail(NegotiationStatus.INFEASIBLE, f"N * w_min = {n * config.w_min} > 1")
     if n == 1:
-        return NegotiationResult(
-            V=(o * (1.0 / o_sq))[None, :], weights=np.ones(1),
-            status=NegotiationStatus.CONVERGED, rho=config.lambda4 / 2.0,
-            exploration_norm=1.0, constraint_residual=0.0, message="single policy",
-        )
+        return _single_policy_result(o, o_sq, config)
 
     # Regret moments, normalized by max|r| (the minimizer in w is invariant to it; the ridge is
     # rescaled to match), so huge or tiny regrets neither overflow nor underflow.
@@ -258,34 +254,29 @@ def solve(
         def sub(alpha: list[float], beta: list[float]) -> tuple[list[float], int, bool]:
             return _alg1_weights(alpha, beta, config.constraint), 0, True
 
-    status = NegotiationStatus.MAX_ITERATIONS
     inner = 0
-    iterations = 0
-    for iterations in range(1, config.max_iterations + 1):  # noqa: B007 (used after the loop)
+
+    def step(rho: float) -> float:
+        nonlocal w, inner
         gamma = min(max(rho * ridge_per_rho if rho > 0.0 else 0.0, config.ridge_floor), 1e150)
         try:
             w, n_inner, solved = sub([ai + gamma for ai in a_l], b_l)
         except (ZeroDivisionError, OverflowError):
             w, n_inner, solved = [math.nan] * n, 0, False
         inner += n_inner
-        w_sum = math.fsum(w)
-        if not solved or not math.isfinite(w_sum):
-            return fail(NegotiationStatus.SOLVER_ERROR, "subproblem solve failed")
+        if not solved or not math.isfinite(math.fsum(w)):
+            raise _SubproblemError("subproblem solve failed")
         e_norm = exploration_norm_of_weights(w)
         trace.append(objective(w, e_norm))
-        rho, settled = _reweight(rho, e_norm, config)
-        if settled:
-            status = NegotiationStatus.CONVERGED
-            break
+        return e_norm
 
+    try:
+        status, iterations, rho, e_norm = _reweighting_loop(rho, config, step)
+    except _SubproblemError as e:
+        return fail(NegotiationStatus.SOLVER_ERROR, str(e))
     weights = np.array(w)
-    return NegotiationResult(
-        V=np.multiply.outer(weights * (1.0 / o_sq), o), weights=weights, status=status,
-        iterations=iterations, inner_iterations=inner,
-        objective_trace=np.asarray(trace), rho=rho, exploration_norm=e_norm,
-        constraint_residual=w_sum - 1.0,
-        message="" if status is NegotiationStatus.CONVERGED else "iteration cap reached",
-    )
+    return _result(np.multiply.outer(weights * (1.0 / o_sq), o), weights, status, iterations,
+                   trace, rho, e_norm, inner_iterations=inner)
 
 
 class Negotiator:
@@ -390,9 +381,7 @@ def solve_window(
         raise ValueError("every regret array must be (N, T_t) with the same N >= 1")
     m, q = obs.shape
     V0 = _checked_v0(V0, n, q)
-
-    def fail(status: NegotiationStatus, message: str) -> NegotiationResult:
-        return _fallback_result(n, q, V0, fallback_weights, status, message)
+    fail = functools.partial(_fallback_result, n, q, V0, fallback_weights)
 
     if not (np.isfinite(obs).all() and all(np.isfinite(x).all() for x in regs)):
         return fail(NegotiationStatus.INVALID_INPUT, "non-finite observation or regret")
@@ -402,12 +391,7 @@ def solve_window(
     if not _TINY <= gram[-1, -1] < math.inf:
         return fail(NegotiationStatus.DEGENERATE_OBSERVATION, "|o|^2 is 0, subnormal or huge")
     if n == 1:
-        o = obs[-1]
-        return NegotiationResult(
-            V=(o / gram[-1, -1])[None, :], weights=np.ones(1),
-            status=NegotiationStatus.CONVERGED, rho=config.lambda4 / 2.0,
-            exploration_norm=1.0, constraint_residual=0.0, message="single policy",
-        )
+        return _single_policy_result(obs[-1], float(gram[-1, -1]), config)
 
     kappa = max(float(np.abs(x).max()) for x in regs)
     scaled = [x / kappa for x in regs] if kappa > 0.0 else regs
@@ -443,38 +427,33 @@ def solve_window(
         w0 = V0 @ obs.T
     trace = [objective(w0, e_norm)]
     rho = config.lambda4 / (2.0 * e_norm)
-    status = NegotiationStatus.MAX_ITERATIONS
-    iterations = 0
     y = np.zeros((n, coords.shape[1]))
-    for iterations in range(1, config.max_iterations + 1):  # noqa: B007 (used after the loop)
+
+    def step(rho: float) -> float:
+        nonlocal y
         gamma = min(max(rho * ridge_per_rho if rho > 0.0 else 0.0, floor), 1e150)
         systems = gamma * eye + np.tensordot(a, outer_t, axes=(1, 0))  # (N, r, r)
         rhs = np.stack([rhs_b, np.broadcast_to(z_now, rhs_b.shape)], axis=2)
         try:  # columns: H_i^-1 Z^T b_i and H_i^-1 z_m, for all policies at once
             sol = np.linalg.solve(systems, rhs)
-        except np.linalg.LinAlgError:
-            return fail(NegotiationStatus.SOLVER_ERROR, "singular window system")
+        except np.linalg.LinAlgError as e:
+            raise _SubproblemError("singular window system") from e
         base, unit = sol[:, :, 0], sol[:, :, 1]
         mu = (1.0 - float(np.sum(base @ z_now))) / float(np.sum(unit @ z_now))
         y = base + mu * unit
         if not np.isfinite(y).all():
-            return fail(NegotiationStatus.SOLVER_ERROR, "non-finite window solution")
+            raise _SubproblemError("non-finite window solution")
         row_sq = np.einsum("ir,ir->i", y, y)
         e_norm = (math.inf if row_sq.min() <= 0.0 else
                   math.sqrt(float(row_sq.sum())) * float(np.sum(1.0 / np.sqrt(row_sq))))
         trace.append(objective(y @ coords.T, e_norm))
-        rho, settled = _reweight(rho, e_norm, config)
-        if settled:
-            status = NegotiationStatus.CONVERGED
-            break
+        return e_norm
 
-    weights = y @ z_now
-    return NegotiationResult(
-        V=y @ basis, weights=weights, status=status, iterations=iterations,
-        objective_trace=np.asarray(trace), rho=rho, exploration_norm=e_norm,
-        constraint_residual=float(weights.sum()) - 1.0,
-        message="" if status is NegotiationStatus.CONVERGED else "iteration cap reached",
-    )
+    try:
+        status, iterations, rho, e_norm = _reweighting_loop(rho, config, step)
+    except _SubproblemError as e:
+        return fail(NegotiationStatus.SOLVER_ERROR, str(e))
+    return _result(y @ basis, y @ z_now, status, iterations, trace, rho, e_norm)
 
 
 class OsqpWorkspace:
@@ -627,6 +606,47 @@ def _checked_v0(V0: np.ndarray | None, n: int, q: int) -> np.ndarray | None:
     if V0.shape != (n, q):
         raise ValueError(f"V0 must be ({n}, {q}), got {V0.shape}")
     return V0
+
+
+class _SubproblemError(Exception):
+    """A reweighted subproblem could not be solved (the message says why)."""
+
+
+def _reweighting_loop(rho: float, config: NegotiationConfig, step: Callable[[float], float]
+                      ) -> tuple[NegotiationStatus, int, float, float]:
+    """Alg. 1's outer loop, shared by `solve` and `solve_window`: `step(rho)` solves the
+    subproblem reweighted by rho and returns ||V||_E of its solution (or raises `_SubproblemError`);
+    the loop stops once rho settles or at `max_iterations`. Returns the status, the iterations
+    run, the last rho and ||V||_E."""
+    status, iterations, e_norm = NegotiationStatus.MAX_ITERATIONS, 0, math.nan
+    for iterations in range(1, config.max_iterations + 1):  # noqa: B007 (used after the loop)
+        e_norm = step(rho)
+        rho, settled = _reweight(rho, e_norm, config)
+        if settled:
+            status = NegotiationStatus.CONVERGED
+            break
+    return status, iterations, rho, e_norm
+
+
+def _single_policy_result(o: np.ndarray, o_sq: float, config: NegotiationConfig
+                          ) -> NegotiationResult:
+    """N = 1: the one policy takes all the weight (V = o^T / |o|^2, so V o = 1)."""
+    return NegotiationResult(
+        V=(o * (1.0 / o_sq))[None, :], weights=np.ones(1), status=NegotiationStatus.CONVERGED,
+        rho=config.lambda4 / 2.0, exploration_norm=1.0, constraint_residual=0.0,
+        message="single policy",
+    )
+
+
+def _result(V: np.ndarray, weights: np.ndarray, status: NegotiationStatus, iterations: int,
+            trace: list[float], rho: float, e_norm: float, inner_iterations: int = 0
+            ) -> NegotiationResult:
+    return NegotiationResult(
+        V=V, weights=weights, status=status, iterations=iterations,
+        inner_iterations=inner_iterations, objective_trace=np.asarray(trace), rho=rho,
+        exploration_norm=e_norm, constraint_residual=math.fsum(weights.tolist()) - 1.0,
+        message="" if status is NegotiationStatus.CONVERGED else "iteration cap reached",
+    )
 
 
 def _reweight(rho: float, e_norm: float, config: NegotiationConfig) -> tuple[float, bool]:

@@ -1,7 +1,7 @@
 # Rough ground (bumps up to 12 cm, wavelengths 1.5-6 m), goal 15 m away; GoToGoal pursuit.
 # Swap the controller block by changing one line, e.g. `controller: !ScriptedTwist {}`.
 # nauts-drake simulate diagrams/rough_goto.yaml --record out/rough_goto.html \
-#     --logs out/rough_goto.npz --graph out/rough_goto.svg
+#     --logs out/rough_goto.npz --graph out/rough_goto.dot
 scenario:
   terrain: !RoughTerrain
     size_x: 30.0

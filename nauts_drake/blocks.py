@@ -12,8 +12,8 @@ config classes live on floor 1 (`nauts_drake.scenario`) and most builders on hig
 (`nauts_drake.control`, `nauts_drake.policies`), which floor 1 must not import.
 
 Builder signature by kind (each returns the system it added; any `System`, a Diagram too):
-- controller: `AddXxx(builder, config, observation_size) -> System` with the contract ports of
-  `nauts_drake.control.contract`;
+- controller: `AddXxx(builder, config, setup: ControllerSetup) -> System` with the contract
+  ports of `nauts_drake.control.contract` (`setup.world` is given to privileged blocks only);
 - estimator: `AddXxx(builder, config, inputs: EstimatorInputs) -> EstimatorBlock`;
 - terrain: `AddXxx(builder, plant, scene_graph, scenario, cache_dir) -> World`
   (`nauts_drake.world.world`).

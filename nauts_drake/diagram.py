@@ -34,6 +34,7 @@ from nauts_drake.control.contract import (
     OBSERVATION,
     TWIST_COMMAND,
     CheckControllerPorts,
+    ControllerSetup,
 )
 from nauts_drake.control.skid_steer_driver import WHEEL_DESIRED_STATE, AddSkidSteerDriver
 from nauts_drake.estimation.estimators import EstimatorBlock, EstimatorInputs
@@ -128,7 +129,7 @@ def build_diagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -
         "observation_off (camera disabled)", ConstantVectorSource(np.zeros(observation_size)))
     goal = builder.AddNamedSystem("goal", ConstantVectorSource(np.asarray(spec.scenario.goal,
                                                                           float)))
-    controller = _AddController(builder, spec, observation_size)
+    controller = _AddController(builder, spec, world)
     builder.Connect(estimator.GetOutputPort(ESTIMATED_STATE),
                     controller.GetInputPort(ESTIMATED_STATE))
     builder.Connect(observation.get_output_port(), controller.GetInputPort(OBSERVATION))
@@ -177,8 +178,12 @@ def StartPose(field: Heightfield, x: float, y: float, yaw: float,
                           [x, y, ground + HUSKY.axle_height + clearance])
 
 
-def _AddController(builder: DiagramBuilder, spec: DiagramSpec, observation_size: int) -> System:
-    """The controller block its registry entry builds, checked against the port contract."""
-    controller = EntryFor(spec.controller).Builder()(builder, spec.controller, observation_size)
-    CheckControllerPorts(controller, observation_size)
+def _AddController(builder: DiagramBuilder, spec: DiagramSpec, world: World) -> System:
+    """The controller block its registry entry builds, checked against the port contract. Only a
+    block registered as privileged (a demonstrator) is handed the world."""
+    entry = EntryFor(spec.controller)
+    setup = ControllerSetup(observation_size=spec.observation.size, seed=spec.scenario.seed,
+                            world=world if entry.privileged else None)
+    controller = entry.Builder()(builder, spec.controller, setup)
+    CheckControllerPorts(controller, setup.observation_size)
     return controller

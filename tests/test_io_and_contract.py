@@ -10,6 +10,7 @@ from nauts_drake.control.contract import (
     CheckControllerPorts,
     ClipTwist,
     ControllerBlock,
+    ControllerSetup,
     PortContractError,
 )
 from nauts_drake.io import atomic_write_text, atomic_writer
@@ -56,7 +57,7 @@ def test_contract_accepts_every_registered_controller_block():
 
     assert CheckControllerPorts(_Good(0.1, 12), observation_size=12) is None
     for entry in Entries("controller"):
-        block = entry.Builder()(DiagramBuilder(), entry.config(), 768)
+        block = entry.Builder()(DiagramBuilder(), entry.config(), ControllerSetup(768))
         CheckControllerPorts(block, observation_size=768)
         assert block.GetInputPort("observation").size() == 768
         assert block.GetOutputPort("twist_command").size() == 2

@@ -22,6 +22,8 @@ controller before wiring it.
 
 from __future__ import annotations
 
+import dataclasses as dc
+
 import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem, System
 
@@ -35,13 +37,27 @@ from nauts_drake.signals import (
     TWIST_SIZE,
 )
 from nauts_drake.world.husky import HUSKY_LIMITS
+from nauts_drake.world.world import World
 
 __all__ = ["ESTIMATED_STATE", "ESTIMATED_STATE_SIZE", "GOAL", "GOAL_SIZE", "OBSERVATION",
            "TWIST_COMMAND", "TWIST_SIZE", "LOCAL_PLAN", "POLICY_WEIGHTS", "PortContractError",
-           "CheckControllerPorts", "ClipTwist", "ControllerBlock"]
+           "CheckControllerPorts", "ClipTwist", "ControllerBlock", "ControllerSetup"]
 
 LOCAL_PLAN = "local_plan"
 POLICY_WEIGHTS = "policy_weights"
+
+
+@dc.dataclass
+class ControllerSetup:
+    """What a controller builder gets besides its config (`AddXxx(builder, config, setup)`)."""
+
+    observation_size: int
+    """Size of the `observation` input (`ObservationConfig.size`)."""
+    seed: int = 0
+    """The scenario seed (for a block's own random draws, e.g. a demonstrator's noise)."""
+    world: World | None = None
+    """The scenario's world (terrain map, obstacles, grass). PRIVILEGED: given only to blocks
+    registered `privileged=True` (the demonstrators); None for every other block."""
 
 
 class PortContractError(ValueError):

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder
 
-from nauts_drake.control.contract import ControllerBlock
+from nauts_drake.control.contract import ControllerBlock, ControllerSetup
 from nauts_drake.scenario import GoToGoal
 from nauts_drake.signals import WrapAngle
 
@@ -42,5 +42,6 @@ def GoToGoalTwist(config: GoToGoal, estimated_state: np.ndarray, goal: np.ndarra
 
 
 def AddGoToGoalController(builder: DiagramBuilder, config: GoToGoal,
-                          observation_size: int) -> GoToGoalController:
-    return builder.AddNamedSystem("controller", GoToGoalController(config, observation_size))
+                          setup: ControllerSetup) -> GoToGoalController:
+    return builder.AddNamedSystem("controller",
+                                  GoToGoalController(config, setup.observation_size))

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder
 
-from nauts_drake.control.contract import ControllerBlock
+from nauts_drake.control.contract import ControllerBlock, ControllerSetup
 from nauts_drake.scenario import ScriptedTwist
 
 
@@ -28,5 +28,6 @@ class ScriptedTwistController(ControllerBlock):
 
 
 def AddScriptedTwistController(builder: DiagramBuilder, config: ScriptedTwist,
-                               observation_size: int) -> ScriptedTwistController:
-    return builder.AddNamedSystem("controller", ScriptedTwistController(config, observation_size))
+                               setup: ControllerSetup) -> ScriptedTwistController:
+    return builder.AddNamedSystem("controller",
+                                  ScriptedTwistController(config, setup.observation_size))

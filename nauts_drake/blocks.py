@@ -110,8 +110,9 @@ def EntryFor(config: object) -> BlockEntry:
 
 
 def EntryFromTag(kind: str, tag: str) -> BlockEntry:
-    """The entry whose tag is `tag` (case-insensitive, a leading "!" allowed)."""
-    wanted = tag.strip().lstrip("!").lower()
+    """The entry whose tag is `tag`: case-insensitive, a leading "!" and underscores allowed
+    (`MaxSpeed`, `maxspeed`, `max_speed`)."""
+    wanted = tag.strip().lstrip("!").lower().replace("_", "")
     for entry in Entries(kind):
         if entry.tag.lower() == wanted:
             return entry

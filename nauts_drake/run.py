@@ -18,7 +18,7 @@ from pydrake.systems.framework import EventStatus
 
 from nauts_drake.blocks import EntryFor
 from nauts_drake.diagram import BuiltDiagram, build_diagram
-from nauts_drake.evaluation.metrics import EvaluateTrial, TrialJudge
+from nauts_drake.evaluation.metrics import TrialJudge
 from nauts_drake.io import NpzBytes, OutputBatch
 from nauts_drake.recording import MakeDiagramGraph
 from nauts_drake.scenario import DiagramSpec
@@ -102,9 +102,10 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
     sim_time = context.get_time()
     built.LogFinalSample(context)
     log_data = built.Logs(context)
-    summary = EvaluateTrial(log_data["t"], log_data["true_pose"], np.asarray(scenario.goal),
-                            scenario.goal_radius, scenario.time_limit, spec.failure,
-                            end_time=sim_time)
+    # The verdict is the one that stopped the run (the monitor's judge saw every pose it
+    # judged on; the logs hold the same poses, but their sample times need not fall on the
+    # monitor's, so a replay of a borderline "stuck" window could differ).
+    summary = judge.Finish(sim_time)
     controller, estimator = EntryFor(spec.controller), EntryFor(spec.estimator)
     result = RunResult(reached_goal=summary.reached_goal, failure=summary.failure,
                        stopped=summary.stopped, time_s=summary.time_s,

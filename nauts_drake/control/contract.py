@@ -117,6 +117,10 @@ class ControllerBlock(LeafSystem):
     def period(self) -> float:
         return self._period
 
+    def LastTwist(self, context: Context) -> np.ndarray:
+        """The command this block published last ([v, omega], zeros before the first update)."""
+        return context.get_discrete_state(self._twist_index).value()
+
     def ComputeTwist(self, context: Context, estimated_state: np.ndarray,
                      observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """The block's policy: return [v, omega] (it is clipped afterwards)."""

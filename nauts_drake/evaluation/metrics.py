@@ -86,6 +86,14 @@ class TrialJudge:
             return False
         return float(np.linalg.norm(xy - xy_old)) < self._failure.stuck_distance
 
+    def Finish(self, end_time: float) -> TrialSummary:
+        """The verdict once the run has stopped at `end_time`: with none yet, a "timeout" if
+        the run went on to the time limit (the last pose seen may fall just before it), else
+        a run stopped early."""
+        if self.verdict is None and end_time >= self._time_limit - 1e-9:
+            self.verdict = "timeout"
+        return self.Summary()
+
     def Summary(self) -> TrialSummary:
         """The verdict so far; with none yet, the run was stopped early ("duration")."""
         reached = self.verdict == "goal"
@@ -108,7 +116,4 @@ def EvaluateTrial(t: np.ndarray, true_pose: np.ndarray, goal: np.ndarray, goal_r
     for tk, pose in zip(t, true_pose, strict=True):
         if judge.Observe(float(tk), pose) is not None:
             break
-    end = float(t[-1]) if end_time is None else end_time
-    if judge.verdict is None and end >= time_limit - 1e-9:
-        judge.verdict = "timeout"
-    return judge.Summary()
+    return judge.Finish(float(t[-1]) if end_time is None else end_time)

@@ -1,0 +1,207 @@
+"""The five demonstrators: PRIVILEGED controller blocks that play the paper's human expert.
+
+In the paper a human drives the Husky with five navigational policies on the training terrains;
+those demonstrations train the per-policy predictors. Here scripted experts drive. Each sees the
+robot through the same `estimated_state` as every controller (its commands are what a driver
+with that estimate would do), and the world through a privileged map (`PrivilegedMap`: the
+true obstacles and terrain types), which no other controller block may read.
+
+- `MaxSpeed`: 1.0 m/s toward the goal; steers only to hold the heading (around trees and logs).
+- `ObstacleAvoidance`: plans around trees, logs, large rocks and tall grass, 0.6 m/s.
+- `MinSteering`: fixed 0.75 m/s; low steering gain, low yaw-rate and yaw-acceleration caps, a
+  long look-ahead: early, smooth turns in long arcs.
+- `AdaptiveManeuvers`: speed by the terrain types ahead (fast on concrete and short grass,
+  slower on gravel and medium rocks, slowest on large rocks and forest floor).
+- `NoBias`: the four styles above switched at seeded random times, with seeded noise on v and
+  omega (held `noise_period` seconds).
+
+Core + system: each style is a plain `Policy` (no Drake: `Twist(t, state, goal, previous)`),
+wrapped by `DemonstratorBlock`, a `ControllerBlock` (contract ports, periodic update, NaN
+protection, clipping). Everything a policy draws at random is a pure function of the scenario
+seed and the time (counter-based streams), so a Simulator reset or a cloned context replays it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import Context, DiagramBuilder
+
+from nauts_drake.control.contract import ControllerBlock, ControllerSetup
+from nauts_drake.policies.privileged_map import PrivilegedMap
+from nauts_drake.scenario import (
+    AdaptiveManeuvers,
+    MaxSpeed,
+    MinSteering,
+    NoBias,
+    ObstacleAvoidance,
+)
+from nauts_drake.sensors.noise import NoiseStream
+from nauts_drake.signals import WrapAngle
+from nauts_drake.world.world import World
+
+
+class Policy:
+    """A demonstrator's driving law: [v, omega] from the time, the estimate and the goal."""
+
+    def Twist(self, t: float, state: np.ndarray, goal: np.ndarray,
+              previous: np.ndarray) -> np.ndarray:
+        """`state` = [x, y, yaw, v, omega] (estimated), `goal` = [x, y], `previous` = the last
+        command [v, omega]; returns [v, omega] (clipped to the Husky limits afterwards)."""
+        raise NotImplementedError
+
+
+class _PursuitPolicy(Policy):
+    """Steer at the planned path's look-ahead point; speed from `Speed`, ramped near the goal."""
+
+    def __init__(self, config, world: World):
+        self.config = config
+        self.map = PrivilegedMap(world, config.avoid)
+
+    def Speed(self, state: np.ndarray, error: float) -> float:
+        return self.config.speed
+
+    def Twist(self, t, state, goal, previous):
+        c = self.config
+        x, y, yaw = state[:3]
+        carrot = self.map.Carrot(x, y, goal, c.avoid.lookahead)
+        error = WrapAngle(math.atan2(carrot[1] - y, carrot[0] - x) - yaw)
+        omega = float(np.clip(c.heading_gain * error, -c.max_yaw_rate, c.max_yaw_rate))
+        if abs(error) > c.turn_in_place_angle:
+            return np.array([0.0, omega])
+        distance = math.hypot(goal[0] - x, goal[1] - y)
+        ramp = min(1.0, max(distance / c.slow_radius, 0.25)) if c.slow_radius > 0 else 1.0
+        return np.array([self.Speed(state, error) * ramp * max(0.0, math.cos(error)), omega])
+
+
+class MaxSpeedPolicy(_PursuitPolicy):
+    pass
+
+
+class ObstacleAvoidancePolicy(_PursuitPolicy):
+    pass
+
+
+class AdaptiveManeuversPolicy(_PursuitPolicy):
+    def __init__(self, config: AdaptiveManeuvers, world: World):
+        super().__init__(config, world)
+        self._world = world
+        self._speeds = {entry.type: entry.speed for entry in config.speeds}
+
+    def Speed(self, state, error):
+        x, y, yaw = state[:3]
+        d = np.asarray(self.config.preview, float)
+        types = self._world.terrain_type_at(x + d * math.cos(yaw), y + d * math.sin(yaw))
+        return min(self._speeds.get(str(name), self.config.default_speed) for name in types)
+
+
+class MinSteeringPolicy(Policy):
+    """Fixed speed; the yaw rate follows a low-gain law, capped in size and in rate of change."""
+
+    def __init__(self, config: MinSteering, world: World):
+        self.config = config
+        self.map = PrivilegedMap(world, config.avoid)
+
+    def Twist(self, t, state, goal, previous):
+        c = self.config
+        x, y, yaw = state[:3]
+        carrot = self.map.Carrot(x, y, goal, c.avoid.lookahead)
+        error = WrapAngle(math.atan2(carrot[1] - y, carrot[0] - x) - yaw)
+        wanted = float(np.clip(c.heading_gain * error, -c.max_yaw_rate, c.max_yaw_rate))
+        step = c.max_yaw_acceleration * c.period
+        omega = float(previous[1]) + float(np.clip(wanted - previous[1], -step, step))
+        if math.hypot(goal[0] - x, goal[1] - y) < 0.3:
+            return np.zeros(2)
+        return np.array([c.speed, omega])
+
+
+class NoBiasPolicy(Policy):
+    """Switches among the styles at seeded random times; adds seeded, held noise."""
+
+    def __init__(self, config: NoBias, world: World, seed: int):
+        self.config = config
+        self.styles: list[Policy] = [
+            MaxSpeedPolicy(config.max_speed, world),
+            ObstacleAvoidancePolicy(config.obstacle_avoidance, world),
+            MinSteeringPolicy(config.min_steering, world),
+            AdaptiveManeuversPolicy(config.adaptive_maneuvers, world)]
+        self._schedule = NoiseStream(seed, "no_bias.schedule", 2)
+        self._noise = NoiseStream(seed, "no_bias.noise", 2)
+        self._ends: list[float] = []
+        self._choice: list[int] = []
+
+    def StyleAt(self, t: float) -> int:
+        """Index of the style driving at time t (a pure function of the seed and t)."""
+        low, high = self.config.segment_duration
+        while not self._ends or self._ends[-1] <= t:
+            u = self._schedule.Uniform(len(self._ends))
+            start = self._ends[-1] if self._ends else 0.0
+            self._ends.append(start + low + (high - low) * float(u[0]))
+            self._choice.append(min(int(u[1] * len(self.styles)), len(self.styles) - 1))
+        k = int(np.searchsorted(self._ends, t, side="right"))
+        return self._choice[k]
+
+    def Twist(self, t, state, goal, previous):
+        twist = self.styles[self.StyleAt(t)].Twist(t, state, goal, previous)
+        if twist[0] == 0.0 and twist[1] == 0.0:
+            return twist  # at the goal: stop, no noise
+        noise = self._noise.Normal(int(t // self.config.noise_period))
+        return twist + np.array([self.config.speed_noise * noise[0],
+                                 self.config.yaw_rate_noise * noise[1]])
+
+
+class DemonstratorBlock(ControllerBlock):
+    """A `Policy` behind the controller port contract (privileged: built with the world)."""
+
+    def __init__(self, policy: Policy, period: float, observation_size: int):
+        super().__init__(period, observation_size)
+        self.policy = policy
+
+    def ComputeTwist(self, context: Context, estimated_state: np.ndarray,
+                     observation: np.ndarray | None, goal: np.ndarray) -> np.ndarray:
+        return self.policy.Twist(context.get_time(), estimated_state, goal,
+                                 self.LastTwist(context))
+
+
+def _Add(builder: DiagramBuilder, policy: Policy, period: float, setup: ControllerSetup,
+         name: str) -> DemonstratorBlock:
+    block = DemonstratorBlock(policy, period, setup.observation_size)
+    return builder.AddNamedSystem(f"controller ({name} demonstrator, privileged)", block)
+
+
+def _World(setup: ControllerSetup, tag: str) -> World:
+    if setup.world is None:
+        raise ValueError(f"the {tag} demonstrator reads the world (privileged) but was built "
+                         "without one; build it through nauts_drake.diagram.build_diagram")
+    return setup.world
+
+
+def AddMaxSpeedDemonstrator(builder: DiagramBuilder, config: MaxSpeed,
+                            setup: ControllerSetup) -> DemonstratorBlock:
+    policy = MaxSpeedPolicy(config, _World(setup, "MaxSpeed"))
+    return _Add(builder, policy, config.period, setup, "max_speed")
+
+
+def AddObstacleAvoidanceDemonstrator(builder: DiagramBuilder, config: ObstacleAvoidance,
+                                     setup: ControllerSetup) -> DemonstratorBlock:
+    policy = ObstacleAvoidancePolicy(config, _World(setup, "ObstacleAvoidance"))
+    return _Add(builder, policy, config.period, setup, "obstacle_avoidance")
+
+
+def AddMinSteeringDemonstrator(builder: DiagramBuilder, config: MinSteering,
+                               setup: ControllerSetup) -> DemonstratorBlock:
+    policy = MinSteeringPolicy(config, _World(setup, "MinSteering"))
+    return _Add(builder, policy, config.period, setup, "min_steering")
+
+
+def AddAdaptiveManeuversDemonstrator(builder: DiagramBuilder, config: AdaptiveManeuvers,
+                                     setup: ControllerSetup) -> DemonstratorBlock:
+    policy = AdaptiveManeuversPolicy(config, _World(setup, "AdaptiveManeuvers"))
+    return _Add(builder, policy, config.period, setup, "adaptive_maneuvers")
+
+
+def AddNoBiasDemonstrator(builder: DiagramBuilder, config: NoBias,
+                          setup: ControllerSetup) -> DemonstratorBlock:
+    policy = NoBiasPolicy(config, _World(setup, "NoBias"), setup.seed)
+    return _Add(builder, policy, config.period, setup, "no_bias")

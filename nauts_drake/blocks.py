@@ -89,6 +89,7 @@ def RegisterBlock(kind: str, builder: str, privileged: bool = False) -> Callable
 
 def Entries(kind: str) -> list[BlockEntry]:
     """The registered blocks of `kind`, in registration order."""
+    _LoadConfigs()
     return list(_ENTRIES[kind].values())
 
 
@@ -102,6 +103,7 @@ def ConfigUnion(kind: str) -> typing.Any:
 
 def EntryFor(config: object) -> BlockEntry:
     """The registry entry of a config instance (any kind)."""
+    _LoadConfigs()
     for entries in _ENTRIES.values():
         entry = entries.get(type(config).__name__)
         if entry is not None and entry.config is type(config):
@@ -118,6 +120,12 @@ def EntryFromTag(kind: str, tag: str) -> BlockEntry:
             return entry
     known = ", ".join(entry.tag for entry in Entries(kind))
     raise UnknownBlockError(f"unknown {kind} block {tag!r}; known blocks: {known}")
+
+
+def _LoadConfigs() -> None:
+    """The configs register themselves when `nauts_drake.scenario` is imported (a no-op once
+    it is, and while it is being imported)."""
+    importlib.import_module("nauts_drake.scenario")
 
 
 @functools.cache

@@ -15,15 +15,16 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses as dc
 import json
 import logging
 import signal
 import sys
 from pathlib import Path
 
-from nauts_drake.blocks import KIND_FIELDS, KINDS, Entries
+from nauts_drake.blocks import KIND_FIELDS, KINDS, Entries, UnknownBlockError
 from nauts_drake.control.contract import PortContractError
-from nauts_drake.io import CheckDistinctPaths, CheckOutputPath, OutputPathError
+from nauts_drake.io import CheckDistinctPaths, CheckOutputPath, UserInputError
 from nauts_drake.scenario import DiagramSpec, LoadDiagramSpec
 from nauts_drake.schema_check import SpecError
 
@@ -98,6 +99,54 @@ def BuildParser() -> argparse.ArgumentParser:
                        help="output file: .dot text, or .svg/.png rendered by Graphviz (the "
                        ".dot is written beside it)")
 
+    collect = commands.add_parser(
+        "collect", parents=[common], help="collect demonstration shards (training data)",
+        description="Drive the demonstrators on seeded episodes of the training terrains and "
+        "write one shard of training samples per episode (nauts_drake.jobs.collect, "
+        "docs/data.md). Resumable: a killed run keeps its finished shards.")
+    collect.add_argument("--policy", nargs="+", required=True, metavar="P",
+                         help="demonstrators by tag (max_speed, obstacle_avoidance, "
+                         "min_steering, adaptive_maneuvers, no_bias) or 'all'")
+    collect.add_argument("--terrain", nargs="+", default=None, metavar="T",
+                         help="training terrains (default: all six: concrete short_grass "
+                         "gravel medium_rocks large_rocks forest_train)")
+    collect.add_argument("--samples", type=int, required=True, metavar="N",
+                         help="samples per policy (at least; whole episodes)")
+    collect.add_argument("--workers", type=int, default=1, metavar="K",
+                         help="parallel episodes (processes or Ray tasks), default 1")
+    collect.add_argument("--seed", type=int, default=0, help="the collection's seed (decides "
+                         "every episode's world, start and goal), default 0")
+    collect.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    collect.add_argument("--executor", choices=("local", "ray"), default="local",
+                         help="local processes (default) or Ray tasks (pip install -e .[ray])")
+    collect.add_argument("--address", help="Ray cluster address (default: a local Ray)")
+    collect.add_argument("--resume", action="store_true",
+                         help="continue the collection already in --out")
+    collect.add_argument("--dt", type=float, default=0.2,
+                         help="sample step, seconds (default 0.2: the paper's 5 Hz)")
+    collect.add_argument("--horizon", type=int, default=9,
+                         help="prediction horizon T in steps (default 9, the paper's)")
+    collect.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    data = commands.add_parser(
+        "data", parents=[common], help="inspect, merge and split demonstration datasets",
+        description="Dataset tools over shard folders (docs/data.md).")
+    data_commands = data.add_subparsers(dest="data_command", required=True,
+                                        metavar="ACTION")
+    summary = data_commands.add_parser("summary", help="samples per policy x terrain, "
+                                       "episodes, hours of driving, size on disk")
+    summary.add_argument("dirs", nargs="+", metavar="DIR", help="dataset folders")
+    merge = data_commands.add_parser("merge", help="copy the shards of several datasets "
+                                     "into one folder")
+    merge.add_argument("dirs", nargs="+", metavar="DIR", help="dataset folders to merge")
+    merge.add_argument("--out", required=True, metavar="DIR", help="the merged dataset")
+    split = data_commands.add_parser("split", help="a train/validation split by episode "
+                                     "(never by sample), written as DIR/split.json")
+    split.add_argument("dir", metavar="DIR", help="dataset folder")
+    split.add_argument("--validation", type=float, default=0.2, metavar="FRACTION",
+                       help="share of each policy x terrain's episodes held out (default 0.2)")
+    split.add_argument("--seed", type=int, default=0, help="seed of the split (default 0)")
+
     blocks = commands.add_parser(
         "blocks", parents=[common], help="list the swappable blocks by YAML tag",
         description="List the registered blocks that a diagram spec can name by tag "
@@ -118,12 +167,16 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "blocks":
             return _ListBlocks(args)
+        if args.command == "collect":
+            return _Collect(args)
+        if args.command == "data":
+            return _Data(args)
         spec = _LoadSpec(args)
         outputs = _CheckOutputs(args)
         if args.command == "simulate":
             return _Simulate(spec, args, outputs)
         return _ExportGraph(spec, args)
-    except (SpecError, PortContractError, OutputPathError) as e:
+    except (SpecError, PortContractError, UserInputError, UnknownBlockError) as e:
         print(f"nauts-drake: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -206,6 +259,35 @@ def _ReportGraph(files: list[Path], note: str | None) -> None:
         print(f"wrote graph: {path}", file=sys.stderr)
     if note:
         print(f"nauts-drake: note: {note}", file=sys.stderr)
+
+
+def _Collect(args: argparse.Namespace) -> int:
+    from nauts_drake.jobs.collect import DEMONSTRATORS, TRAINING_TERRAINS, Collect
+
+    policies = list(DEMONSTRATORS) if args.policy == ["all"] else args.policy
+    report = Collect(policies, args.terrain or list(TRAINING_TERRAINS), args.samples, args.out,
+                     seed=args.seed, workers=args.workers, executor=args.executor,
+                     address=args.address, resume=args.resume, dt=args.dt,
+                     horizon=args.horizon, progress=not args.quiet,
+                     command=" ".join(["nauts-drake", *sys.argv[1:]]))
+    for line in report.failed:
+        print(f"nauts-drake: failed episode: {line}", file=sys.stderr)
+    print(json.dumps(dc.asdict(report)))
+    return 0
+
+
+def _Data(args: argparse.Namespace) -> int:
+    from nauts_drake.data import dataset
+
+    if args.data_command == "summary":
+        print(dataset.FormatSummary(dataset.Summarize([Path(d) for d in args.dirs])))
+    elif args.data_command == "merge":
+        count = dataset.Merge([Path(d) for d in args.dirs], Path(args.out))
+        print(f"merged {count} shards into {args.out}", file=sys.stderr)
+    else:
+        path = dataset.WriteSplit(Path(args.dir), args.validation, args.seed)
+        print(f"wrote split: {path}", file=sys.stderr)
+    return 0
 
 
 def _ListBlocks(args: argparse.Namespace) -> int:

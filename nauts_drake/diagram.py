@@ -54,7 +54,7 @@ LOGGED_SIGNALS = ("true_pose", "estimated_state", "twist_command", "wheel_rate_c
 ekf_covariance (36): the full covariance, row-major; ekf_diagnostics: see
 nauts_drake.estimation.ekf.DIAGNOSTIC_NAMES; gps (4): [x, y, valid, t_sample] of the latest fix;
 gps_valid (1): 1 while the latest fix is valid. With `!GroundTruthState` the EKF signals are
-zeros."""
+zeros. With `logging.observation` also `observation` (C*H*W) and `imu` (7)."""
 
 
 @dc.dataclass
@@ -151,8 +151,13 @@ def build_diagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -
         "gps_valid": sensors.gps.GetOutputPort(GPS_VALID),
         **estimator_block.logs,
     }
+    logged = list(LOGGED_SIGNALS)
+    if spec.logging.observation:
+        sources["observation"] = observation.get_output_port()
+        sources["imu"] = sensors.imu.get_output_port()
+        logged += ["observation", "imu"]
     loggers = {}
-    for name in LOGGED_SIGNALS:
+    for name in logged:
         logger = builder.AddNamedSystem(f"log_{name}", VectorLogSink(sources[name].size(),
                                                                       period))
         builder.Connect(sources[name], logger.get_input_port())

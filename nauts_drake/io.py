@@ -112,7 +112,12 @@ class OutputBatch:
             self._staged.clear()
 
 
-class OutputPathError(ValueError):
+class UserInputError(ValueError):
+    """Bad input from the user (a file, a folder, an argument): the CLI reports its message in
+    one line and exits with status 2."""
+
+
+class OutputPathError(UserInputError):
     """An output path that cannot be written, or would overwrite an input or another output."""
 
 

@@ -22,6 +22,7 @@ from nauts_drake.evaluation.metrics import TrialJudge
 from nauts_drake.io import NpzBytes, OutputBatch
 from nauts_drake.recording import MakeDiagramGraph
 from nauts_drake.scenario import DiagramSpec
+from nauts_drake.world.world import World
 
 JUDGE_PERIOD = 0.05
 """How often (sim seconds) the monitor checks the trial's verdict."""
@@ -59,6 +60,8 @@ class RunResult:
     graph_files: list[Path] = dc.field(default_factory=list)
     graph_note: str | None = None
     """Why a graph rendering was skipped (Graphviz missing) and how to make it."""
+    world: World | None = dc.field(default=None, repr=False)
+    """The scenario's world (privileged: for labels and metrics, e.g. the data collector's)."""
 
     def Summary(self) -> dict:
         """The JSON-able summary the CLI prints (SUMMARY_KEYS; floats rounded)."""
@@ -113,7 +116,8 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
                        real_time_factor=sim_time / wall if wall > 0 else float("inf"),
                        diagram=None if diagram is None else str(diagram),
                        seed=scenario.seed, controller=controller.tag, estimator=estimator.tag,
-                       privileged=controller.privileged or estimator.privileged, logs=log_data)
+                       privileged=controller.privileged or estimator.privileged, logs=log_data,
+                       world=built.world)
     with OutputBatch() as outputs:  # all of them or none (an error, Ctrl-C, SIGTERM)
         if logs:
             outputs.Stage(logs, NpzBytes(log_data))

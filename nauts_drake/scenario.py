@@ -747,6 +747,10 @@ class FailureConfig:
 class LoggingConfig:
     period: float = 0.05
     """Sample period of every logged signal, seconds."""
+    observation: bool = False
+    """Also log the controller's `observation` (C*H*W values per sample; the data collector
+    turns it on) and the IMU measurement `imu` (7: gyro xyz rad/s, specific force xyz m/s^2,
+    sample time s)."""
 
 
 @dc.dataclass

@@ -1,0 +1,167 @@
+"""Datasets: folders of demonstration shards -- summary, merge, a split by episode, loading.
+
+A dataset folder holds `<PolicyTag>/<terrain>_e<episode>.npz` shards (`nauts_drake.data.shards`)
+and, once split, `split.json`: for each policy the validation episodes as "terrain/episode"
+(held out per policy x terrain, so each terrain is in both parts; never split by sample: the
+samples of one episode are strongly correlated).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from nauts_drake.data.shards import ReadShard, ReadShardMeta, ShardError, ShardMeta
+from nauts_drake.io import UserInputError, atomic_write_text
+
+
+class DatasetError(UserInputError):
+    """A folder that is not a usable dataset (the message names it and why)."""
+
+
+def ShardPaths(directory: Path) -> list[Path]:
+    """Every shard of a dataset folder, sorted; a missing or shard-less folder is an error."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise DatasetError(f"{directory}: no such dataset folder")
+    paths = sorted(directory.glob("*/*.npz"))
+    if not paths:
+        raise DatasetError(f"{directory}: holds no shards (<Policy>/<terrain>_e<k>.npz)")
+    return paths
+
+
+@dc.dataclass
+class Summary:
+    samples: dict[tuple[str, str], int]
+    """(policy, terrain) -> samples."""
+    episodes: dict[tuple[str, str], int]
+    seconds: dict[tuple[str, str], float]
+    """(policy, terrain) -> simulated seconds driven."""
+    verdicts: dict[str, dict[str, int]]
+    """policy -> verdict -> episodes."""
+    bytes: int
+
+
+def Summarize(directories: list[Path]) -> Summary:
+    summary = Summary({}, {}, {}, {}, 0)
+    for directory in directories:
+        for path in ShardPaths(directory):
+            meta = ReadShardMeta(path)
+            key = (meta.policy, meta.terrain)
+            summary.samples[key] = summary.samples.get(key, 0) + meta.samples
+            summary.episodes[key] = summary.episodes.get(key, 0) + 1
+            summary.seconds[key] = summary.seconds.get(key, 0.0) + meta.sim_time
+            verdicts = summary.verdicts.setdefault(meta.policy, {})
+            verdicts[meta.verdict] = verdicts.get(meta.verdict, 0) + 1
+            summary.bytes += path.stat().st_size
+    return summary
+
+
+def FormatSummary(summary: Summary) -> str:
+    """A markdown table: samples (episodes) per policy x terrain, totals, hours, disk size."""
+    policies = sorted({p for p, _ in summary.samples})
+    terrains = sorted({t for _, t in summary.samples})
+    lines = ["| policy | " + " | ".join(terrains) + " | samples | episodes | hours | verdicts |",
+             "|---|" + "---:|" * (len(terrains) + 3) + "---|"]
+    for p in policies:
+        cells = [f"{summary.samples.get((p, t), 0)} ({summary.episodes.get((p, t), 0)})"
+                 for t in terrains]
+        samples = sum(summary.samples.get((p, t), 0) for t in terrains)
+        episodes = sum(summary.episodes.get((p, t), 0) for t in terrains)
+        hours = sum(summary.seconds.get((p, t), 0.0) for t in terrains) / 3600
+        verdicts = ", ".join(f"{k} {v}" for k, v in sorted(summary.verdicts[p].items()))
+        lines.append(f"| {p} | " + " | ".join(cells)
+                     + f" | {samples} | {episodes} | {hours:.2f} | {verdicts} |")
+    total = sum(summary.samples.values())
+    lines.append(f"\n{total} samples, {sum(summary.episodes.values())} episodes, "
+                 f"{sum(summary.seconds.values()) / 3600:.2f} h of driving, "
+                 f"{summary.bytes / 1e6:.1f} MB on disk (cells: samples (episodes))")
+    return "\n".join(lines)
+
+
+def Merge(directories: list[Path], out: Path) -> int:
+    """Copies every shard into `out` (same layout); refuses two shards of one name that differ
+    (two collections with the same seed give the same shards: those are skipped)."""
+    count = 0
+    for directory in directories:
+        for path in ShardPaths(directory):
+            ReadShard(path)  # only whole, valid shards go in
+            target = Path(out) / path.parent.name / path.name
+            if target.exists():
+                if target.read_bytes() == path.read_bytes():
+                    continue
+                raise DatasetError(f"{path}: {target} already holds a different shard of the "
+                                   "same name (a collection with another seed? merge into "
+                                   "separate folders)")
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, target.with_suffix(".npz.part"))
+            target.with_suffix(".npz.part").replace(target)
+            count += 1
+    return count
+
+
+def SplitEpisodes(metas: list[ShardMeta], validation: float, seed: int
+                  ) -> dict[str, list[str]]:
+    """policy -> its validation episodes ("terrain/episode"): a `validation` share of each
+    policy x terrain's episodes (at least one when there are two or more), drawn by `seed`."""
+    if not 0.0 <= validation < 1.0:
+        raise DatasetError(f"--validation {validation}: must lie in [0, 1)")
+    groups: dict[tuple[str, str], list[int]] = {}
+    for meta in metas:
+        groups.setdefault((meta.policy, meta.terrain), []).append(meta.episode)
+    held: dict[str, list[str]] = {}
+    for (policy, terrain), episodes in sorted(groups.items()):
+        rng = np.random.default_rng([seed, len(episodes), sum(map(ord, policy + terrain))])
+        count = int(round(validation * len(episodes)))
+        if validation > 0 and len(episodes) >= 2:
+            count = max(count, 1)
+        chosen = rng.choice(sorted(episodes), size=min(count, len(episodes) - 1), replace=False)
+        held.setdefault(policy, []).extend(f"{terrain}/{int(e)}" for e in sorted(chosen))
+    return held
+
+
+def WriteSplit(directory: Path, validation: float, seed: int) -> Path:
+    metas = [ReadShardMeta(p) for p in ShardPaths(directory)]
+    held = SplitEpisodes(metas, validation, seed)
+    path = Path(directory) / "split.json"
+    atomic_write_text(path, json.dumps({"validation_fraction": validation, "seed": seed,
+                                        "validation": held}, indent=2) + "\n")
+    return path
+
+
+def LoadPolicySamples(directory: Path, policy: str, part: str = "all"
+                      ) -> dict[str, np.ndarray]:
+    """Every array of one policy's shards concatenated (plus `episode` and `terrain` per
+    sample), for `part` "all", "train" or "validation" (by `split.json`)."""
+    directory = Path(directory)
+    paths = sorted((directory / policy).glob("*.npz"))
+    if not paths:
+        raise DatasetError(f"{directory}: no shards of policy {policy}")
+    held: set[str] = set()
+    if part != "all":
+        split_path = directory / "split.json"
+        if not split_path.exists():
+            raise DatasetError(f"{directory}: no split.json (nauts-drake data split "
+                               f"{directory})")
+        held = set(json.loads(split_path.read_text())["validation"].get(policy, []))
+    parts: dict[str, list[np.ndarray]] = {}
+    for path in paths:
+        shard = ReadShard(path)
+        is_validation = f"{shard.meta.terrain}/{shard.meta.episode}" in held
+        if (part == "train" and is_validation) or (part == "validation" and not is_validation):
+            continue
+        for key, array in shard.arrays.items():
+            parts.setdefault(key, []).append(array)
+        parts.setdefault("episode", []).append(np.full(shard.size, shard.meta.episode))
+        parts.setdefault("terrain", []).append(np.full(shard.size, shard.meta.terrain))
+    if not parts:
+        raise DatasetError(f"{directory}: policy {policy} has no {part} samples")
+    return {key: np.concatenate(arrays) for key, arrays in parts.items()}
+
+
+__all__ = ["DatasetError", "FormatSummary", "LoadPolicySamples", "Merge", "ShardError",
+           "ShardPaths", "SplitEpisodes", "Summarize", "WriteSplit"]

@@ -1,0 +1,330 @@
+"""The demonstration collector: demonstrators drive seeded episodes on the training terrains;
+each episode becomes one shard of training samples (`nauts_drake.data.shards`).
+
+Episodes. Episode e of a collection with seed S is on training terrain `terrains[e % n]`; its
+world seed, start yaw and goal are drawn from (S, terrain, e) -- not from the policy, so every
+demonstrator drives the same worlds. The start is the terrain's own (its obstacles keep clear
+of it), the yaw uniform in +-0.5 rad, the goal 10-17 m away within +-0.45 rad of straight ahead
+(kept 2 m inside the terrain). An episode runs to its verdict (goal, stuck, flipped, timeout);
+all its samples count, failures included (the stuck and flipped labels need them).
+
+Stopping rule (deterministic). For each policy the dataset is the shortest prefix of episodes
+0, 1, 2, ... holding at least `samples` samples. Episodes run in parallel batches sized from the
+samples per episode seen so far; episodes past the prefix are deleted at the end. So a killed
+run keeps its finished shards, `resume` reuses them, and the result is the same dataset as an
+uninterrupted run with the same seed (the simulation is deterministic).
+
+Layout: `OUT/<PolicyTag>/<terrain>_e<episode>.npz`, and `OUT/collection.json` (the settings
+and per-policy counts), written when the collection completes.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import json
+import math
+import sys
+import time
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from nauts_drake.blocks import EntryFromTag
+from nauts_drake.data.samples import MakeSamples, PlanarTruth, SampleRows
+from nauts_drake.data.shards import ReadShardMeta, Shard, ShardError, ShardMeta, WriteShard
+from nauts_drake.io import UserInputError, atomic_write_text
+from nauts_drake.jobs.executors import Executor
+
+REPO = Path(__file__).resolve().parents[2]
+DIAGRAMS = REPO / "diagrams"
+TRAINING_TERRAINS = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks",
+                     "forest_train")
+DEMONSTRATORS = ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_maneuvers",
+                 "no_bias")
+LOG_PERIOD = 0.05
+"""Logging period of collection runs (s); dt must be a multiple of it."""
+COLLISION_CLEARANCE = 0.05
+"""A footprint within this distance (m) of an obstacle counts as a collision."""
+COLLIDING_ROCK_HEIGHT = 0.12
+"""Rocks at least this tall above the ground (m) count as obstacles for the collision label."""
+FOOTPRINT = (0.495, 0.335)
+"""Half length and half width of the Husky's footprint (bumpers, wheels), metres."""
+
+
+@dc.dataclass(frozen=True)
+class EpisodePlan:
+    policy: str
+    """The demonstrator's tag (e.g. MaxSpeed)."""
+    terrain: str
+    episode: int
+    seed: int
+    world_seed: int
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+
+    @property
+    def file_name(self) -> str:
+        return f"{self.terrain}_e{self.episode:05d}.npz"
+
+
+def PlanEpisode(policy: str, terrains: tuple[str, ...], episode: int, seed: int
+                ) -> EpisodePlan:
+    """The episode's terrain, world seed, start and goal (see the module docstring)."""
+    from nauts_drake.scenario import LoadDiagramSpec
+
+    terrain = terrains[episode % len(terrains)]
+    rng = np.random.default_rng([seed, zlib.crc32(terrain.encode()), episode])
+    scenario = LoadDiagramSpec(DIAGRAMS / f"{terrain}.yaml").scenario
+    t = scenario.terrain
+    sx, sy = scenario.start[:2]
+    yaw = float(rng.uniform(-0.5, 0.5))
+    distance, bearing = rng.uniform(10.0, 17.0), rng.uniform(-0.45, 0.45)
+    margin = 2.0
+    gx = float(np.clip(sx + distance * math.cos(bearing), t.center[0] - t.size_x / 2 + margin,
+                       t.center[0] + t.size_x / 2 - margin))
+    gy = float(np.clip(sy + distance * math.sin(bearing), t.center[1] - t.size_y / 2 + margin,
+                       t.center[1] + t.size_y / 2 - margin))
+    world_seed = int(rng.integers(0, 2**31 - 1))
+    return EpisodePlan(policy, terrain, episode, seed, world_seed, (sx, sy, yaw),
+                       (round(gx, 3), round(gy, 3)))
+
+
+def EpisodeSpecYaml(plan: EpisodePlan, dt: float) -> str:
+    """The episode's whole diagram spec, as YAML (what a worker receives)."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from nauts_drake.scenario import DiagramSpec, LoadDiagramSpec
+
+    spec = LoadDiagramSpec(DIAGRAMS / f"{plan.terrain}.yaml", [
+        f"controller=!{plan.policy} {{}}", f"scenario.seed={plan.world_seed}",
+        f"scenario.start=[{plan.start[0]}, {plan.start[1]}, {plan.start[2]}]",
+        f"scenario.goal=[{plan.goal[0]}, {plan.goal[1]}]", f"logging.period={LOG_PERIOD}",
+        "logging.observation=true", f"sensors.camera.period={dt}"])
+    return yaml_dump_typed(spec, schema=DiagramSpec)
+
+
+def RunEpisode(task: dict) -> dict:
+    """Worker: simulates one episode and writes its shard (atomically) to task["path"]."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    from nauts_drake.run import Simulate
+    from nauts_drake.scenario import DiagramSpec
+
+    spec = yaml_load_typed(schema=DiagramSpec, data=task["spec_yaml"])
+    start = time.perf_counter()
+    result = Simulate(spec)
+    shard = EpisodeShard(result, spec, task)
+    WriteShard(task["path"], shard)
+    return {"samples": shard.size, "verdict": shard.meta.verdict, "sim_time": result.sim_time_s,
+            "wall": time.perf_counter() - start}
+
+
+def EpisodeShard(result, spec, task: dict) -> Shard:
+    """The shard of a finished episode: samples every dt from its logs, with their labels."""
+    from nauts_drake import __version__
+
+    logs, world = result.logs, result.world
+    dt, horizon = task["dt"], task["horizon"]
+    stride = int(round(dt / spec.logging.period))
+    truth = PlanarTruth(logs["true_pose"])
+    arrays = MakeSamples(logs["estimated_state"][:, :3], truth, logs["twist_command"],
+                         logs["imu"][:, 5], stride, horizon)
+    rows = SampleRows(len(logs["t"]), stride, horizon)
+    o = spec.observation
+    observation = logs["observation"][rows].reshape(len(rows), o.channels, o.height, o.width)
+    arrays["observation"] = np.clip(np.round(observation * 255.0), 0, 255).astype(np.uint8)
+    arrays["estimated_state"] = logs["estimated_state"][rows]
+    arrays["command"] = logs["twist_command"][rows]
+    arrays["true_pose"] = logs["true_pose"][rows]
+    arrays["time"] = logs["t"][rows]
+    names = world.terrain_map.type_names
+    arrays["terrain_type"] = np.asarray(world.terrain_map.type_index_at(
+        truth[rows, 0], truth[rows, 1]), np.uint8).reshape(len(rows))
+    arrays["collision"] = FootprintTouches(world.obstacles, truth[rows])
+    verdict = "goal" if result.reached_goal else (result.failure or "stopped")
+    t_end, times = result.time_s, arrays["time"]
+    arrays["stuck"] = np.full(len(rows), verdict == "stuck") & (
+        times >= t_end - spec.failure.stuck_window - horizon * dt)
+    arrays["flipped"] = np.full(len(rows), verdict == "flipped") & (
+        times >= t_end - horizon * dt - 1.0)
+    meta = ShardMeta(policy=task["policy"], terrain=task["terrain"], episode=task["episode"],
+                     seed=task["seed"], world_seed=spec.scenario.seed, dt=dt, horizon=horizon,
+                     terrain_types=list(names), verdict=verdict, samples=len(rows),
+                     sim_time=result.sim_time_s, project_version=__version__,
+                     spec_yaml=task["spec_yaml"])
+    return Shard(meta, arrays)
+
+
+def FootprintTouches(obstacles, planar: np.ndarray) -> np.ndarray:
+    """(S,) whether the footprint at each [x, y, yaw] is within COLLISION_CLEARANCE of a tree,
+    a log or a rock taller than COLLIDING_ROCK_HEIGHT (discs in the plane)."""
+    discs = [(t.position[0], t.position[1], t.radius) for t in obstacles.trees]
+    for log in obstacles.logs:
+        c, s = math.cos(log.yaw), math.sin(log.yaw)
+        for u in np.linspace(-log.length / 2, log.length / 2, max(2, int(log.length / 0.1))):
+            discs.append((log.center[0] + c * u, log.center[1] + s * u, log.radius))
+    discs += [(r.center[0], r.center[1], max(r.semi_axes[0], r.semi_axes[1]))
+              for r in obstacles.rocks if r.height_above_ground >= COLLIDING_ROCK_HEIGHT]
+    if not discs or len(planar) == 0:
+        return np.zeros(len(planar), bool)
+    d = np.asarray(discs)  # (D, 3)
+    dx = d[None, :, 0] - planar[:, None, 0]
+    dy = d[None, :, 1] - planar[:, None, 1]
+    c, s = np.cos(planar[:, 2])[:, None], np.sin(planar[:, 2])[:, None]
+    bx, by = np.abs(c * dx + s * dy), np.abs(-s * dx + c * dy)  # disc centre in the body frame
+    gap = np.hypot(np.maximum(bx - FOOTPRINT[0], 0.0), np.maximum(by - FOOTPRINT[1], 0.0))
+    return np.any(gap - d[None, :, 2] <= COLLISION_CLEARANCE, axis=1)
+
+
+# --- The collection --------------------------------------------------------------------------
+
+
+class CollectionError(UserInputError):
+    """Settings or an output folder that a collection cannot use (the message says why)."""
+
+
+@dc.dataclass
+class CollectReport:
+    samples: dict[str, int]
+    episodes: dict[str, int]
+    wall_s: float
+    sim_s: float
+    failed: list[str]
+
+
+def Collect(policies: list[str], terrains: list[str], samples: int, out: str | Path,
+            seed: int = 0, workers: int = 1, executor: str = "local", address: str | None = None,
+            resume: bool = False, dt: float = 0.2, horizon: int = 9, progress: bool = True,
+            command: str = "") -> CollectReport:
+    """Collects at least `samples` samples per policy (see the module docstring)."""
+    tags = [EntryFromTag("controller", p).tag for p in policies]
+    for tag, name in zip(tags, policies, strict=True):
+        if not EntryFromTag("controller", tag).privileged:
+            raise CollectionError(f"--policy {name}: {tag} is not a demonstrator")
+    for terrain in terrains:
+        if not (DIAGRAMS / f"{terrain}.yaml").exists():
+            raise CollectionError(f"--terrain {terrain}: no diagrams/{terrain}.yaml (training "
+                                  f"terrains: {', '.join(TRAINING_TERRAINS)})")
+    if samples < 1 or horizon < 1 or not dt > 0:
+        raise CollectionError("samples and horizon must be >= 1 and dt > 0")
+    if abs(dt / LOG_PERIOD - round(dt / LOG_PERIOD)) > 1e-9:
+        raise CollectionError(f"--dt {dt}: must be a multiple of {LOG_PERIOD} s")
+    out = Path(out)
+    existing = sorted(out.glob("*/*.npz")) if out.exists() else []
+    if existing and not resume:
+        raise CollectionError(f"--out {out}: already holds {len(existing)} shards; pass "
+                              "--resume to continue that collection, or another folder")
+    terrain_tuple = tuple(terrains)
+    done: dict[str, dict[int, int]] = {tag: {} for tag in tags}  # policy -> episode -> samples
+    for tag in tags:
+        for path in sorted((out / tag).glob("*_e*.npz")):
+            try:
+                meta = ReadShardMeta(path)
+            except ShardError:
+                path.unlink()  # a corrupt shard (cannot happen with atomic writes; be safe)
+                continue
+            if (meta.seed, meta.dt, meta.horizon) != (seed, dt, horizon):
+                raise CollectionError(f"{path}: collected with seed {meta.seed}, dt {meta.dt}, "
+                                      f"T {meta.horizon}; this run asks for {seed}, {dt}, "
+                                      f"{horizon}")
+            done[tag][meta.episode] = meta.samples
+
+    def prefix(tag: str) -> tuple[int, int]:
+        """(episodes in the shortest prefix reaching `samples`, its samples) -- or, while the
+        prefix has a gap or is short, (-1, samples of the contiguous prefix)."""
+        total, k = 0, 0
+        while k in done[tag]:
+            total += done[tag][k]
+            k += 1
+            if total >= samples:
+                return k, total
+        return -1, total
+
+    runner = Executor(executor, workers, address)
+    bar = _Progress(samples * len(tags), sum(prefix(t)[1] for t in tags), progress)
+    start, sim_total, failed = time.perf_counter(), 0.0, []
+    try:
+        while True:
+            tasks = [_Task(tag, terrain_tuple, k, seed, dt, horizon, out)
+                     for tag in tags for k in _NextEpisodes(done[tag], samples, workers,
+                                                            len(tags), prefix(tag)[0] >= 0)]
+            if not tasks:
+                break
+            for k, result in runner.Map(RunEpisode, tasks):
+                task = tasks[k]
+                if "error" in result:
+                    failed.append(f"{task['policy']} episode {task['episode']}: "
+                                  f"{result['error']}")
+                    if len(failed) > 3 * len(tags) + 10:
+                        raise CollectionError("too many failed episodes: " + failed[-1])
+                    done[task["policy"]][task["episode"]] = 0
+                    continue
+                done[task["policy"]][task["episode"]] = result["samples"]
+                sim_total += result["sim_time"]
+                bar.Set(sum(min(prefix(t)[1], samples) if prefix(t)[0] < 0 else samples
+                            for t in tags), f"{task['policy']} e{task['episode']} "
+                            f"{task['terrain']}: {result['verdict']}")
+    finally:
+        bar.Close()
+    episodes = {}
+    for tag in tags:  # episodes past each prefix are not part of the dataset
+        count, _ = prefix(tag)
+        episodes[tag] = count
+        for path in (out / tag).glob("*_e*.npz"):
+            if int(path.stem.rsplit("_e", 1)[1]) >= count:
+                path.unlink()
+    report = CollectReport(samples={t: prefix(t)[1] for t in tags}, episodes=episodes,
+                           wall_s=time.perf_counter() - start, sim_s=sim_total, failed=failed)
+    atomic_write_text(out / "collection.json", json.dumps({
+        "policies": tags, "terrains": list(terrains), "samples_per_policy": samples,
+        "seed": seed, "dt": dt, "horizon": horizon, "command": command,
+        "samples": report.samples, "episodes": report.episodes}, indent=2) + "\n")
+    return report
+
+
+def _NextEpisodes(done: dict[int, int], samples: int, workers: int, policies: int,
+                  complete: bool) -> list[int]:
+    """The next batch of episode indices of one policy: the lowest ones not yet done, enough
+    to fill the samples still wanted at the mean samples per episode so far (and to keep the
+    workers busy)."""
+    if complete:
+        return []
+    per_episode = float(np.mean(list(done.values()))) if done else 120.0
+    need = samples - sum(done.values())
+    wanted = max(1, math.ceil(need / max(per_episode, 1.0)), math.ceil(workers / policies))
+    batch, k = [], 0
+    while len(batch) < wanted:
+        if k not in done:
+            batch.append(k)
+        k += 1
+    return batch
+
+
+def _Task(tag: str, terrains: tuple[str, ...], episode: int, seed: int, dt: float,
+          horizon: int, out: Path) -> dict:
+    plan = PlanEpisode(tag, terrains, episode, seed)
+    return {"policy": tag, "terrain": plan.terrain, "episode": episode, "seed": seed,
+            "dt": dt, "horizon": horizon, "spec_yaml": EpisodeSpecYaml(plan, dt),
+            "path": str(out / tag / plan.file_name)}
+
+
+class _Progress:
+    """A tqdm bar over samples (rate and time left); silent when not wanted."""
+
+    def __init__(self, total: int, initial: int, enabled: bool):
+        self._bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, initial=min(initial, total), unit="sample",
+                             file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
+
+    def Set(self, value: int, note: str) -> None:
+        if self._bar is not None:
+            self._bar.update(max(0, min(value, self._bar.total) - self._bar.n))
+            self._bar.set_postfix_str(note, refresh=True)
+
+    def Close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()

@@ -1,0 +1,79 @@
+"""Where a job's tasks run: local worker processes or Ray tasks, behind one interface.
+
+A task is a plain function of JSON-able arguments (a diagram spec goes as YAML text: a
+`DiagramSpec` does not pickle -- `MultibodyPlantConfig` refuses) and returns a JSON-able dict.
+`Executor.Map(function, tasks)` yields (task index, result) as tasks finish; an exception in a
+task comes back as an `{"error": ..., "traceback": ...}` result, so a job goes on.
+
+- `local`: a `ProcessPoolExecutor` of `workers` processes started with "spawn" (a fresh
+  interpreter per worker: no state inherited from the parent's Drake or threads).
+- `ray`: `ray.init()` on this machine (or `address` for a cluster), one Ray task per task,
+  `num_cpus=1` each. Ray is an optional extra: `pip install -e ".[ray]"`.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+
+EXECUTORS = ("local", "ray")
+
+
+def _Guarded(function: Callable[[dict], dict], task: dict) -> dict:
+    try:
+        return function(task)
+    except Exception as e:  # a failed task is a result, not the end of the job
+        return {"error": f"{type(e).__name__}: {e}", "traceback": traceback.format_exc()}
+
+
+class Executor:
+    def __init__(self, kind: str = "local", workers: int = 1, address: str | None = None):
+        if kind not in EXECUTORS:
+            raise ValueError(f"unknown executor {kind!r}; expected one of {EXECUTORS}")
+        if workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        self.kind, self.workers, self.address = kind, workers, address
+
+    def Map(self, function: Callable[[dict], dict], tasks: Sequence[dict]
+            ) -> Iterator[tuple[int, dict]]:
+        if not tasks:
+            return
+        if self.kind == "ray":
+            yield from self._MapRay(function, tasks)
+            return
+        if self.workers == 1:
+            for k, task in enumerate(tasks):
+                yield k, _Guarded(function, task)
+            return
+        context = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(self.workers, mp_context=context) as pool:
+            futures = {pool.submit(_Guarded, function, task): k for k, task in enumerate(tasks)}
+            try:
+                for future in cf.as_completed(futures):
+                    yield futures[future], future.result()
+            except BaseException:
+                for future in futures:
+                    future.cancel()
+                raise
+
+    def _MapRay(self, function, tasks):
+        try:
+            import ray
+        except ImportError as e:
+            raise RuntimeError("the ray executor needs Ray: pip install -e \".[ray]\"") from e
+        if not ray.is_initialized():
+            ray.init(address=self.address, num_cpus=None if self.address else self.workers,
+                     include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+        remote = ray.remote(num_cpus=1)(_Guarded)
+        pending = {remote.remote(function, task): k for k, task in enumerate(tasks)}
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    yield pending.pop(ref), ray.get(ref)
+        except BaseException:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            raise

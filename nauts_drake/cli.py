@@ -147,6 +147,32 @@ def BuildParser() -> argparse.ArgumentParser:
                        help="share of each policy x terrain's episodes held out (default 0.2)")
     split.add_argument("--seed", type=int, default=0, help="seed of the split (default 0)")
 
+    campaign = commands.add_parser(
+        "campaign", parents=[common], help="run trials of diagrams x controllers x seeds and "
+        "tabulate the paper's metrics",
+        description="Run every (diagram, controller, seed) trial in parallel, keep one result "
+        "per trial (resumable), and write results.csv and results.md with FR, TT, DT and AT "
+        "per (scenario, controller) (nauts_drake.jobs.campaign, docs/campaigns.md).")
+    campaign.add_argument("--diagram", nargs="+", required=True, metavar="D",
+                          help="diagram specs, e.g. diagrams/tall_grass.yaml diagrams/forest.yaml")
+    campaign.add_argument("--controller", nargs="+", default=None, metavar="TAG",
+                          help="controller blocks by tag (default: each diagram's own)")
+    campaign.add_argument("--set", dest="overrides", action="append", default=[],
+                          metavar="FIELD=VALUE", help="override a field of every trial's spec "
+                          "(repeatable), as for simulate")
+    campaign.add_argument("--trials", type=int, default=10,
+                          help="trials per (diagram, controller): seeds = the diagram's seed "
+                          "+ 0..trials-1 (default 10)")
+    campaign.add_argument("--workers", type=int, default=1, metavar="K",
+                          help="parallel trials, default 1")
+    campaign.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    campaign.add_argument("--executor", choices=("local", "ray"), default="local",
+                          help="local processes (default) or Ray tasks")
+    campaign.add_argument("--address", help="Ray cluster address (default: a local Ray)")
+    campaign.add_argument("--resume", action="store_true",
+                          help="continue the campaign already in --out (finished trials kept)")
+    campaign.add_argument("--quiet", action="store_true", help="no progress bar")
+
     blocks = commands.add_parser(
         "blocks", parents=[common], help="list the swappable blocks by YAML tag",
         description="List the registered blocks that a diagram spec can name by tag "
@@ -171,6 +197,8 @@ def main(argv: list[str] | None = None) -> int:
             return _Collect(args)
         if args.command == "data":
             return _Data(args)
+        if args.command == "campaign":
+            return _Campaign(args)
         spec = _LoadSpec(args)
         outputs = _CheckOutputs(args)
         if args.command == "simulate":
@@ -273,6 +301,20 @@ def _Collect(args: argparse.Namespace) -> int:
     for line in report.failed:
         print(f"nauts-drake: failed episode: {line}", file=sys.stderr)
     print(json.dumps(dc.asdict(report)))
+    return 0
+
+
+def _Campaign(args: argparse.Namespace) -> int:
+    from nauts_drake.evaluation.report import FormatCampaignTable
+    from nauts_drake.jobs.campaign import Campaign
+
+    rows = Campaign(args.diagram, args.controller or [None], args.trials, args.out,
+                    overrides=args.overrides, workers=args.workers, executor=args.executor,
+                    address=args.address, resume=args.resume, progress=not args.quiet,
+                    command=" ".join(["nauts-drake", *sys.argv[1:]]))
+    print(FormatCampaignTable(rows))
+    print(f"wrote {Path(args.out) / 'results.csv'} and {Path(args.out) / 'results.md'}",
+          file=sys.stderr)
     return 0
 
 

@@ -117,3 +117,67 @@ def EvaluateTrial(t: np.ndarray, true_pose: np.ndarray, goal: np.ndarray, goal_r
         if judge.Observe(float(tk), pose) is not None:
             break
     return judge.Finish(float(t[-1]) if end_time is None else end_time)
+
+
+# --- AT: adaptation time ---------------------------------------------------------------------
+
+TRAINING_TERRAIN_TYPES = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks",
+                          "forest")
+"""The ground types of the six training terrains; every other type is *unseen* (tall_grass,
+leaf_litter, wood_chips)."""
+AT_REFERENCE_WINDOW = 3.0
+"""Seconds before the entry over which the reference speed is averaged."""
+AT_SMOOTHING = 1.0
+"""Seconds of the moving average applied to the true speed."""
+FIXED_SPEED_STD = 0.02
+"""A controller whose commanded forward speed (while moving) varies less than this (m/s std)
+has a fixed speed: AT is "—" for it, as the paper reports for BADGR and LaND."""
+
+
+def AdaptationTime(t: np.ndarray, true_pose: np.ndarray, command_v: np.ndarray,
+                   unseen: np.ndarray) -> float | None:
+    """AT (s): the time to regain half the linear velocity after entering unseen terrain.
+
+    - speed: the true planar speed, a moving average over AT_SMOOTHING seconds;
+    - entry: the first sample on unseen ground (`unseen`, (K,) bool) after one on seen ground;
+      if the run starts on unseen ground, the start;
+    - reference: the mean speed over the AT_REFERENCE_WINDOW seconds before the entry (for a
+      start on unseen ground: the median commanded speed over the first AT_REFERENCE_WINDOW s);
+    - AT: from the entry to the first time the speed is back at >= half the reference after it
+      fell below it (0 when it never fell below it).
+    None when the run never enters unseen ground, the reference is ~0, or the speed never
+    comes back before the run ends.
+    """
+    if len(t) < 3 or not np.any(unseen):
+        return None
+    dt = float(np.median(np.diff(t)))
+    step = np.hypot(np.diff(true_pose[:, 0]), np.diff(true_pose[:, 1])) / np.diff(t)
+    speed = np.concatenate([[0.0], step])
+    width = max(1, int(round(AT_SMOOTHING / dt)))
+    speed = np.convolve(speed, np.ones(width) / width, mode="full")[:len(speed)]
+    seen_before = np.flatnonzero(~unseen)
+    if unseen[0]:
+        entry = 0
+        early = t <= t[0] + AT_REFERENCE_WINDOW
+        reference = float(np.median(command_v[early]))
+    else:
+        after = np.flatnonzero(unseen & (np.arange(len(t)) > seen_before[0]))
+        entry = int(after[0])
+        window = (t >= t[entry] - AT_REFERENCE_WINDOW) & (t < t[entry])
+        reference = float(np.mean(speed[window])) if np.any(window) else 0.0
+    if reference < 0.05:
+        return None
+    half = 0.5 * reference
+    below = np.flatnonzero((np.arange(len(t)) >= entry) & (speed < half))
+    if unseen[0]:  # from a standing start the robot is "below" until it first gets going
+        below = np.array([entry])
+    if len(below) == 0:
+        return 0.0
+    back = np.flatnonzero((np.arange(len(t)) > below[0]) & (speed >= half))
+    return float(t[back[0]] - t[entry]) if len(back) else None
+
+
+def IsFixedSpeed(command_v: np.ndarray) -> bool:
+    """Whether a run's commanded forward speed (over the samples where it moves) is constant."""
+    moving = command_v[np.abs(command_v) > 1e-3]
+    return len(moving) > 0 and float(np.std(moving)) < FIXED_SPEED_STD

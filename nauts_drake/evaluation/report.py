@@ -1,0 +1,86 @@
+"""Campaign reports: the paper's metrics per (scenario, controller) from trial results.
+
+- FR: failures per 10 trials, split by flipped / stuck / timeout (a trial that raised counts as
+  an error, not a failure; a run stopped early by a duration is neither);
+- TT, DT: mean and std of time to goal and distance travelled over the successful trials;
+- AT: mean adaptation time (`nauts_drake.evaluation.metrics.AdaptationTime`) over the trials
+  where it is defined; "—" for a fixed-speed controller (as the paper reports for BADGR and
+  LaND) or when no trial has one.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+
+@dc.dataclass
+class CampaignRow:
+    scenario: str
+    controller: str
+    trials: int
+    successes: int
+    failures: dict[str, int]
+    """flipped / stuck / timeout -> count."""
+    errors: int
+    time_s: list[float]
+    """TT of each successful trial."""
+    distance_m: list[float]
+    """DT of each successful trial."""
+    adaptation_s: list[float]
+    fixed_speed: bool
+
+    @property
+    def failure_rate(self) -> float:
+        """Failures per 10 trials (errors excluded from both counts)."""
+        judged = self.trials - self.errors
+        return 10.0 * sum(self.failures.values()) / judged if judged else float("nan")
+
+
+def SummarizeTrials(records: list[dict]) -> list[CampaignRow]:
+    """One row per (scenario, controller), in first-seen order. A record: diagram, controller,
+    and either `result` (a trial summary with adaptation_time_s, fixed_speed) or `error`."""
+    rows: dict[tuple[str, str], CampaignRow] = {}
+    for record in records:
+        key = (record["diagram"], record["controller"])
+        row = rows.setdefault(key, CampaignRow(key[0], key[1], 0, 0,
+                                               {"flipped": 0, "stuck": 0, "timeout": 0}, 0,
+                                               [], [], [], False))
+        row.trials += 1
+        if "result" not in record:
+            row.errors += 1
+            continue
+        result = record["result"]
+        if result["reached_goal"]:
+            row.successes += 1
+            row.time_s.append(result["time_s"])
+            row.distance_m.append(result["distance_m"])
+        elif result["failure"] in row.failures:
+            row.failures[result["failure"]] += 1
+        if result.get("adaptation_time_s") is not None:
+            row.adaptation_s.append(result["adaptation_time_s"])
+        row.fixed_speed = row.fixed_speed or bool(result.get("fixed_speed"))
+    return list(rows.values())
+
+
+def _MeanStd(values: list[float]) -> str:
+    if not values:
+        return "—"
+    return f"{np.mean(values):.2f} ± {np.std(values):.2f}"
+
+
+def FormatCampaignTable(rows: list[CampaignRow]) -> str:
+    """The markdown table (the paper's metrics)."""
+    lines = ["| scenario | controller | trials | FR (/10) | flipped | stuck | timeout | errors "
+             "| TT (s) | DT (m) | AT (s) |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for row in rows:
+        at = ("—" if row.fixed_speed or not row.adaptation_s
+              else f"{np.mean(row.adaptation_s):.2f} (n={len(row.adaptation_s)})")
+        f = row.failures
+        lines.append(f"| {row.scenario} | {row.controller} | {row.trials} | "
+                     f"{row.failure_rate:.1f} | {f['flipped']} | {f['stuck']} | {f['timeout']} "
+                     f"| {row.errors} | {_MeanStd(row.time_s)} | {_MeanStd(row.distance_m)} "
+                     f"| {at} |")
+    return "\n".join(lines)

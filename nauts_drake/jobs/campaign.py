@@ -1,0 +1,188 @@
+"""The campaign runner: every (diagram, controller, seed) trial, in parallel, resumable, with
+the paper's metrics per (scenario, controller) (FR, TT, DT, AT; `nauts_drake.evaluation`).
+
+Trial k of a diagram runs with `scenario.seed = <the diagram's seed> + k` (so trial 0 is the
+shipped scenario), the controller swapped in by tag (or the diagram's own), and any `--set`
+overrides. Each trial keeps its own folder, `OUT/trials/<diagram>/<controller>/seed<seed>/`:
+`result.json` (the run summary of `nauts-drake simulate` plus AT and `fixed_speed`) and
+`logs.npz`, or `error.txt` (the traceback) for a trial that raised. Results are written
+atomically; `resume` skips trials that have a `result.json`. The same judge as `simulate`
+decides every trial. At the end `OUT/results.csv` (one row per trial) and `OUT/results.md`
+(the metrics table) are written.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses as dc
+import io
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from nauts_drake.evaluation.report import CampaignRow, FormatCampaignTable, SummarizeTrials
+from nauts_drake.io import UserInputError, atomic_write_text
+from nauts_drake.jobs.executors import Executor
+
+CSV_FIELDS = ("diagram", "controller", "seed", "reached_goal", "failure", "stopped", "time_s",
+              "distance_m", "adaptation_time_s", "fixed_speed", "sim_time_s", "wall_s",
+              "privileged", "error")
+
+
+class CampaignError(UserInputError):
+    """Campaign settings that cannot run (the message says why)."""
+
+
+@dc.dataclass(frozen=True)
+class TrialPlan:
+    diagram: str
+    """The diagram spec's path."""
+    controller: str | None
+    """A controller tag to swap in, or None for the diagram's own."""
+    seed: int
+    overrides: tuple[str, ...]
+
+    def Folder(self, out: Path, controller_tag: str) -> Path:
+        return out / "trials" / Path(self.diagram).stem / controller_tag / f"seed{self.seed}"
+
+
+def PlanTrials(diagrams: list[str], controllers: list[str | None], trials: int,
+               overrides: list[str]) -> list[TrialPlan]:
+    from nauts_drake.scenario import LoadDiagramSpec
+
+    plans = []
+    for diagram in diagrams:
+        base = LoadDiagramSpec(diagram, overrides).scenario.seed
+        for controller in controllers:
+            plans += [TrialPlan(diagram, controller, base + k, tuple(overrides))
+                      for k in range(trials)]
+    return plans
+
+
+def TrialOverrides(plan: TrialPlan) -> list[str]:
+    extra = [f"scenario.seed={plan.seed}"]
+    if plan.controller:
+        from nauts_drake.blocks import EntryFromTag
+
+        extra.append(f"controller=!{EntryFromTag('controller', plan.controller).tag} {{}}")
+    return [*plan.overrides, *extra]
+
+
+def RunTrial(task: dict) -> dict:
+    """Worker: one trial, its logs and result.json in task["folder"]; returns the result."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    from nauts_drake.evaluation.metrics import (
+        TRAINING_TERRAIN_TYPES,
+        AdaptationTime,
+        IsFixedSpeed,
+    )
+    from nauts_drake.run import Simulate
+    from nauts_drake.scenario import DiagramSpec
+
+    folder = Path(task["folder"])
+    spec = yaml_load_typed(schema=DiagramSpec, data=task["spec_yaml"])
+    result = Simulate(spec, logs=folder / "logs.npz", diagram=task["diagram"])
+    logs = result.logs
+    types = result.world.terrain_type_at(logs["true_pose"][:, 0], logs["true_pose"][:, 1])
+    unseen = ~np.isin(np.asarray(types, dtype=str), TRAINING_TERRAIN_TYPES)
+    command_v = logs["twist_command"][:, 0]
+    summary = result.Summary()
+    summary["adaptation_time_s"] = AdaptationTime(logs["t"], logs["true_pose"], command_v,
+                                                  unseen)
+    summary["fixed_speed"] = IsFixedSpeed(command_v)
+    atomic_write_text(folder / "result.json", json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, out: str | Path,
+             overrides: list[str] | None = None, workers: int = 1, executor: str = "local",
+             address: str | None = None, resume: bool = False, progress: bool = True,
+             command: str = "") -> list[CampaignRow]:
+    """Runs the campaign (see the module docstring); returns the metrics table's rows."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from nauts_drake.blocks import EntryFor
+    from nauts_drake.scenario import DiagramSpec, LoadDiagramSpec
+
+    if trials < 1:
+        raise CampaignError(f"--trials {trials}: must be >= 1")
+    out = Path(out)
+    if (out / "trials").exists() and not resume and any((out / "trials").rglob("result.json")):
+        raise CampaignError(f"--out {out}: already holds trial results; pass --resume to "
+                            "continue that campaign, or another folder")
+    plans = PlanTrials(diagrams, controllers or [None], trials, list(overrides or []))
+    tasks, records = [], []
+    for plan in plans:
+        spec = LoadDiagramSpec(plan.diagram, TrialOverrides(plan))
+        tag = EntryFor(spec.controller).tag
+        folder = plan.Folder(out, tag)
+        record = {"diagram": Path(plan.diagram).stem, "controller": tag, "seed": plan.seed,
+                  "folder": folder}
+        records.append(record)
+        if resume and (folder / "result.json").exists():
+            record["result"] = json.loads((folder / "result.json").read_text())
+            continue
+        (folder / "error.txt").unlink(missing_ok=True)
+        tasks.append({"diagram": plan.diagram, "folder": str(folder), "record": len(records) - 1,
+                      "spec_yaml": yaml_dump_typed(spec, schema=DiagramSpec)})
+    bar = _Bar(len(records), len(records) - len(tasks), progress)
+    started = time.perf_counter()
+    try:
+        for k, result in Executor(executor, workers, address).Map(RunTrial, tasks):
+            record = records[tasks[k]["record"]]
+            if "error" in result:
+                folder = record["folder"]
+                folder.mkdir(parents=True, exist_ok=True)
+                atomic_write_text(folder / "error.txt", result["traceback"])
+                record["error"] = result["error"]
+            else:
+                record["result"] = result
+            bar.Step(f"{record['diagram']} {record['controller']} seed {record['seed']}: "
+                     + ("error" if "error" in result else
+                        "goal" if result["reached_goal"] else
+                        str(result["failure"] or result["stopped"])))
+    finally:
+        bar.Close()
+    rows = SummarizeTrials(records)
+    _WriteResults(out, records, rows, command, time.perf_counter() - started)
+    return rows
+
+
+def _WriteResults(out: Path, records: list[dict], rows: list[CampaignRow], command: str,
+                  wall: float) -> None:
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=CSV_FIELDS)
+    writer.writeheader()
+    for record in records:
+        result = record.get("result", {})
+        writer.writerow({"diagram": record["diagram"], "controller": record["controller"],
+                         "seed": record["seed"], "error": record.get("error", ""),
+                         **{k: result.get(k) for k in CSV_FIELDS
+                            if k not in ("diagram", "controller", "seed", "error")}})
+    atomic_write_text(out / "results.csv", text.getvalue())
+    header = [f"Campaign: `{command}`" if command else "Campaign",
+              f"({len(records)} trials; this run's wall time {wall:.0f} s)", ""]
+    atomic_write_text(out / "results.md", "\n".join(header) + FormatCampaignTable(rows) + "\n")
+
+
+class _Bar:
+    def __init__(self, total: int, initial: int, enabled: bool):
+        self._bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, initial=initial, unit="trial", file=sys.stderr,
+                             dynamic_ncols=True)
+
+    def Step(self, note: str) -> None:
+        if self._bar is not None:
+            self._bar.update(1)
+            self._bar.set_postfix_str(note, refresh=True)
+
+    def Close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()

@@ -1,0 +1,173 @@
+"""Training data: samples with hindsight goals, the shard format, datasets, the collector."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from nauts_drake.data.dataset import LoadPolicySamples, SplitEpisodes, Summarize, WriteSplit
+from nauts_drake.data.samples import MakeSamples, RelativePoses, SampleRows
+from nauts_drake.data.shards import ARRAYS, ReadShard, Shard, ShardError, ShardMeta, WriteShard
+
+
+def _Arc(rows: int, dt: float = 0.05) -> np.ndarray:
+    """[x, y, yaw] of a robot on a circle of radius 5 m at 1 m/s, starting at yaw 0.3."""
+    t = np.arange(rows) * dt
+    heading = 0.3 + t / 5.0
+    x = 2.0 + 5.0 * (np.sin(heading) - np.sin(0.3))
+    y = -1.0 - 5.0 * (np.cos(heading) - np.cos(0.3))
+    return np.stack([x, y, heading], axis=1)
+
+
+def test_hindsight_goal_is_the_displacement_reached_at_t_plus_T():
+    poses = _Arc(200)
+    command = np.stack([np.full(200, 1.0), np.arange(200) * 0.01], axis=1)
+    stride, horizon = 4, 9
+    samples = MakeSamples(poses, poses, command, np.zeros(200), stride, horizon)
+    rows = SampleRows(200, stride, horizon)
+    assert len(samples["goal"]) == len(rows) == (199 // stride) - horizon + 1
+    for k in (0, 7, len(rows) - 1):
+        r = rows[k]
+        later = poses[r + stride * horizon]
+        c, s = np.cos(poses[r, 2]), np.sin(poses[r, 2])
+        d = later[:2] - poses[r, :2]
+        expected = [c * d[0] + s * d[1], -s * d[0] + c * d[1]]  # in the robot frame at t
+        np.testing.assert_allclose(samples["goal"][k], expected, atol=1e-12)
+        np.testing.assert_allclose(samples["states"][k, -1, :2], expected, atol=1e-12)
+        # On a circle the chord of arc length L makes dyaw = L / R.
+        assert samples["states"][k, -1, 2] == pytest.approx(stride * horizon * 0.05 / 5.0)
+        np.testing.assert_array_equal(samples["actions"][k], command[r + stride * np.arange(
+            1, horizon + 1)])
+    # Turning left on the circle: the reached point lies ahead and to the left.
+    assert np.all(samples["goal"][:, 0] > 0) and np.all(samples["goal"][:, 1] > 0)
+
+
+def test_relative_poses_wrap_the_heading():
+    out = RelativePoses(np.array([0.0, 0.0, 3.0]), np.array([[1.0, 0.0, -3.0]]))
+    assert out[0, 2] == pytest.approx(2 * np.pi - 6.0)
+
+
+def _Shard(size: int = 12, episode: int = 0, terrain: str = "concrete",
+           policy: str = "MaxSpeed") -> Shard:
+    rng = np.random.default_rng(episode)
+    dims = {"S": size, "T": 9, "C": 4, "H": 24, "W": 32}
+    arrays = {}
+    for key, (shape, dtype) in ARRAYS.items():
+        real = tuple(dims[d] if isinstance(d, str) else d for d in shape)
+        arrays[key] = (rng.integers(0, 255, real) if dtype == "uint8" else
+                       rng.random(real) > 0.5 if dtype == "bool" else
+                       rng.standard_normal(real)).astype(dtype)
+    arrays["terrain_type"][:] = 0
+    meta = ShardMeta(policy=policy, terrain=terrain, episode=episode, seed=0, world_seed=5,
+                     dt=0.2, horizon=9, terrain_types=["concrete"], verdict="goal",
+                     samples=size, sim_time=size * 0.2 + 1.8, project_version="test",
+                     spec_yaml="{}")
+    return Shard(meta, arrays)
+
+
+def test_shard_round_trips(tmp_path):
+    shard = _Shard()
+    WriteShard(tmp_path / "a.npz", shard)
+    back = ReadShard(tmp_path / "a.npz")
+    assert back.meta == shard.meta
+    for key in ARRAYS:
+        np.testing.assert_array_equal(back.arrays[key], shard.arrays[key])
+        assert back.arrays[key].dtype == np.dtype(ARRAYS[key][1])
+
+
+def test_truncated_corrupt_and_foreign_shards_name_the_file(tmp_path):
+    good = tmp_path / "good.npz"
+    WriteShard(good, _Shard())
+    data = good.read_bytes()
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ShardError, match=r"truncated\.npz: not a shard"):
+        ReadShard(truncated)
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, x=np.zeros(3))
+    with pytest.raises(ShardError, match=r"foreign\.npz: not a nauts-drake-shard file"):
+        ReadShard(foreign)
+    newer = tmp_path / "newer.npz"
+    meta = dc.asdict(_Shard().meta) | {"version": 99}
+    np.savez(newer, meta=np.array(json.dumps(meta)), **_Shard().arrays)
+    with pytest.raises(ShardError, match=r"newer\.npz: shard format version 99"):
+        ReadShard(newer)
+    missing = tmp_path / "missing.npz"
+    arrays = dict(_Shard().arrays)
+    del arrays["goal"]
+    np.savez(missing, meta=np.array(json.dumps(dc.asdict(_Shard().meta))), **arrays)
+    with pytest.raises(ShardError, match=r"missing\.npz: not a complete shard"):
+        ReadShard(missing)
+    with pytest.raises(ShardError, match=r"nope\.npz: no such shard"):
+        ReadShard(tmp_path / "nope.npz")
+    assert zipfile.is_zipfile(good)
+
+
+def test_split_is_by_episode_and_loads(tmp_path):
+    for episode in range(10):
+        terrain = "concrete" if episode % 2 else "gravel"
+        WriteShard(tmp_path / "MaxSpeed" / f"{terrain}_e{episode:05d}.npz",
+                   _Shard(size=5 + episode, episode=episode, terrain=terrain))
+    metas = [ReadShard(p).meta for p in sorted(tmp_path.glob("*/*.npz"))]
+    held = SplitEpisodes(metas, 0.2, seed=3)["MaxSpeed"]
+    assert {h.split("/")[0] for h in held} == {"concrete", "gravel"}  # every terrain held out
+    WriteSplit(tmp_path, 0.2, seed=3)
+    train = LoadPolicySamples(tmp_path, "MaxSpeed", "train")
+    validation = LoadPolicySamples(tmp_path, "MaxSpeed", "validation")
+    assert not set(train["episode"]) & set(validation["episode"])
+    assert len(train["goal"]) + len(validation["goal"]) == sum(5 + e for e in range(10))
+    summary = Summarize([tmp_path])
+    assert summary.episodes[("MaxSpeed", "concrete")] == 5
+
+
+@pytest.mark.slow
+def test_collector_resumes_to_the_same_dataset(tmp_path, monkeypatch):
+    """A collection killed after its first episode, then resumed, equals an uninterrupted one
+    with the same seed; its shards hold real driving."""
+    import nauts_drake.jobs.collect as collect
+
+    kwargs = dict(policies=["max_speed"], terrains=["concrete"], samples=100, seed=4,
+                  progress=False)
+    collect.Collect(out=tmp_path / "whole", **kwargs)
+
+    real_run = collect.RunEpisode
+    calls = []
+
+    def dies_on_the_second_episode(task):
+        calls.append(task["episode"])
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real_run(task)
+
+    monkeypatch.setattr(collect, "RunEpisode", dies_on_the_second_episode)
+    with pytest.raises(KeyboardInterrupt):
+        collect.Collect(out=tmp_path / "resumed", **kwargs)
+    assert len(list((tmp_path / "resumed").glob("*/*.npz"))) == 1
+    monkeypatch.setattr(collect, "RunEpisode", real_run)
+    with pytest.raises(collect.CollectionError, match="--resume"):
+        collect.Collect(out=tmp_path / "resumed", **kwargs)
+    collect.Collect(out=tmp_path / "resumed", resume=True, **kwargs)
+
+    whole = sorted((tmp_path / "whole").glob("*/*.npz"))
+    resumed = sorted((tmp_path / "resumed").glob("*/*.npz"))
+    assert [p.name for p in whole] == [p.name for p in resumed] and len(whole) >= 2
+    for a, b in zip(whole, resumed, strict=True):
+        sa, sb = ReadShard(a), ReadShard(b)
+        assert sa.meta == sb.meta
+        for key in ARRAYS:
+            np.testing.assert_array_equal(sa.arrays[key], sb.arrays[key])
+    shard = ReadShard(whole[0])
+    assert shard.meta.verdict == "goal" and shard.meta.policy == "MaxSpeed"
+    assert np.all(shard.arrays["actions"][:, :, 0] > 0.5)  # max speed drives fast
+    assert shard.arrays["observation"].std() > 5  # a real camera image, not zeros
+    np.testing.assert_allclose(shard.arrays["goal"], shard.arrays["states"][:, -1, :2])
+    # The EKF's displacement agrees with the truth to within its error.
+    error = np.abs(shard.arrays["states"][:, -1, :2] - shard.arrays["true_states"][:, -1, :2])
+    assert np.median(error) < 0.3
+    assert sum(ReadShard(p).meta.samples for p in whole) >= 100
+    manifest = json.loads((tmp_path / "whole" / "collection.json").read_text())
+    assert manifest["samples"]["MaxSpeed"] >= 100

@@ -1,0 +1,130 @@
+"""The jobs layer: executors (local processes, Ray), the campaign runner, the AT metric."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import os
+
+import numpy as np
+import pytest
+
+from nauts_drake.evaluation.metrics import AdaptationTime, IsFixedSpeed
+from nauts_drake.jobs.executors import Executor
+from tests.conftest import DIAGRAMS
+
+
+def square_or_fail(task: dict) -> dict:
+    """A task for the executors (module level: worker processes import it)."""
+    if task["x"] < 0:
+        raise ValueError("negative input")
+    return {"y": task["x"] ** 2, "pid": os.getpid()}
+
+
+def test_local_executor_runs_tasks_in_processes_and_returns_errors():
+    tasks = [{"x": k} for k in range(6)] + [{"x": -1}]
+    results = dict(Executor("local", workers=2).Map(square_or_fail, tasks))
+    assert sorted(results) == list(range(7))
+    assert [results[k]["y"] for k in range(6)] == [k * k for k in range(6)]
+    assert results[6]["error"] == "ValueError: negative input"
+    assert "Traceback" in results[6]["traceback"]
+    assert os.getpid() not in {r["pid"] for r in results.values() if "pid" in r}
+
+
+@pytest.mark.slow
+def test_ray_executor_runs_the_same_tasks():
+    if importlib.util.find_spec("ray") is None:
+        if os.environ.get("CI"):
+            pytest.fail("ray is not installed; .ci/run must install the [ray] extra")
+        pytest.skip("ray not installed (pip install -e .[ray])")
+    import ray
+
+    tasks = [{"x": k} for k in range(4)] + [{"x": -2}]
+    try:
+        results = dict(Executor("ray", workers=2).Map(square_or_fail, tasks))
+    finally:
+        ray.shutdown()
+    assert [results[k]["y"] for k in range(4)] == [0, 1, 4, 9]
+    assert results[4]["error"] == "ValueError: negative input"
+
+
+def test_adaptation_time_of_a_slowdown_in_unseen_terrain():
+    t = np.arange(0, 20, 0.05)
+    speed = np.where(t < 5, 1.0, np.where(t < 8, 0.2, 0.9))  # enters at 5 s, slow for 3 s
+    x = np.concatenate([[0.0], np.cumsum(speed[1:] * 0.05)])
+    pose = np.zeros((len(t), 6))
+    pose[:, 0] = x
+    unseen = t >= 5.0
+    at = AdaptationTime(t, pose, np.full(len(t), 0.8), unseen)
+    assert at == pytest.approx(3.0 + 0.35, abs=0.3)  # back above 0.5 m/s, smoothing lag
+    steady = AdaptationTime(t, pose, np.full(len(t), 0.8), t >= 20)
+    assert steady is None  # never entered unseen ground
+    no_slowdown = pose.copy()
+    no_slowdown[:, 0] = t
+    assert AdaptationTime(t, no_slowdown, np.ones(len(t)), unseen) == 0.0
+    assert IsFixedSpeed(np.full(100, 0.8)) and not IsFixedSpeed(np.linspace(0.2, 1.0, 100))
+
+
+def test_campaign_tabulates_resumes_and_records_errors(tmp_path, monkeypatch):
+    import nauts_drake.run as run
+    from nauts_drake.jobs.campaign import Campaign
+
+    real = run.Simulate
+
+    def fails_on_seed_1(spec, **kwargs):
+        if spec.scenario.seed == 1 and type(spec.controller).__name__ == "ScriptedTwist":
+            raise RuntimeError("solver exploded")
+        return real(spec, **kwargs)
+
+    monkeypatch.setattr(run, "Simulate", fails_on_seed_1)
+    out = tmp_path / "campaign"
+    rows = Campaign([str(DIAGRAMS / "flat_goto.yaml")], ["gotogoal", "scriptedtwist"], 2, out,
+                    progress=False)
+    by_controller = {row.controller: row for row in rows}
+    pursuit, scripted = by_controller["GoToGoal"], by_controller["ScriptedTwist"]
+    assert (pursuit.trials, pursuit.successes, pursuit.failure_rate) == (2, 2, 0.0)
+    assert len(pursuit.time_s) == 2 and all(10 < tt < 25 for tt in pursuit.time_s)
+    # ScriptedTwist drives 4 m straight, then stops: stuck, far from the goal.
+    assert (scripted.errors, scripted.failures["stuck"], scripted.failure_rate) == (1, 1, 10.0)
+    error = out / "trials" / "flat_goto" / "ScriptedTwist" / "seed1" / "error.txt"
+    assert "solver exploded" in error.read_text()
+    with open(out / "results.csv") as f:
+        table = list(csv.DictReader(f))
+    assert len(table) == 4 and {r["controller"] for r in table} == {"GoToGoal", "ScriptedTwist"}
+    assert "| flat_goto | GoToGoal | 2 | 0.0 |" in (out / "results.md").read_text()
+
+    # Resume: finished trials are kept as they are; the failed one runs again.
+    result = out / "trials" / "flat_goto" / "GoToGoal" / "seed0" / "result.json"
+    before = result.stat().st_mtime_ns
+    monkeypatch.setattr(run, "Simulate", real)
+    rows = Campaign([str(DIAGRAMS / "flat_goto.yaml")], ["gotogoal", "scriptedtwist"], 2, out,
+                    resume=True, progress=False)
+    assert result.stat().st_mtime_ns == before
+    assert {row.controller: row.errors for row in rows} == {"GoToGoal": 0, "ScriptedTwist": 0}
+    assert not error.exists()
+
+
+@pytest.mark.slow
+def test_ray_collects_the_same_shards_as_local_processes(tmp_path):
+    if importlib.util.find_spec("ray") is None:
+        if os.environ.get("CI"):
+            pytest.fail("ray is not installed; .ci/run must install the [ray] extra")
+        pytest.skip("ray not installed (pip install -e .[ray])")
+    import ray
+
+    from nauts_drake.data.shards import ARRAYS, ReadShard
+    from nauts_drake.jobs.collect import Collect
+
+    kwargs = dict(policies=["max_speed"], terrains=["concrete"], samples=40, seed=2,
+                  progress=False)
+    Collect(out=tmp_path / "local", **kwargs)
+    try:
+        Collect(out=tmp_path / "ray", executor="ray", **kwargs)
+    finally:
+        ray.shutdown()
+    local = sorted((tmp_path / "local").glob("*/*.npz"))
+    remote = sorted((tmp_path / "ray").glob("*/*.npz"))
+    assert [p.name for p in local] == [p.name for p in remote] and local
+    for a, b in zip(local, remote, strict=True):
+        for key in ARRAYS:
+            np.testing.assert_array_equal(ReadShard(a).arrays[key], ReadShard(b).arrays[key])

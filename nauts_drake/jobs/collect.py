@@ -246,7 +246,7 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     start, sim_total, failed = time.perf_counter(), 0.0, []
     try:
         while True:
-            tasks = [_Task(tag, terrain_tuple, k, seed, dt, horizon, out)
+            tasks = [EpisodeTask(tag, terrain_tuple, k, seed, dt, horizon, out)
                      for tag in tags for k in _NextEpisodes(done[tag], samples, workers,
                                                             len(tags), prefix(tag)[0] >= 0)]
             if not tasks:
@@ -301,8 +301,9 @@ def _NextEpisodes(done: dict[int, int], samples: int, workers: int, policies: in
     return batch
 
 
-def _Task(tag: str, terrains: tuple[str, ...], episode: int, seed: int, dt: float,
-          horizon: int, out: Path) -> dict:
+def EpisodeTask(tag: str, terrains: tuple[str, ...], episode: int, seed: int, dt: float,
+                horizon: int, out: Path) -> dict:
+    """The worker's task for one episode (`RunEpisode`): the spec as YAML, where to write."""
     plan = PlanEpisode(tag, terrains, episode, seed)
     return {"policy": tag, "terrain": plan.terrain, "episode": episode, "seed": seed,
             "dt": dt, "horizon": horizon, "spec_yaml": EpisodeSpecYaml(plan, dt),

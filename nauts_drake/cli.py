@@ -99,8 +99,20 @@ def BuildParser() -> argparse.ArgumentParser:
                        help="output file: .dot text, or .svg/.png rendered by Graphviz (the "
                        ".dot is written beside it)")
 
+    job = argparse.ArgumentParser(add_help=False)  # what every job of many runs takes
+    job.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    job.add_argument("--workers", type=int, default=1, metavar="K",
+                     help="runs in parallel (processes or Ray tasks), default 1")
+    job.add_argument("--executor", choices=("local", "ray"), default="local",
+                     help="local worker processes (default) or Ray tasks "
+                     "(pip install -e \".[ray]\")")
+    job.add_argument("--address", help="Ray cluster address (default: a local Ray)")
+    job.add_argument("--resume", action="store_true",
+                     help="continue the job already in --out (its finished runs are kept)")
+    job.add_argument("--quiet", action="store_true", help="no progress bar")
+
     collect = commands.add_parser(
-        "collect", parents=[common], help="collect demonstration shards (training data)",
+        "collect", parents=[job, common], help="collect demonstration shards (training data)",
         description="Drive the demonstrators on seeded episodes of the training terrains and "
         "write one shard of training samples per episode (nauts_drake.jobs.collect, "
         "docs/data.md). Resumable: a killed run keeps its finished shards.")
@@ -112,21 +124,12 @@ def BuildParser() -> argparse.ArgumentParser:
                          "gravel medium_rocks large_rocks forest_train)")
     collect.add_argument("--samples", type=int, required=True, metavar="N",
                          help="samples per policy (at least; whole episodes)")
-    collect.add_argument("--workers", type=int, default=1, metavar="K",
-                         help="parallel episodes (processes or Ray tasks), default 1")
     collect.add_argument("--seed", type=int, default=0, help="the collection's seed (decides "
                          "every episode's world, start and goal), default 0")
-    collect.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    collect.add_argument("--executor", choices=("local", "ray"), default="local",
-                         help="local processes (default) or Ray tasks (pip install -e .[ray])")
-    collect.add_argument("--address", help="Ray cluster address (default: a local Ray)")
-    collect.add_argument("--resume", action="store_true",
-                         help="continue the collection already in --out")
     collect.add_argument("--dt", type=float, default=0.2,
                          help="sample step, seconds (default 0.2: the paper's 5 Hz)")
     collect.add_argument("--horizon", type=int, default=9,
                          help="prediction horizon T in steps (default 9, the paper's)")
-    collect.add_argument("--quiet", action="store_true", help="no progress bar")
 
     data = commands.add_parser(
         "data", parents=[common], help="inspect, merge and split demonstration datasets",
@@ -148,7 +151,7 @@ def BuildParser() -> argparse.ArgumentParser:
     split.add_argument("--seed", type=int, default=0, help="seed of the split (default 0)")
 
     campaign = commands.add_parser(
-        "campaign", parents=[common], help="run trials of diagrams x controllers x seeds and "
+        "campaign", parents=[job, common], help="run trials of diagrams x controllers x seeds and "
         "tabulate the paper's metrics",
         description="Run every (diagram, controller, seed) trial in parallel, keep one result "
         "per trial (resumable), and write results.csv and results.md with FR, TT, DT and AT "
@@ -163,15 +166,6 @@ def BuildParser() -> argparse.ArgumentParser:
     campaign.add_argument("--trials", type=int, default=10,
                           help="trials per (diagram, controller): seeds = the diagram's seed "
                           "+ 0..trials-1 (default 10)")
-    campaign.add_argument("--workers", type=int, default=1, metavar="K",
-                          help="parallel trials, default 1")
-    campaign.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    campaign.add_argument("--executor", choices=("local", "ray"), default="local",
-                          help="local processes (default) or Ray tasks")
-    campaign.add_argument("--address", help="Ray cluster address (default: a local Ray)")
-    campaign.add_argument("--resume", action="store_true",
-                          help="continue the campaign already in --out (finished trials kept)")
-    campaign.add_argument("--quiet", action="store_true", help="no progress bar")
 
     blocks = commands.add_parser(
         "blocks", parents=[common], help="list the swappable blocks by YAML tag",

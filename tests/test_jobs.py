@@ -128,3 +128,45 @@ def test_ray_collects_the_same_shards_as_local_processes(tmp_path):
     for a, b in zip(local, remote, strict=True):
         for key in ARRAYS:
             np.testing.assert_array_equal(ReadShard(a).arrays[key], ReadShard(b).arrays[key])
+
+
+def test_job_commands_refuse_bad_input_with_one_line(tmp_path, capsys):
+    from nauts_drake.cli import main
+
+    (tmp_path / "full" / "MaxSpeed").mkdir(parents=True)
+    (tmp_path / "full" / "MaxSpeed" / "concrete_e00000.npz").write_bytes(b"x")
+    cases = [
+        (["collect", "--policy", "gotogoal", "--samples", "10", "--out", str(tmp_path / "a")],
+         "GoToGoal is not a demonstrator"),
+        (["collect", "--policy", "nope", "--samples", "10", "--out", str(tmp_path / "a")],
+         "unknown controller block 'nope'"),
+        (["collect", "--policy", "max_speed", "--terrain", "moon", "--samples", "10",
+          "--out", str(tmp_path / "a")], "--terrain moon"),
+        (["collect", "--policy", "max_speed", "--samples", "10", "--workers", "0",
+          "--out", str(tmp_path / "a")], "--workers 0"),
+        (["collect", "--policy", "max_speed", "--samples", "10", "--out",
+          str(tmp_path / "full")], "pass --resume"),
+        (["data", "summary", str(tmp_path / "nothing")], "no such dataset folder"),
+        (["data", "summary", str(tmp_path / "full")], "concrete_e00000.npz: not a shard"),
+        (["campaign", "--diagram", str(DIAGRAMS / "flat_goto.yaml"), "--trials", "0",
+          "--out", str(tmp_path / "c")], "--trials 0"),
+        (["campaign", "--diagram", str(DIAGRAMS / "flat_goto.yaml"), "--set",
+          "scenario.seed=-4", "--out", str(tmp_path / "c")], "scenario.seed"),
+    ]
+    for argv, words in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], (argv, err)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "c").exists()
+
+
+def test_blocks_lists_the_demonstrators_as_privileged(capsys):
+    from nauts_drake.cli import main
+
+    assert main(["blocks", "--kind", "controller"]) == 0
+    out = capsys.readouterr().out
+    for tag in ("GoToGoal", "MaxSpeed", "ObstacleAvoidance", "MinSteering",
+                "AdaptiveManeuvers", "NoBias"):
+        assert tag in out
+    lines = {line.split()[0]: line for line in out.splitlines()[1:]}
+    assert "privileged" in lines["MaxSpeed"] and "privileged" not in lines["GoToGoal"]

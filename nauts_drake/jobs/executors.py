@@ -18,7 +18,13 @@ import multiprocessing
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 
+from nauts_drake.io import UserInputError
+
 EXECUTORS = ("local", "ray")
+
+
+class ExecutorError(UserInputError):
+    """Executor settings that cannot run (unknown kind, no workers, Ray missing)."""
 
 
 def _Guarded(function: Callable[[dict], dict], task: dict) -> dict:
@@ -31,9 +37,9 @@ def _Guarded(function: Callable[[dict], dict], task: dict) -> dict:
 class Executor:
     def __init__(self, kind: str = "local", workers: int = 1, address: str | None = None):
         if kind not in EXECUTORS:
-            raise ValueError(f"unknown executor {kind!r}; expected one of {EXECUTORS}")
+            raise ExecutorError(f"--executor {kind}: unknown; expected one of {EXECUTORS}")
         if workers < 1:
-            raise ValueError(f"workers must be >= 1, got {workers}")
+            raise ExecutorError(f"--workers {workers}: must be >= 1")
         self.kind, self.workers, self.address = kind, workers, address
 
     def Map(self, function: Callable[[dict], dict], tasks: Sequence[dict]
@@ -62,7 +68,7 @@ class Executor:
         try:
             import ray
         except ImportError as e:
-            raise RuntimeError("the ray executor needs Ray: pip install -e \".[ray]\"") from e
+            raise ExecutorError("--executor ray needs Ray: pip install -e \".[ray]\"") from e
         if not ray.is_initialized():
             ray.init(address=self.address, num_cpus=None if self.address else self.workers,
                      include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)

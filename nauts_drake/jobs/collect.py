@@ -21,6 +21,7 @@ and per-policy counts), written when the collection completes.
 from __future__ import annotations
 
 import dataclasses as dc
+import gc
 import json
 import math
 import sys
@@ -116,8 +117,11 @@ def RunEpisode(task: dict) -> dict:
     result = Simulate(spec)
     shard = EpisodeShard(result, spec, task)
     WriteShard(task["path"], shard)
-    return {"samples": shard.size, "verdict": shard.meta.verdict, "sim_time": result.sim_time_s,
-            "wall": time.perf_counter() - start}
+    summary = {"samples": shard.size, "verdict": shard.meta.verdict,
+               "sim_time": result.sim_time_s, "wall": time.perf_counter() - start}
+    del result, shard
+    gc.collect()  # the diagram holds cycles through pydrake's keep-alive references
+    return summary
 
 
 def EpisodeShard(result, spec, task: dict) -> Shard:

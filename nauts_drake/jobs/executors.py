@@ -6,7 +6,12 @@ A task is a plain function of JSON-able arguments (a diagram spec goes as YAML t
 task comes back as an `{"error": ..., "traceback": ...}` result, so a job goes on.
 
 - `local`: a `ProcessPoolExecutor` of `workers` processes started with "spawn" (a fresh
-  interpreter per worker: no state inherited from the parent's Drake or threads).
+  interpreter per worker: no state inherited from the parent's Drake or threads). A worker is
+  replaced after `tasks_per_worker` tasks: a process that builds diagram after diagram grows
+  (measured: a collector worker reached 12 GB after about 80 episodes and was killed for
+  memory), a fresh one does not. If a worker dies anyway, the pool is rebuilt and the tasks it
+  may have been running are tried once more; a task that kills a worker twice comes back as an
+  error.
 - `ray`: `ray.init()` on this machine (or `address` for a cluster), one Ray task per task,
   `num_cpus=1` each. Ray is an optional extra: `pip install -e ".[ray]"`.
 """
@@ -35,12 +40,14 @@ def _Guarded(function: Callable[[dict], dict], task: dict) -> dict:
 
 
 class Executor:
-    def __init__(self, kind: str = "local", workers: int = 1, address: str | None = None):
+    def __init__(self, kind: str = "local", workers: int = 1, address: str | None = None,
+                 tasks_per_worker: int = 8):
         if kind not in EXECUTORS:
             raise ExecutorError(f"--executor {kind}: unknown; expected one of {EXECUTORS}")
         if workers < 1:
             raise ExecutorError(f"--workers {workers}: must be >= 1")
         self.kind, self.workers, self.address = kind, workers, address
+        self.tasks_per_worker = tasks_per_worker
 
     def Map(self, function: Callable[[dict], dict], tasks: Sequence[dict]
             ) -> Iterator[tuple[int, dict]]:
@@ -53,16 +60,33 @@ class Executor:
             for k, task in enumerate(tasks):
                 yield k, _Guarded(function, task)
             return
+        yield from self._MapProcesses(function, tasks)
+
+    def _MapProcesses(self, function, tasks):
         context = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(self.workers, mp_context=context) as pool:
-            futures = {pool.submit(_Guarded, function, task): k for k, task in enumerate(tasks)}
-            try:
-                for future in cf.as_completed(futures):
-                    yield futures[future], future.result()
-            except BaseException:
-                for future in futures:
-                    future.cancel()
-                raise
+        todo, broke = list(range(len(tasks))), dict.fromkeys(range(len(tasks)), 0)
+        while todo:
+            with cf.ProcessPoolExecutor(self.workers, mp_context=context,
+                                        max_tasks_per_child=self.tasks_per_worker) as pool:
+                futures = {pool.submit(_Guarded, function, tasks[k]): k for k in todo}
+                todo = []
+                try:
+                    for future in cf.as_completed(futures):
+                        k = futures[future]
+                        try:
+                            result = future.result()
+                        except cf.process.BrokenProcessPool:
+                            broke[k] += 1
+                            if broke[k] < 2:
+                                todo.append(k)
+                                continue
+                            result = {"error": "a worker process died running this task "
+                                      "(out of memory?)", "traceback": ""}
+                        yield k, result
+                except BaseException:
+                    for future in futures:
+                        future.cancel()
+                    raise
 
     def _MapRay(self, function, tasks):
         try:

@@ -1,0 +1,55 @@
+"""Eq. 1 training on a synthetic policy: both optimizers lower the loss; the model learns that
+the terrain (the image) sets the speed and that the goal sets the final displacement."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from nauts_drake.prediction.convnet_gp import ConvNetGpConfig
+from nauts_drake.prediction.train import Train, TrainConfig
+
+
+def _SyntheticPolicy(n: int, seed: int, horizon: int = 4) -> dict[str, np.ndarray]:
+    """Bright ground -> 1.0 m/s, dark ground -> 0.4 m/s; steer toward the goal."""
+    rng = np.random.default_rng(seed)
+    bright = rng.random(n) > 0.5
+    obs = rng.integers(0, 60, (n, 4, 8, 8)) + np.where(bright, 180, 20)[:, None, None, None]
+    goal_heading = rng.uniform(-0.6, 0.6, n)
+    speed = np.where(bright, 1.0, 0.4)
+    omega = 1.5 * goal_heading
+    dt = 0.2
+    k = np.arange(1, horizon + 1)
+    yaw = omega[:, None] * dt * k
+    x = np.cumsum(speed[:, None] * dt * np.cos(yaw - omega[:, None] * dt / 2), axis=1)
+    y = np.cumsum(speed[:, None] * dt * np.sin(yaw - omega[:, None] * dt / 2), axis=1)
+    states = np.stack([x, y, yaw], axis=2)
+    actions = np.stack([np.repeat(speed[:, None], horizon, 1),
+                        np.repeat(omega[:, None], horizon, 1)], axis=2)
+    actions = actions + 0.02 * rng.standard_normal(actions.shape)
+    return {"observation": np.clip(obs, 0, 255).astype(np.uint8),
+            "goal": states[:, -1, :2].astype(np.float32), "actions": actions.astype(np.float32),
+            "states": states.astype(np.float32), "bright": bright}
+
+
+@pytest.mark.parametrize("optimizer", ["adam", "zo"])
+def test_training_lowers_eq1_and_learns_the_policy(optimizer):
+    data = _SyntheticPolicy(240, seed=0)
+    config = TrainConfig(optimizer=optimizer, steps=24, inducing=32, fit_batch=96,
+                         eval_batch=64, learning_rate=0.1, zo_learning_rate=0.02,
+                         kernel=ConvNetGpConfig(layers=2, input_pool=2), seed=1)
+    model, posterior, log = Train(data, config)
+    assert np.mean(log.loss[-4:]) < np.mean(log.loss[:4])
+    assert log.evaluations[-1] == (24 if optimizer == "adam" else 24 * 9)
+    test = _SyntheticPolicy(80, seed=5)
+    with torch.no_grad():
+        mean, var = model.Predict(posterior, model.Observations(test["observation"]),
+                                  torch.from_numpy(test["goal"].astype(np.float64)))
+    flat = mean.numpy() * model.output_scale.std + model.output_scale.mean
+    actions, states = model.Split(torch.from_numpy(flat))
+    v = actions[:, 0, 0].numpy()
+    assert v[test["bright"]].mean() > v[~test["bright"]].mean() + 0.4  # 1.0 vs 0.4 m/s
+    final = states[:, -1, :2].numpy()
+    assert np.abs(final - test["goal"]).mean() < 0.1  # the goal moves the final displacement
+    assert torch.all(var > 0)

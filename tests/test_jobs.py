@@ -31,6 +31,20 @@ def test_local_executor_runs_tasks_in_processes_and_returns_errors():
     assert os.getpid() not in {r["pid"] for r in results.values() if "pid" in r}
 
 
+def square_or_die(task: dict) -> dict:
+    if task["x"] < 0:
+        os._exit(3)  # the worker process dies (as one killed for memory does)
+    return {"y": task["x"] ** 2, "pid": os.getpid()}
+
+
+def test_local_workers_are_replaced_and_a_dying_task_is_an_error():
+    tasks = [{"x": k} for k in range(7)] + [{"x": -1}]
+    results = dict(Executor("local", workers=2, tasks_per_worker=2).Map(square_or_die, tasks))
+    assert [results[k]["y"] for k in range(7)] == [k * k for k in range(7)]
+    assert "worker process died" in results[7]["error"]
+    assert len({r["pid"] for r in results.values() if "pid" in r}) >= 3  # workers replaced
+
+
 @pytest.mark.slow
 def test_ray_executor_runs_the_same_tasks():
     if importlib.util.find_spec("ray") is None:

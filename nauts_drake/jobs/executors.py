@@ -6,8 +6,9 @@ A task is a plain function of JSON-able arguments (a diagram spec goes as YAML t
 task comes back as an `{"error": ..., "traceback": ...}` result, so a job goes on.
 
 - `local`: a `ProcessPoolExecutor` of `workers` processes started with "spawn" (a fresh
-  interpreter per worker: no state inherited from the parent's Drake or threads). A worker is
-  replaced after `tasks_per_worker` tasks: a process that builds diagram after diagram grows
+  interpreter per worker: no state inherited from the parent's Drake or threads). Workers are
+  replaced after `tasks_per_worker` tasks each (the tasks run in rounds of workers x
+  tasks_per_worker on a fresh pool): a process that builds diagram after diagram grows
   (measured: a collector worker reached 12 GB after about 80 episodes and was killed for
   memory), a fresh one does not. If a worker dies anyway, the pool is rebuilt and the tasks it
   may have been running are tried once more; a task that kills a worker twice comes back as an
@@ -63,13 +64,15 @@ class Executor:
         yield from self._MapProcesses(function, tasks)
 
     def _MapProcesses(self, function, tasks):
+        # Rounds of workers x tasks_per_worker tasks, each on a fresh pool: Python 3.11's own
+        # `max_tasks_per_child` can deadlock when a worker retires (CPython gh-115634).
         context = multiprocessing.get_context("spawn")
         todo, broke = list(range(len(tasks))), dict.fromkeys(range(len(tasks)), 0)
+        round_size = self.workers * self.tasks_per_worker
         while todo:
-            with cf.ProcessPoolExecutor(self.workers, mp_context=context,
-                                        max_tasks_per_child=self.tasks_per_worker) as pool:
-                futures = {pool.submit(_Guarded, function, tasks[k]): k for k in todo}
-                todo = []
+            now, todo = todo[:round_size], todo[round_size:]
+            with cf.ProcessPoolExecutor(self.workers, mp_context=context) as pool:
+                futures = {pool.submit(_Guarded, function, tasks[k]): k for k in now}
                 try:
                     for future in cf.as_completed(futures):
                         k = futures[future]
@@ -78,7 +81,7 @@ class Executor:
                         except cf.process.BrokenProcessPool:
                             broke[k] += 1
                             if broke[k] < 2:
-                                todo.append(k)
+                                todo.insert(0, k)
                                 continue
                             result = {"error": "a worker process died running this task "
                                       "(out of memory?)", "traceback": ""}

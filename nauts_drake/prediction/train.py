@@ -33,6 +33,7 @@ import numpy as np
 import torch
 
 from nauts_drake.prediction.convnet_gp import ConvNetGpConfig
+from nauts_drake.prediction.model_file import ModelFile
 from nauts_drake.prediction.policy_model import ChooseInducing, PolicyModel, Standardizer
 from nauts_drake.prediction.sparse_gp import GaussianNlpd, SgprPosterior
 
@@ -152,7 +153,7 @@ def Train(train: dict[str, np.ndarray], config: TrainConfig,
                 _Assign(params, w - config.zo_learning_rate * gradient / config.zo_directions)
             evaluations += config.zo_directions + 1
         log.step.append(step)
-        log.loss.append(float(loss))
+        log.loss.append(float(loss.detach()))
         log.nlpd.append(nlpd)
         log.rmse.append(rmse)
         log.evaluations.append(evaluations)
@@ -169,3 +170,27 @@ def _Assign(params: list[torch.nn.Parameter], flat: torch.Tensor) -> None:
     for p in params:
         p.data.copy_(flat[k:k + p.numel()].reshape(p.shape))
         k += p.numel()
+
+
+def ToModelFile(model: PolicyModel, posterior: SgprPosterior, policy: str, dt: float,
+                extra: dict | None = None) -> ModelFile:
+    """The model file of a trained model (`extra`: training command, data summary, metrics)."""
+    header = {"policy": policy, "horizon": model.horizon, "dt": dt,
+              "kernel": dc.asdict(model.kernel.config), "params": dc.asdict(model.kernel.Params()),
+              "goal_length": float(model.log_goal_length.exp()),
+              "noise_variance": float(model.log_noise_variance.exp()),
+              "jitter": posterior.jitter, **(extra or {})}
+    inducing = np.asarray(model.inducing_observations)
+    if inducing.dtype != np.uint8:
+        inducing = np.clip(np.round(inducing * 255.0), 0, 255).astype(np.uint8)
+    arrays = {"inducing_observations": inducing,
+              "inducing_goals": model.inducing_goals.astype(np.float32),
+              "alpha": posterior.alpha.detach().numpy().astype(np.float32),
+              # float64: the variance is prior + k^T W k, a near-cancellation (float32 W was
+              # off by 1 % at a variance of 0.01).
+              "w": posterior.w.detach().numpy().astype(np.float64),
+              "observation_mean": model.observation_scale.mean.astype(np.float32),
+              "observation_std": model.observation_scale.std.astype(np.float32),
+              "output_mean": model.output_scale.mean.astype(np.float32),
+              "output_std": model.output_scale.std.astype(np.float32)}
+    return ModelFile(header, arrays)

@@ -53,3 +53,57 @@ def test_training_lowers_eq1_and_learns_the_policy(optimizer):
     final = states[:, -1, :2].numpy()
     assert np.abs(final - test["goal"]).mean() < 0.1  # the goal moves the final displacement
     assert torch.all(var > 0)
+
+
+def test_model_file_round_trip_and_the_lean_predictor_agree(tmp_path):
+    from pydrake.systems.framework import DiagramBuilder  # noqa: F401 (Drake present)
+
+    from nauts_drake.prediction.model_file import ModelFileError, ReadModelFile, WriteModelFile
+    from nauts_drake.prediction.predictor import GpPredictor, PredictorCore
+    from nauts_drake.prediction.train import ToModelFile
+
+    data = _SyntheticPolicy(160, seed=2)
+    config = TrainConfig(steps=4, inducing=24, fit_batch=64, eval_batch=32,
+                         kernel=ConvNetGpConfig(layers=2, input_pool=2))
+    model, posterior, _ = Train(data, config)
+    path = tmp_path / "policy.npz"
+    size = WriteModelFile(path, ToModelFile(model, posterior, "Synthetic", 0.2,
+                                            {"command": "test"}))
+    assert size < 1_000_000
+    core = PredictorCore(ReadModelFile(path))
+    test = _SyntheticPolicy(6, seed=9)
+    with torch.no_grad():
+        mean, var = model.Predict(posterior, model.Observations(test["observation"]),
+                                  torch.from_numpy(test["goal"].astype(np.float64)))
+    flat = mean.numpy() * model.output_scale.std + model.output_scale.mean
+    for k in range(6):
+        actions, states, variance = core.Predict(test["observation"][k] / 255.0,
+                                                 test["goal"][k])
+        np.testing.assert_allclose(actions.ravel(), flat[k, :8], rtol=1e-3, atol=1e-4)
+        np.testing.assert_allclose(states.ravel(), flat[k, 8:], rtol=1e-3, atol=1e-4)
+        assert variance == pytest.approx(float(var[k]), rel=1e-3, abs=1e-6)
+
+    # The Drake system publishes the prediction from its state.
+    predictor = GpPredictor(path, period=0.2)
+    context = predictor.CreateDefaultContext()
+    predictor.GetInputPort("observation").FixValue(context, test["observation"][0].ravel() / 255)
+    predictor.GetInputPort("relative_goal").FixValue(context, test["goal"][0])
+    state = predictor.EvalUniquePeriodicDiscreteUpdate(context)
+    context.SetDiscreteState(state)
+    np.testing.assert_allclose(predictor.GetOutputPort("predicted_actions").Eval(context),
+                               flat[0, :8], rtol=1e-3, atol=1e-4)
+    predictor.GetInputPort("relative_goal").FixValue(context, [np.nan, 0.0])
+    held = predictor.EvalUniquePeriodicDiscreteUpdate(context)
+    np.testing.assert_array_equal(held.get_vector(0).value(), state.get_vector(0).value())
+
+    # Bad files say which and why.
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(path.read_bytes()[:500])
+    with pytest.raises(ModelFileError, match="truncated.npz: not a model file"):
+        ReadModelFile(truncated)
+    with pytest.raises(ModelFileError, match="missing.npz: no such model file"):
+        ReadModelFile(tmp_path / "missing.npz")
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, header=np.array('{"format": "other"}'))
+    with pytest.raises(ModelFileError, match="foreign.npz: not a nauts-drake-policy-model"):
+        ReadModelFile(foreign)

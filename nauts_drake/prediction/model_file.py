@@ -1,0 +1,104 @@
+"""Policy-model files: versioned, self-describing .npz archives (no pickle).
+
+Contents: `header` (JSON: format `nauts-drake-policy-model`, version, policy, horizon, dt,
+kernel config and hyperparameters, goal length scale, noise variance, the training command,
+optimizer and data summary, held-out metrics) and the arrays
+
+- `inducing_observations` (m, C, H, W) uint8 and `inducing_goals` (m, 2): the inducing inputs;
+- `alpha` (m, 5 T) and `w` (m, m): the SGPR solve vectors (`nauts_drake.prediction.sparse_gp`);
+- `observation_mean`, `observation_std` (C,): the observation standardizer;
+- `output_mean`, `output_std` (5 T,): the output standardizer.
+
+`ReadModelFile` names the file and what is wrong when it is missing, truncated, foreign, of
+another version, or inconsistent (array shapes that do not fit the header).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import io
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from nauts_drake.io import UserInputError, atomic_write_bytes
+
+FORMAT = "nauts-drake-policy-model"
+VERSION = 1
+ARRAYS = ("inducing_observations", "inducing_goals", "alpha", "w", "observation_mean",
+          "observation_std", "output_mean", "output_std")
+
+
+class ModelFileError(UserInputError):
+    """A model file that cannot be used (the message names the file and why)."""
+
+
+@dc.dataclass
+class ModelFile:
+    header: dict
+    arrays: dict[str, np.ndarray]
+
+    @property
+    def horizon(self) -> int:
+        return int(self.header["horizon"])
+
+
+def WriteModelFile(path: str | Path, model: ModelFile) -> int:
+    _Check(model, str(path))
+    buffer = io.BytesIO()
+    header = {**model.header, "format": FORMAT, "version": VERSION}
+    np.savez_compressed(buffer, header=np.array(json.dumps(header)), **model.arrays)
+    data = buffer.getvalue()
+    atomic_write_bytes(path, data)
+    return len(data)
+
+
+def ReadModelFile(path: str | Path) -> ModelFile:
+    name = str(path)
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except FileNotFoundError as e:
+        raise ModelFileError(f"{name}: no such model file") from e
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
+        raise ModelFileError(f"{name}: not a model file (truncated or not an .npz archive: "
+                             f"{e})") from e
+    with archive:
+        if "header" not in getattr(archive, "files", []):
+            raise ModelFileError(f"{name}: not a {FORMAT} file (no header)")
+        try:
+            header = json.loads(str(archive["header"]))
+            arrays = {key: archive[key] for key in ARRAYS}
+        except KeyError as e:
+            raise ModelFileError(f"{name}: incomplete model file (array {e} missing)") from e
+        except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
+            raise ModelFileError(f"{name}: corrupted model file ({e})") from e
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise ModelFileError(f"{name}: not a {FORMAT} file")
+    if header.get("version") != VERSION:
+        raise ModelFileError(f"{name}: model file version {header.get('version')}, this code "
+                             f"reads version {VERSION}")
+    model = ModelFile(header, arrays)
+    _Check(model, name)
+    return model
+
+
+def _Check(model: ModelFile, name: str) -> None:
+    for key in ("policy", "horizon", "dt", "kernel", "params", "goal_length",
+                "noise_variance"):
+        if key not in model.header:
+            raise ModelFileError(f"{name}: header field '{key}' missing")
+    a = model.arrays
+    m, outputs = len(a["inducing_goals"]), 5 * model.horizon
+    expected = {"inducing_observations": (m,) + a["inducing_observations"].shape[1:],
+                "inducing_goals": (m, 2), "alpha": (m, outputs), "w": (m, m),
+                "observation_mean": (a["inducing_observations"].shape[1],),
+                "observation_std": (a["inducing_observations"].shape[1],),
+                "output_mean": (outputs,), "output_std": (outputs,)}
+    for key, shape in expected.items():
+        if a[key].shape != shape:
+            raise ModelFileError(f"{name}: array '{key}' has shape {a[key].shape}, expected "
+                                 f"{shape} (m = {m} inducing inputs, T = {model.horizon})")
+        if not np.all(np.isfinite(a[key])):
+            raise ModelFileError(f"{name}: array '{key}' holds non-finite values")

@@ -1,0 +1,142 @@
+"""Predicting at control time: a policy model file -> the next T commands and states.
+
+`PredictorCore` is the lean inference path (numpy, no autograd; the same arithmetic as the
+training code's torch kernel, checked against it in tests): the inducing inputs' pooled,
+standardized images and their per-layer self-covariance maps are computed once at load, so one
+prediction is one kernel row k(x, Z) (1 x m), `alpha` and `w` products.
+
+`GpPredictor` is the Drake system, one per policy:
+- input `observation` (C*H*W, the contract's camera tensor in [0, 1]) and `relative_goal` (2:
+  [dx, dy] of the goal in the robot frame, metres, clipped to what the horizon can reach);
+- outputs `predicted_actions` (2 T: [v, omega] for steps 1..T, row-major), `predicted_states`
+  (3 T: [dx, dy, dyaw] relative to now, robot frame) and `predicted_variance` (1: the latent
+  predictive variance in standardized output units), all published from discrete state
+  updated every `period` (reading them calls no Python). A non-finite input keeps the previous
+  prediction. The five predictors of NAUTS share no mutable state.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
+
+from nauts_drake.prediction.model_file import ModelFile, ReadModelFile
+
+OBSERVATION = "observation"
+RELATIVE_GOAL = "relative_goal"
+PREDICTED_ACTIONS = "predicted_actions"
+PREDICTED_STATES = "predicted_states"
+PREDICTED_VARIANCE = "predicted_variance"
+
+
+class PredictorCore:
+    def __init__(self, model: ModelFile):
+        h = model.header
+        self.horizon = model.horizon
+        self.layers = int(h["kernel"]["layers"])
+        self.filter_size = int(h["kernel"]["filter_size"])
+        self.pool = int(h["kernel"]["input_pool"])
+        p = h["params"]
+        self.w_var, self.b_var = p["weight_variance"], p["bias_variance"]
+        self.rw_var, self.rb_var = p["readout_weight_variance"], p["readout_bias_variance"]
+        self.goal_length = float(h["goal_length"])
+        a = model.arrays
+        self.obs_mean, self.obs_std = a["observation_mean"], a["observation_std"]
+        self.out_mean, self.out_std = a["output_mean"], a["output_std"]
+        self.alpha, self.w = a["alpha"], a["w"]
+        self.shape = a["inducing_observations"].shape[1:]
+        self.z = self._Prepare(a["inducing_observations"].astype(np.float64) / 255.0)
+        self.z_goals = a["inducing_goals"].astype(np.float64)
+        self.z_maps = self._SelfMaps(self.z)
+
+    def Predict(self, observation: np.ndarray, goal: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, float]:
+        """(actions (T, 2), states (T, 3), latent variance) for one observation (C*H*W or
+        C x H x W, in [0, 1]) and relative goal (2,)."""
+        x = self._Prepare(np.asarray(observation, np.float64).reshape((1,) + self.shape))
+        x_maps = self._SelfMaps(x)
+        k = (x * self.z).mean(axis=1)  # (m, h, w)
+        for layer in range(self.layers):
+            k = self.b_var + self.w_var * _WindowMean(k, self.filter_size)
+            k = _Relu(k, x_maps[layer], self.z_maps[layer])
+        k_obs = self.rb_var + self.rw_var * k.mean(axis=(1, 2))
+        d2 = ((self.z_goals - np.asarray(goal, np.float64)[None, :2]) ** 2).sum(1)
+        row = k_obs * np.exp(-d2 / (2 * self.goal_length**2))
+        prior = float(self.rb_var + self.rw_var * x_maps[-1].mean())
+        mean = row @ self.alpha * self.out_std + self.out_mean
+        variance = max(prior + float(row @ self.w @ row), 1e-12)
+        t = self.horizon
+        return mean[:2 * t].reshape(t, 2), mean[2 * t:].reshape(t, 3), variance
+
+    def _Prepare(self, images: np.ndarray) -> np.ndarray:
+        x = (images - self.obs_mean[None, :, None, None]) / self.obs_std[None, :, None, None]
+        p = self.pool
+        if p > 1:
+            n, c, h, w = x.shape
+            x = x[:, :, :h // p * p, :w // p * p].reshape(n, c, h // p, p, w // p, p).mean(
+                axis=(3, 5))
+        return x
+
+    def _SelfMaps(self, x: np.ndarray) -> list[np.ndarray]:
+        k = (x * x).mean(axis=1)
+        maps = []
+        for _ in range(self.layers):
+            k = self.b_var + self.w_var * _WindowMean(k, self.filter_size)
+            maps.append(k)
+            k = k / 2.0
+        maps.append(k)
+        return maps
+
+
+def _WindowMean(maps: np.ndarray, k: int) -> np.ndarray:
+    if k == 1:
+        return maps
+    r = k // 2
+    padded = np.pad(maps, [(0, 0)] * (maps.ndim - 2) + [(r, r), (r, r)])
+    h, w = maps.shape[-2:]
+    rows = sum(padded[..., i:i + h, :] for i in range(k))
+    return sum(rows[..., j:j + w] for j in range(k)) / (k * k)
+
+
+def _Relu(c: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    root = np.sqrt(np.maximum(a * b, 1e-12))
+    cos = np.clip(c / root, -1.0, 1.0)
+    sin = np.sqrt(np.maximum(1.0 - cos * cos, 1e-12))
+    return root * (sin + (math.pi - np.arccos(np.clip(cos, -1 + 1e-7, 1 - 1e-7))) * cos) / (
+        2 * math.pi)
+
+
+class GpPredictor(LeafSystem):
+    """One policy's predictor (see the module docstring)."""
+
+    def __init__(self, model_path: str | Path, period: float):
+        super().__init__()
+        if not period > 0:
+            raise ValueError(f"predictor period must be positive, got {period}")
+        model = ReadModelFile(model_path)
+        self.core = PredictorCore(model)
+        self.policy = str(model.header["policy"])
+        t = self.core.horizon
+        size = int(np.prod(self.core.shape))
+        self._observation = self.DeclareVectorInputPort(OBSERVATION, size)
+        self._goal = self.DeclareVectorInputPort(RELATIVE_GOAL, 2)
+        self._actions = self.DeclareDiscreteState(2 * t)
+        self._states = self.DeclareDiscreteState(3 * t)
+        self._variance = self.DeclareDiscreteState(1)
+        self.DeclareStateOutputPort(PREDICTED_ACTIONS, self._actions)
+        self.DeclareStateOutputPort(PREDICTED_STATES, self._states)
+        self.DeclareStateOutputPort(PREDICTED_VARIANCE, self._variance)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Update)
+
+    def _Update(self, context: Context, state: DiscreteValues) -> None:
+        observation = self._observation.Eval(context)
+        goal = self._goal.Eval(context)
+        if not (np.all(np.isfinite(observation)) and np.all(np.isfinite(goal))):
+            return  # keep the previous prediction
+        actions, states, variance = self.core.Predict(observation, goal)
+        state.set_value(self._actions, actions.ravel())
+        state.set_value(self._states, states.ravel())
+        state.set_value(self._variance, [variance])

@@ -99,22 +99,31 @@ class ConvNetGpKernel(torch.nn.Module):
 
     def forward(self, x: torch.Tensor, y: torch.Tensor | None = None,
                 diag: bool = False) -> torch.Tensor:
+        same = y is None or y is x
         x = self.Prepare(x)
-        y = x if y is None else self.Prepare(y)
+        y = x if same else self.Prepare(y)
         if x.shape[1:] != y.shape[1:]:
             raise ValueError(f"x and y must have the same C, H, W; got {tuple(x.shape)} and "
                              f"{tuple(y.shape)}")
         if diag and len(x) != len(y):
             raise ValueError(f"diag=True needs len(x) == len(y), got {len(x)} and {len(y)}")
         self_x = self.SelfMaps(x)
-        self_y = self_x if y is x else self.SelfMaps(y)
+        self_y = self_x if same else self.SelfMaps(y)
+        # K(x, x) exactly from the self maps (the cross path's arc-cosine at theta = 0 is only
+        # accurate to about 1e-4 relative: arccos near 1 loses digits).
+        exact_diagonal = self.Readout(self_x[-1].mean(dim=(-2, -1))) if same else None
         if diag:
+            if same:
+                return exact_diagonal
             return self._Cross(x.unsqueeze(1), y.unsqueeze(1), [m[:, None] for m in self_x],
                                [m[:, None] for m in self_y])[:, 0]
         rows = max(1, self.chunk_pairs // max(1, len(y) * x.shape[2] * x.shape[3]))
         blocks = [self._Cross(x[i:i + rows, None], y[None], [m[i:i + rows, None] for m in self_x],
                               [m[None] for m in self_y]) for i in range(0, len(x), rows)]
-        return torch.cat(blocks, dim=0)
+        k = torch.cat(blocks, dim=0)
+        if same:
+            k = k - torch.diag(k.diagonal()) + torch.diag(exact_diagonal)
+        return k
 
     def SelfMaps(self, x: torch.Tensor) -> list[torch.Tensor]:
         """The self-covariance map of each input before each ReLU (layer 1..L) and, last, the

@@ -69,16 +69,21 @@ def ReadModelFile(path: str | Path) -> ModelFile:
             raise ModelFileError(f"{name}: not a {FORMAT} file (no header)")
         try:
             header = json.loads(str(archive["header"]))
+        except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
+            raise ModelFileError(f"{name}: corrupted model file header ({e})") from e
+        if not isinstance(header, dict) or header.get("format") != FORMAT:
+            raise ModelFileError(f"{name}: not a {FORMAT} file")
+        if header.get("version") != VERSION:
+            raise ModelFileError(f"{name}: model file version {header.get('version')}, this "
+                                 f"code reads version {VERSION}")
+        missing = [key for key in ARRAYS if key not in archive.files]
+        if missing:
+            raise ModelFileError(f"{name}: incomplete model file (arrays missing: "
+                                 f"{', '.join(missing)})")
+        try:
             arrays = {key: archive[key] for key in ARRAYS}
-        except KeyError as e:
-            raise ModelFileError(f"{name}: incomplete model file (array {e} missing)") from e
         except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
             raise ModelFileError(f"{name}: corrupted model file ({e})") from e
-    if not isinstance(header, dict) or header.get("format") != FORMAT:
-        raise ModelFileError(f"{name}: not a {FORMAT} file")
-    if header.get("version") != VERSION:
-        raise ModelFileError(f"{name}: model file version {header.get('version')}, this code "
-                             f"reads version {VERSION}")
     model = ModelFile(header, arrays)
     _Check(model, name)
     return model

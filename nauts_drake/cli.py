@@ -167,6 +167,25 @@ def BuildParser() -> argparse.ArgumentParser:
                           help="trials per (diagram, controller): seeds = the diagram's seed "
                           "+ 0..trials-1 (default 10)")
 
+    train = commands.add_parser(
+        "train", parents=[common], help="train the policy prediction models (shallow GPs)",
+        description="Train one ConvNet-GP shallow GP per demonstrator policy with Eq. 1 on a "
+        "dataset's training episodes, evaluate it on the held-out episodes, and write the "
+        "model file and its training log (nauts_drake.prediction, docs/prediction.md). The "
+        "dataset needs a split: nauts-drake data split DIR.")
+    train.add_argument("--data", required=True, metavar="DIR", help="dataset folder")
+    train.add_argument("--policy", nargs="+", required=True, metavar="P",
+                       help="policies by tag (max_speed, ...) or 'all'")
+    train.add_argument("--optimizer", choices=("adam", "zo"), default="adam",
+                       help="Adam on autograd (default) or the zeroth-order method (paper)")
+    train.add_argument("--out", required=True, metavar="DIR",
+                       help="where <Policy>.npz and <Policy>.log.json go (e.g. models/policies)")
+    train.add_argument("--steps", type=int, default=100, help="optimizer steps (default 100)")
+    train.add_argument("--inducing", type=int, default=128,
+                       help="inducing inputs m (default 128)")
+    train.add_argument("--seed", type=int, default=0, help="seed (batches, inducing choice)")
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+
     blocks = commands.add_parser(
         "blocks", parents=[common], help="list the swappable blocks by YAML tag",
         description="List the registered blocks that a diagram spec can name by tag "
@@ -193,6 +212,8 @@ def main(argv: list[str] | None = None) -> int:
             return _Data(args)
         if args.command == "campaign":
             return _Campaign(args)
+        if args.command == "train":
+            return _Train(args)
         spec = _LoadSpec(args)
         outputs = _CheckOutputs(args)
         if args.command == "simulate":
@@ -309,6 +330,18 @@ def _Campaign(args: argparse.Namespace) -> int:
     print(FormatCampaignTable(rows))
     print(f"wrote {Path(args.out) / 'results.csv'} and {Path(args.out) / 'results.md'}",
           file=sys.stderr)
+    return 0
+
+
+def _Train(args: argparse.Namespace) -> int:
+    from nauts_drake.jobs.collect import DEMONSTRATORS
+    from nauts_drake.jobs.train import TrainPolicies
+
+    policies = list(DEMONSTRATORS) if args.policy == ["all"] else args.policy
+    report = TrainPolicies(Path(args.data), policies, Path(args.out), args.optimizer,
+                           args.steps, args.inducing, args.seed, progress=not args.quiet,
+                           command=" ".join(["nauts-drake", *sys.argv[1:]]))
+    print(json.dumps(report))
     return 0
 
 

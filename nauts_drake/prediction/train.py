@@ -159,7 +159,7 @@ def Train(train: dict[str, np.ndarray], config: TrainConfig,
         log.evaluations.append(evaluations)
         log.wall_s.append(time.perf_counter() - start)
         if progress is not None:
-            progress(step, float(loss), nlpd)
+            progress(step, float(loss.detach()), nlpd)
     with torch.no_grad():
         posterior = model.Fit(objective.o, objective.g, objective.y)
     return model, posterior, log

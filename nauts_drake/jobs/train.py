@@ -1,0 +1,79 @@
+"""Training the policy models of a dataset: one model file and training log per policy.
+
+For each policy: its training episodes (by the dataset's `split.json`) train the model with
+Eq. 1 (`nauts_drake.prediction.train`), its held-out episodes evaluate it
+(`nauts_drake.prediction.evaluate`), and `OUT/<Policy>.npz` (the model file, with the command,
+the data summary and the held-out metrics in its header) and `OUT/<Policy>.log.json` (loss,
+NLL and RMSE per step) are written atomically.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from nauts_drake.blocks import EntryFromTag
+from nauts_drake.data.dataset import LoadPolicySamples
+from nauts_drake.io import atomic_write_text
+from nauts_drake.prediction.evaluate import HeldOutMetrics
+from nauts_drake.prediction.model_file import WriteModelFile
+from nauts_drake.prediction.predictor import PredictorCore
+from nauts_drake.prediction.train import ToModelFile, Train, TrainConfig
+
+
+def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, steps: int,
+                  inducing: int, seed: int, progress: bool = True, command: str = "") -> dict:
+    report = {}
+    for name in policies:
+        tag = EntryFromTag("controller", name).tag
+        train = LoadPolicySamples(data, tag, "train")
+        held = LoadPolicySamples(data, tag, "validation")
+        config = TrainConfig(optimizer=optimizer, steps=steps, inducing=inducing, seed=seed)
+        bar = _Bar(steps, f"{tag} ({optimizer})", progress)
+        start = time.perf_counter()
+        model, posterior, log = Train(train, config, bar.Update)
+        seconds = time.perf_counter() - start
+        bar.Close()
+        dt = float(np.median(np.diff(np.unique(train["time"])))) if len(train["time"]) > 1 \
+            else 0.2
+        dt = round(dt, 3)
+        model_file = ToModelFile(model, posterior, tag, dt, {
+            "command": command, "optimizer": optimizer, "train_config": dc.asdict(config),
+            "training_seconds": seconds,
+            "data": {"dir": str(data), "train_samples": len(train["goal"]),
+                     "validation_samples": len(held["goal"]),
+                     "train_episodes": int(len(np.unique(train["episode"]))),
+                     "validation_episodes": int(len(np.unique(held["episode"]))),
+                     "terrains": sorted(map(str, np.unique(train["terrain"])))}})
+        metrics = HeldOutMetrics(PredictorCore(model_file),
+                                 float(model.log_noise_variance.exp()), held, dt,
+                                 model.output_scale.mean)
+        model_file.header["held_out"] = metrics
+        size = WriteModelFile(out / f"{tag}.npz", model_file)
+        atomic_write_text(out / f"{tag}.log.json", json.dumps(dc.asdict(log)) + "\n")
+        report[tag] = {"bytes": size, "seconds": round(seconds, 1), **metrics}
+    return report
+
+
+class _Bar:
+    def __init__(self, total: int, label: str, enabled: bool):
+        self._bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, desc=label, unit="step", file=sys.stderr,
+                             dynamic_ncols=True)
+
+    def Update(self, step: int, loss: float, nlpd: float) -> None:
+        if self._bar is not None:
+            self._bar.update(1)
+            self._bar.set_postfix(loss=f"{loss:.3f}", nll=f"{nlpd:.2f}")
+
+    def Close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()

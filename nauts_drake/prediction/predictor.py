@@ -33,7 +33,11 @@ PREDICTED_VARIANCE = "predicted_variance"
 
 
 class PredictorCore:
-    def __init__(self, model: ModelFile):
+    """`dtype` float64 (default) or float32 (about 1.5x faster; the variance then loses
+    digits to the prior - k^T W k cancellation, so W stays float64)."""
+
+    def __init__(self, model: ModelFile, dtype=np.float64):
+        self.dtype = np.dtype(dtype)
         h = model.header
         self.horizon = model.horizon
         self.layers = int(h["kernel"]["layers"])
@@ -46,10 +50,10 @@ class PredictorCore:
         a = model.arrays
         self.obs_mean, self.obs_std = a["observation_mean"], a["observation_std"]
         self.out_mean, self.out_std = a["output_mean"], a["output_std"]
-        self.alpha, self.w = a["alpha"], a["w"]
+        self.alpha, self.w = a["alpha"].astype(self.dtype), a["w"].astype(np.float64)
         self.shape = a["inducing_observations"].shape[1:]
         self.z = self._Prepare(a["inducing_observations"].astype(np.float64) / 255.0)
-        self.z_goals = a["inducing_goals"].astype(np.float64)
+        self.z_goals = a["inducing_goals"].astype(self.dtype)
         self.z_maps = self._SelfMaps(self.z)
 
     def Predict(self, observation: np.ndarray, goal: np.ndarray
@@ -63,11 +67,12 @@ class PredictorCore:
             k = self.b_var + self.w_var * _WindowMean(k, self.filter_size)
             k = _Relu(k, x_maps[layer], self.z_maps[layer])
         k_obs = self.rb_var + self.rw_var * k.mean(axis=(1, 2))
-        d2 = ((self.z_goals - np.asarray(goal, np.float64)[None, :2]) ** 2).sum(1)
+        d2 = ((self.z_goals - np.asarray(goal, self.dtype)[None, :2]) ** 2).sum(1)
         row = k_obs * np.exp(-d2 / (2 * self.goal_length**2))
         prior = float(self.rb_var + self.rw_var * x_maps[-1].mean())
         mean = row @ self.alpha * self.out_std + self.out_mean
-        variance = max(prior + float(row @ self.w @ row), 1e-12)
+        row64 = row.astype(np.float64)
+        variance = max(prior + float(row64 @ self.w @ row64), 1e-12)
         t = self.horizon
         return mean[:2 * t].reshape(t, 2), mean[2 * t:].reshape(t, 3), variance
 
@@ -78,7 +83,7 @@ class PredictorCore:
             n, c, h, w = x.shape
             x = x[:, :, :h // p * p, :w // p * p].reshape(n, c, h // p, p, w // p, p).mean(
                 axis=(3, 5))
-        return x
+        return x.astype(self.dtype)
 
     def _SelfMaps(self, x: np.ndarray) -> list[np.ndarray]:
         k = (x * x).mean(axis=1)

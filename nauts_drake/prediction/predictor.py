@@ -55,6 +55,7 @@ class PredictorCore:
         self.z = self._Prepare(a["inducing_observations"].astype(np.float64) / 255.0)
         self.z_goals = a["inducing_goals"].astype(self.dtype)
         self.z_maps = self._SelfMaps(self.z)
+        self.z_roots = [np.sqrt(m) for m in self.z_maps[:-1]]
 
     def Predict(self, observation: np.ndarray, goal: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, float]:
@@ -62,10 +63,13 @@ class PredictorCore:
         C x H x W, in [0, 1]) and relative goal (2,)."""
         x = self._Prepare(np.asarray(observation, np.float64).reshape((1,) + self.shape))
         x_maps = self._SelfMaps(x)
-        k = (x * self.z).mean(axis=1)  # (m, h, w)
+        k = np.einsum("nchw,mchw->mhw", x, self.z, optimize=False) / x.shape[1]  # (m, h, w)
         for layer in range(self.layers):
-            k = self.b_var + self.w_var * _WindowMean(k, self.filter_size)
-            k = _Relu(k, x_maps[layer], self.z_maps[layer])
+            k = _WindowMean(k, self.filter_size)
+            k *= self.w_var
+            k += self.b_var
+            root = np.sqrt(x_maps[layer]) * self.z_roots[layer]
+            k = _Relu(k, root)
         k_obs = self.rb_var + self.rw_var * k.mean(axis=(1, 2))
         d2 = ((self.z_goals - np.asarray(goal, self.dtype)[None, :2]) ** 2).sum(1)
         row = k_obs * np.exp(-d2 / (2 * self.goal_length**2))
@@ -97,21 +101,40 @@ class PredictorCore:
 
 
 def _WindowMean(maps: np.ndarray, k: int) -> np.ndarray:
+    """k x k window mean over the last two axes, zero padding, divisor k^2 (separable sums
+    into one padded buffer: np.pad and Python's sum() cost more than the arithmetic here)."""
     if k == 1:
-        return maps
+        return maps.copy()
     r = k // 2
-    padded = np.pad(maps, [(0, 0)] * (maps.ndim - 2) + [(r, r), (r, r)])
     h, w = maps.shape[-2:]
-    rows = sum(padded[..., i:i + h, :] for i in range(k))
-    return sum(rows[..., j:j + w] for j in range(k)) / (k * k)
+    padded = np.zeros(maps.shape[:-2] + (h + 2 * r, w + 2 * r), maps.dtype)
+    padded[..., r:r + h, r:r + w] = maps
+    rows = padded[..., 0:h, :].copy()
+    for i in range(1, k):
+        rows += padded[..., i:i + h, :]
+    out = rows[..., 0:w].copy()
+    for j in range(1, k):
+        out += rows[..., j:j + w]
+    out *= 1.0 / (k * k)
+    return out
 
 
-def _Relu(c: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    root = np.sqrt(np.maximum(a * b, 1e-12))
-    cos = np.clip(c / root, -1.0, 1.0)
-    sin = np.sqrt(np.maximum(1.0 - cos * cos, 1e-12))
-    return root * (sin + (math.pi - np.arccos(np.clip(cos, -1 + 1e-7, 1 - 1e-7))) * cos) / (
-        2 * math.pi)
+def _Relu(c: np.ndarray, root: np.ndarray) -> np.ndarray:
+    """The arc-cosine expectation for covariance c and sqrt(ab) = root (in place on c)."""
+    root = np.maximum(root, 1e-6)
+    cos = c / root
+    np.minimum(cos, 1 - 1e-7, out=cos)
+    np.maximum(cos, -1 + 1e-7, out=cos)
+    sin = cos * cos
+    np.subtract(1.0, sin, out=sin)
+    np.sqrt(sin, out=sin)
+    theta = np.arccos(cos)
+    np.subtract(math.pi, theta, out=theta)
+    theta *= cos
+    theta += sin
+    theta *= root
+    theta *= 1.0 / (2 * math.pi)
+    return theta
 
 
 class GpPredictor(LeafSystem):

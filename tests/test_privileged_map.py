@@ -1,0 +1,67 @@
+"""The demonstrators' planning map: obstacles block, the path goes around, grass can count."""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+
+from nauts_drake.policies.privileged_map import PrivilegedMap
+from nauts_drake.scenario import Avoidance
+from nauts_drake.world.obstacles import ObstacleLayout, Tree
+
+
+def _World(trees=(), grass_x=None):
+    field = types.SimpleNamespace(x0=-2.0, y0=-5.0, x_max=14.0, y_max=5.0)
+
+    def terrain_type_at(x, y):
+        x = np.asarray(x)
+        inside = np.zeros_like(x, bool) if grass_x is None else (x > grass_x[0]) & (
+            x < grass_x[1]) & (np.abs(np.asarray(y)) < 3.0)
+        return np.where(inside, "tall_grass", "short_grass")
+
+    obstacles = ObstacleLayout(trees=[Tree((x, y, 0.0), r, 6.0, "bark_brown")
+                                      for x, y, r in trees])
+    return types.SimpleNamespace(heightfield=field, obstacles=obstacles,
+                                 terrain_type_at=terrain_type_at)
+
+
+def _Path(plan: PrivilegedMap, start, goal, step=0.5, limit=200):
+    """Follow the carrot in small steps, as the robot would."""
+    p, path = np.array(start, float), [np.array(start, float)]
+    for _ in range(limit):
+        carrot = plan.Carrot(p[0], p[1], np.array(goal), 1.5)
+        d = carrot - p
+        if np.linalg.norm(np.array(goal) - p) < 0.3:
+            break
+        p = p + d / max(np.linalg.norm(d), 1e-9) * min(step, np.linalg.norm(d))
+        path.append(p.copy())
+    return np.array(path)
+
+
+def test_nothing_in_the_way_steers_straight_at_the_goal():
+    plan = PrivilegedMap(_World(), Avoidance())
+    np.testing.assert_allclose(plan.Carrot(0.0, 0.0, np.array([10.0, 2.0]), 1.5), [10.0, 2.0])
+
+
+def test_the_path_goes_around_a_tree_with_its_margin():
+    world = _World(trees=[(5.0, 0.0, 0.3)])
+    avoid = Avoidance(margin=0.25)
+    plan = PrivilegedMap(world, avoid)
+    path = _Path(plan, (0.0, 0.0), (10.0, 0.0))
+    assert np.linalg.norm(path[-1] - [10.0, 0.0]) < 0.5
+    clearance = np.min(np.linalg.norm(path - [5.0, 0.0], axis=1))
+    assert clearance >= 0.3 + 0.34 + 0.25 - 0.2  # trunk + half width + margin (grid slack)
+
+
+def test_tall_grass_is_an_obstacle_only_when_asked():
+    world = _World(grass_x=(4.0, 7.0))
+    through = _Path(PrivilegedMap(world, Avoidance()), (0.0, 0.0), (10.0, 0.0))
+    around = _Path(PrivilegedMap(world, Avoidance(terrain_types=["tall_grass"])), (0.0, 0.0),
+                   (10.0, 0.0))
+
+    def in_grass(path):
+        return np.any((path[:, 0] > 4.0) & (path[:, 0] < 7.0) & (np.abs(path[:, 1]) < 3.0))
+
+    assert in_grass(through) and not in_grass(around)
+    assert np.linalg.norm(around[-1] - [10.0, 0.0]) < 0.5

@@ -14,6 +14,7 @@ from nauts_drake.control.contract import (
     PortContractError,
 )
 from nauts_drake.io import atomic_write_text, atomic_writer
+from nauts_drake.scenario import DiagramSpec
 
 
 def test_failed_write_leaves_nothing(tmp_path):
@@ -54,12 +55,21 @@ def test_contract_accepts_every_registered_controller_block():
     from pydrake.systems.framework import DiagramBuilder
 
     from nauts_drake.blocks import Entries
+    from nauts_drake.diagram import build_diagram
+    from tests.conftest import flat_scenario
 
     assert CheckControllerPorts(_Good(0.1, 12), observation_size=12) is None
+    size = DiagramSpec().observation.size
     for entry in Entries("controller"):
-        block = entry.Builder()(DiagramBuilder(), entry.config(), ControllerSetup(768))
-        CheckControllerPorts(block, observation_size=768)
-        assert block.GetInputPort("observation").size() == 768
+        if entry.privileged:  # a demonstrator needs the world: only the diagram builder has it
+            with pytest.raises(ValueError, match="reads the world"):
+                entry.Builder()(DiagramBuilder(), entry.config(), ControllerSetup(size))
+            spec = DiagramSpec(scenario=flat_scenario(20.0), controller=entry.config())
+            block = build_diagram(spec).controller
+        else:
+            block = entry.Builder()(DiagramBuilder(), entry.config(), ControllerSetup(size))
+        CheckControllerPorts(block, observation_size=size)
+        assert block.GetInputPort("observation").size() == size
         assert block.GetOutputPort("twist_command").size() == 2
 
 

@@ -49,6 +49,9 @@ class BlockEntry:
     privileged: bool = False
     """The block reads the plant's true state or privileged world knowledge (demonstrators,
     the debug `GroundTruthState`): results obtained with it say so in their summary."""
+    fixed_speed: bool = False
+    """A controller that drives at one fixed forward speed (BADGR, LaND, MinSteering): its
+    adaptation time AT is "—" in campaign tables, as the paper reports."""
 
     @property
     def tag(self) -> str:
@@ -68,7 +71,8 @@ class BlockEntry:
 _ENTRIES: dict[str, dict[str, BlockEntry]] = {kind: {} for kind in KINDS}
 
 
-def RegisterBlock(kind: str, builder: str, privileged: bool = False) -> Callable[[type], type]:
+def RegisterBlock(kind: str, builder: str, privileged: bool = False,
+                  fixed_speed: bool = False) -> Callable[[type], type]:
     """Class decorator: registers a config dataclass as a block of `kind` built by `builder`."""
     if kind not in KINDS:
         raise ValueError(f"unknown block kind {kind!r}; kinds: {', '.join(KINDS)}")
@@ -81,7 +85,7 @@ def RegisterBlock(kind: str, builder: str, privileged: bool = False) -> Callable
         entries = _ENTRIES[kind]
         if config.__name__ in entries:
             raise ValueError(f"{kind} block {config.__name__} is registered twice")
-        entries[config.__name__] = BlockEntry(kind, config, builder, privileged)
+        entries[config.__name__] = BlockEntry(kind, config, builder, privileged, fixed_speed)
         return config
 
     return register

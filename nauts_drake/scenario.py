@@ -366,7 +366,7 @@ class Avoidance:
     """The robot steers at the point this far along its planned path, metres."""
 
 
-@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddMaxSpeedDemonstrator",
+@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
                privileged=True)
 @dc.dataclass
 class MaxSpeed:
@@ -385,8 +385,7 @@ class MaxSpeed:
     avoid: Avoidance = dc.field(default_factory=lambda: Avoidance(margin=0.2))
 
 
-@RegisterBlock("controller",
-               "nauts_drake.policies.demonstrators:AddObstacleAvoidanceDemonstrator",
+@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
                privileged=True)
 @dc.dataclass
 class ObstacleAvoidance:
@@ -405,8 +404,8 @@ class ObstacleAvoidance:
         lookahead=1.2))
 
 
-@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddMinSteeringDemonstrator",
-               privileged=True)
+@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
+               privileged=True, fixed_speed=True)
 @dc.dataclass
 class MinSteering:
     """Demonstrator (privileged): fixed 0.75 m/s, turning early and smoothly in long arcs."""
@@ -439,8 +438,7 @@ def _DefaultTerrainSpeeds() -> list[TerrainSpeed]:
         ("tall_grass", 0.35))]
 
 
-@RegisterBlock("controller",
-               "nauts_drake.policies.demonstrators:AddAdaptiveManeuversDemonstrator",
+@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
                privileged=True)
 @dc.dataclass
 class AdaptiveManeuvers:
@@ -460,7 +458,7 @@ class AdaptiveManeuvers:
     avoid: Avoidance = dc.field(default_factory=Avoidance)
 
 
-@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddNoBiasDemonstrator",
+@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
                privileged=True)
 @dc.dataclass
 class NoBias:

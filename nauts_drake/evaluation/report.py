@@ -4,8 +4,8 @@
   an error, not a failure; a run stopped early by a duration is neither);
 - TT, DT: mean and std of time to goal and distance travelled over the successful trials;
 - AT: mean adaptation time (`nauts_drake.evaluation.metrics.AdaptationTime`) over the trials
-  where it is defined; "—" for a fixed-speed controller (as the paper reports for BADGR and
-  LaND) or when no trial has one.
+  where it is defined; "—" for a controller registered as fixed-speed (as the paper reports
+  for BADGR and LaND) or when no trial has one.
 """
 
 from __future__ import annotations
@@ -60,8 +60,20 @@ def SummarizeTrials(records: list[dict]) -> list[CampaignRow]:
             row.failures[result["failure"]] += 1
         if result.get("adaptation_time_s") is not None:
             row.adaptation_s.append(result["adaptation_time_s"])
-        row.fixed_speed = row.fixed_speed or bool(result.get("fixed_speed"))
+    for row in rows.values():
+        row.fixed_speed = _IsFixedSpeed(row.controller)
     return list(rows.values())
+
+
+def _IsFixedSpeed(tag: str) -> bool:
+    """Whether the controller is registered as a fixed-speed one (a tag no longer registered
+    counts as not)."""
+    from nauts_drake.blocks import EntryFromTag, UnknownBlockError
+
+    try:
+        return EntryFromTag("controller", tag).fixed_speed
+    except UnknownBlockError:
+        return False
 
 
 def _MeanStd(values: list[float]) -> str:

@@ -75,11 +75,8 @@ def RunTrial(task: dict) -> dict:
     """Worker: one trial, its logs and result.json in task["folder"]; returns the result."""
     from pydrake.common.yaml import yaml_load_typed
 
-    from nauts_drake.evaluation.metrics import (
-        TRAINING_TERRAIN_TYPES,
-        AdaptationTime,
-        IsFixedSpeed,
-    )
+    from nauts_drake.blocks import EntryFor
+    from nauts_drake.evaluation.metrics import TRAINING_TERRAIN_TYPES, AdaptationTime
     from nauts_drake.run import Simulate
     from nauts_drake.scenario import DiagramSpec
 
@@ -93,7 +90,7 @@ def RunTrial(task: dict) -> dict:
     summary = result.Summary()
     summary["adaptation_time_s"] = AdaptationTime(logs["t"], logs["true_pose"], command_v,
                                                   unseen)
-    summary["fixed_speed"] = IsFixedSpeed(command_v)
+    summary["fixed_speed"] = EntryFor(spec.controller).fixed_speed
     atomic_write_text(folder / "result.json", json.dumps(summary, indent=2) + "\n")
     return summary
 

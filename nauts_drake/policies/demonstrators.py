@@ -164,6 +164,25 @@ class DemonstratorBlock(ControllerBlock):
                                  self.LastTwist(context))
 
 
+POLICIES: dict[type, type] = {MaxSpeed: MaxSpeedPolicy, ObstacleAvoidance: ObstacleAvoidancePolicy,
+                              MinSteering: MinSteeringPolicy,
+                              AdaptiveManeuvers: AdaptiveManeuversPolicy, NoBias: NoBiasPolicy}
+"""Demonstrator config -> its policy core (the registry names `AddDemonstrator` for all)."""
+
+
+def AddDemonstrator(builder: DiagramBuilder, config, setup: ControllerSetup
+                    ) -> DemonstratorBlock:
+    """The registered builder of every demonstrator: its policy core, on the world (which the
+    diagram builder hands to privileged blocks only), behind the port contract."""
+    tag = type(config).__name__
+    world = _World(setup, tag)
+    policy_class = POLICIES[type(config)]
+    policy = (policy_class(config, world, setup.seed) if policy_class is NoBiasPolicy
+              else policy_class(config, world))
+    block = DemonstratorBlock(policy, config.period, setup.observation_size)
+    return builder.AddNamedSystem(f"controller ({tag} demonstrator, privileged)", block)
+
+
 def _Add(builder: DiagramBuilder, policy: Policy, period: float, setup: ControllerSetup,
          name: str) -> DemonstratorBlock:
     block = DemonstratorBlock(policy, period, setup.observation_size)

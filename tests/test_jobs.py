@@ -9,7 +9,7 @@ import os
 import numpy as np
 import pytest
 
-from nauts_drake.evaluation.metrics import AdaptationTime, IsFixedSpeed
+from nauts_drake.evaluation.metrics import AdaptationTime
 from nauts_drake.jobs.executors import Executor
 from tests.conftest import DIAGRAMS
 
@@ -76,7 +76,16 @@ def test_adaptation_time_of_a_slowdown_in_unseen_terrain():
     no_slowdown = pose.copy()
     no_slowdown[:, 0] = t
     assert AdaptationTime(t, no_slowdown, np.ones(len(t)), unseen) == 0.0
-    assert IsFixedSpeed(np.full(100, 0.8)) and not IsFixedSpeed(np.linspace(0.2, 1.0, 100))
+
+
+def test_fixed_speed_comes_from_the_registry():
+    from nauts_drake.evaluation.report import SummarizeTrials
+
+    result = {"reached_goal": True, "failure": None, "time_s": 20.0, "distance_m": 15.0,
+              "adaptation_time_s": 1.0, "fixed_speed": False}
+    rows = SummarizeTrials([{"diagram": "d", "controller": c, "result": result}
+                            for c in ("MinSteering", "GoToGoal")])
+    assert [row.fixed_speed for row in rows] == [True, False]
 
 
 def test_campaign_tabulates_resumes_and_records_errors(tmp_path, monkeypatch):

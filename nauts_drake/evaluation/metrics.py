@@ -129,9 +129,6 @@ AT_REFERENCE_WINDOW = 3.0
 """Seconds before the entry over which the reference speed is averaged."""
 AT_SMOOTHING = 1.0
 """Seconds of the moving average applied to the true speed."""
-FIXED_SPEED_STD = 0.02
-"""A controller whose commanded forward speed (while moving) varies less than this (m/s std)
-has a fixed speed: AT is "—" for it, as the paper reports for BADGR and LaND."""
 
 
 def AdaptationTime(t: np.ndarray, true_pose: np.ndarray, command_v: np.ndarray,
@@ -175,9 +172,3 @@ def AdaptationTime(t: np.ndarray, true_pose: np.ndarray, command_v: np.ndarray,
         return 0.0
     back = np.flatnonzero((np.arange(len(t)) > below[0]) & (speed >= half))
     return float(t[back[0]] - t[entry]) if len(back) else None
-
-
-def IsFixedSpeed(command_v: np.ndarray) -> bool:
-    """Whether a run's commanded forward speed (over the samples where it moves) is constant."""
-    moving = command_v[np.abs(command_v) > 1e-3]
-    return len(moving) > 0 and float(np.std(moving)) < FIXED_SPEED_STD

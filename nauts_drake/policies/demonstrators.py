@@ -183,44 +183,8 @@ def AddDemonstrator(builder: DiagramBuilder, config, setup: ControllerSetup
     return builder.AddNamedSystem(f"controller ({tag} demonstrator, privileged)", block)
 
 
-def _Add(builder: DiagramBuilder, policy: Policy, period: float, setup: ControllerSetup,
-         name: str) -> DemonstratorBlock:
-    block = DemonstratorBlock(policy, period, setup.observation_size)
-    return builder.AddNamedSystem(f"controller ({name} demonstrator, privileged)", block)
-
-
 def _World(setup: ControllerSetup, tag: str) -> World:
     if setup.world is None:
         raise ValueError(f"the {tag} demonstrator reads the world (privileged) but was built "
                          "without one; build it through nauts_drake.diagram.build_diagram")
     return setup.world
-
-
-def AddMaxSpeedDemonstrator(builder: DiagramBuilder, config: MaxSpeed,
-                            setup: ControllerSetup) -> DemonstratorBlock:
-    policy = MaxSpeedPolicy(config, _World(setup, "MaxSpeed"))
-    return _Add(builder, policy, config.period, setup, "max_speed")
-
-
-def AddObstacleAvoidanceDemonstrator(builder: DiagramBuilder, config: ObstacleAvoidance,
-                                     setup: ControllerSetup) -> DemonstratorBlock:
-    policy = ObstacleAvoidancePolicy(config, _World(setup, "ObstacleAvoidance"))
-    return _Add(builder, policy, config.period, setup, "obstacle_avoidance")
-
-
-def AddMinSteeringDemonstrator(builder: DiagramBuilder, config: MinSteering,
-                               setup: ControllerSetup) -> DemonstratorBlock:
-    policy = MinSteeringPolicy(config, _World(setup, "MinSteering"))
-    return _Add(builder, policy, config.period, setup, "min_steering")
-
-
-def AddAdaptiveManeuversDemonstrator(builder: DiagramBuilder, config: AdaptiveManeuvers,
-                                     setup: ControllerSetup) -> DemonstratorBlock:
-    policy = AdaptiveManeuversPolicy(config, _World(setup, "AdaptiveManeuvers"))
-    return _Add(builder, policy, config.period, setup, "adaptive_maneuvers")
-
-
-def AddNoBiasDemonstrator(builder: DiagramBuilder, config: NoBias,
-                          setup: ControllerSetup) -> DemonstratorBlock:
-    policy = NoBiasPolicy(config, _World(setup, "NoBias"), setup.seed)
-    return _Add(builder, policy, config.period, setup, "no_bias")

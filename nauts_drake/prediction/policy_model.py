@@ -66,14 +66,15 @@ class PolicyModel(torch.nn.Module):
 
     # --- inputs and outputs -----------------------------------------------------------------
 
-    def Observations(self, raw: np.ndarray) -> torch.Tensor:
-        """Raw observations (N, C, H, W) (uint8 0-255 or floats in [0, 1]) standardized."""
+    def Observations(self, raw: np.ndarray, dtype: torch.dtype = torch.float64) -> torch.Tensor:
+        """Raw observations (N, C, H, W) (uint8 0-255 or floats in [0, 1]) standardized, as
+        `dtype` (the kernel's maps then stay in it: float32 halves training memory)."""
         raw = np.asarray(raw)
         values = raw.astype(np.float64) / 255.0 if raw.dtype == np.uint8 else raw.astype(
             np.float64)
         s = self.observation_scale
         return torch.from_numpy((values - s.mean[None, :, None, None])
-                                / s.std[None, :, None, None])
+                                / s.std[None, :, None, None]).to(dtype)
 
     def Targets(self, actions: np.ndarray, states: np.ndarray) -> torch.Tensor:
         """(N, T, 2) and (N, T, 3) -> standardized (N, 5 T)."""
@@ -98,20 +99,20 @@ class PolicyModel(torch.nn.Module):
                 -((g1 - g2) ** 2).sum(1) / (2 * length**2))
         return self.kernel(o1, o2) * torch.exp(-torch.cdist(g1, g2) ** 2 / (2 * length**2))
 
-    def Inducing(self) -> tuple[torch.Tensor, torch.Tensor]:
-        return (self.Observations(self.inducing_observations),
+    def Inducing(self, dtype: torch.dtype = torch.float64) -> tuple[torch.Tensor, torch.Tensor]:
+        return (self.Observations(self.inducing_observations, dtype),
                 torch.from_numpy(self.inducing_goals))
 
     def Fit(self, observations: torch.Tensor, goals: torch.Tensor, targets: torch.Tensor
             ) -> SgprPosterior:
-        z_o, z_g = self.Inducing()
+        z_o, z_g = self.Inducing(observations.dtype)
         return FitSgpr(self.Kernel(z_o, z_g), self.Kernel(z_o, z_g, observations, goals),
                        targets, self.log_noise_variance.exp())
 
     def Predict(self, posterior: SgprPosterior, observations: torch.Tensor, goals: torch.Tensor
                 ) -> tuple[torch.Tensor, torch.Tensor]:
         """Standardized mean (N, 5 T) and latent variance (N,) (a standardized output unit)."""
-        z_o, z_g = self.Inducing()
+        z_o, z_g = self.Inducing(observations.dtype)
         return PredictSgpr(posterior, self.Kernel(observations, goals, z_o, z_g),
                            self.Kernel(observations, goals, observations, goals, diag=True))
 

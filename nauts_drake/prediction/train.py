@@ -59,6 +59,9 @@ class TrainConfig:
     """nu, in log-hyperparameter units."""
     zo_learning_rate: float = 0.05
     seed: int = 0
+    float32_maps: bool = True
+    """Kernel maps in float32 during training (half the memory, about 2x faster; the GP
+    solves stay float64). The final posterior and predictions use float64."""
     kernel: ConvNetGpConfig = dc.field(default_factory=ConvNetGpConfig)
 
     def __post_init__(self):
@@ -97,7 +100,8 @@ class Eq1:
 
     def __init__(self, model: PolicyModel, data: dict[str, np.ndarray], config: TrainConfig):
         self.model, self.config = model, config
-        self.o = model.Observations(data["observation"])
+        self.o = model.Observations(data["observation"],
+                                    torch.float32 if config.float32_maps else torch.float64)
         self.g = torch.from_numpy(data["goal"].astype(np.float64))
         self.y = model.Targets(data["actions"], data["states"])
 
@@ -161,7 +165,8 @@ def Train(train: dict[str, np.ndarray], config: TrainConfig,
         if progress is not None:
             progress(step, float(loss.detach()), nlpd)
     with torch.no_grad():
-        posterior = model.Fit(objective.o, objective.g, objective.y)
+        posterior = model.Fit(model.Observations(train["observation"]), objective.g,
+                              objective.y)
     return model, posterior, log
 
 

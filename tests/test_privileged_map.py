@@ -65,3 +65,30 @@ def test_tall_grass_is_an_obstacle_only_when_asked():
 
     assert in_grass(through) and not in_grass(around)
     assert np.linalg.norm(around[-1] - [10.0, 0.0]) < 0.5
+
+
+def test_no_bias_noise_does_not_accumulate_in_the_yaw_rate():
+    """NoBias adds held noise to its commands; a rate-limited style (MinSteering) must not
+    integrate it: driving a unicycle with the commands toward a goal dead ahead, the yaw rate
+    stays small and the robot arrives."""
+    from nauts_drake.policies.demonstrators import NoBiasPolicy
+    from nauts_drake.scenario import NoBias
+
+    config = NoBias(segment_duration=[20.0, 40.0])
+    for seed in range(6):
+        policy = NoBiasPolicy(config, _World(), seed)
+        state, previous = np.zeros(5), np.zeros(2)
+        goal, peak = np.array([12.0, 0.0]), 0.0
+        for k in range(400):
+            t = k * config.period
+            twist = policy.Twist(t, state, goal, previous)
+            twist = np.clip(twist, [-1.0, -2.0], [1.0, 2.0])
+            peak = max(peak, abs(twist[1]))
+            state[2] += twist[1] * config.period
+            state[0] += twist[0] * np.cos(state[2]) * config.period
+            state[1] += twist[0] * np.sin(state[2]) * config.period
+            previous = twist
+            if np.hypot(*(goal - state[:2])) < 0.5:
+                break
+        assert np.hypot(*(goal - state[:2])) < 0.5, seed
+        assert peak < 1.0, (seed, peak)

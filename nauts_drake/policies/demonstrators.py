@@ -142,13 +142,23 @@ class NoBiasPolicy(Policy):
         k = int(np.searchsorted(self._ends, t, side="right"))
         return self._choice[k]
 
+    def Noise(self, t: float) -> np.ndarray:
+        """The [v, omega] noise added at time t (held for `noise_period`; zero before 0)."""
+        if t < 0:
+            return np.zeros(2)
+        noise = self._noise.Normal(int(t // self.config.noise_period))
+        return np.array([self.config.speed_noise * noise[0],
+                         self.config.yaw_rate_noise * noise[1]])
+
     def Twist(self, t, state, goal, previous):
-        twist = self.styles[self.StyleAt(t)].Twist(t, state, goal, previous)
+        # A style sees its own previous command, without the noise added to it: a style that
+        # rate-limits its command (MinSteering) would otherwise integrate the held noise into
+        # a drifting yaw rate (it spun the robot around).
+        clean = np.asarray(previous, float) - self.Noise(t - self.config.period)
+        twist = self.styles[self.StyleAt(t)].Twist(t, state, goal, clean)
         if twist[0] == 0.0 and twist[1] == 0.0:
             return twist  # at the goal: stop, no noise
-        noise = self._noise.Normal(int(t // self.config.noise_period))
-        return twist + np.array([self.config.speed_noise * noise[0],
-                                 self.config.yaw_rate_noise * noise[1]])
+        return twist + self.Noise(t)
 
 
 class DemonstratorBlock(ControllerBlock):

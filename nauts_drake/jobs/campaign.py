@@ -17,7 +17,6 @@ import csv
 import dataclasses as dc
 import io
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -26,6 +25,7 @@ import numpy as np
 from nauts_drake.evaluation.report import CampaignRow, FormatCampaignTable, SummarizeTrials
 from nauts_drake.io import UserInputError, atomic_write_text
 from nauts_drake.jobs.executors import Executor
+from nauts_drake.jobs.progress import ProgressBar
 
 CSV_FIELDS = ("diagram", "controller", "seed", "reached_goal", "failure", "stopped", "time_s",
               "distance_m", "adaptation_time_s", "fixed_speed", "sim_time_s", "wall_s",
@@ -126,7 +126,7 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
         (folder / "error.txt").unlink(missing_ok=True)
         tasks.append({"diagram": plan.diagram, "folder": str(folder), "record": len(records) - 1,
                       "spec_yaml": yaml_dump_typed(spec, schema=DiagramSpec)})
-    bar = _Bar(len(records), len(records) - len(tasks), progress)
+    bar = ProgressBar(len(records), "trial", progress, initial=len(records) - len(tasks))
     started = time.perf_counter()
     try:
         for k, result in Executor(executor, workers, address).Map(RunTrial, tasks):
@@ -138,7 +138,7 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
                 record["error"] = result["error"]
             else:
                 record["result"] = result
-            bar.Step(f"{record['diagram']} {record['controller']} seed {record['seed']}: "
+            bar.Advance(f"{record['diagram']} {record['controller']} seed {record['seed']}: "
                      + ("error" if "error" in result else
                         "goal" if result["reached_goal"] else
                         str(result["failure"] or result["stopped"])))
@@ -164,22 +164,3 @@ def _WriteResults(out: Path, records: list[dict], rows: list[CampaignRow], comma
     header = [f"Campaign: `{command}`" if command else "Campaign",
               f"({len(records)} trials; this run's wall time {wall:.0f} s)", ""]
     atomic_write_text(out / "results.md", "\n".join(header) + FormatCampaignTable(rows) + "\n")
-
-
-class _Bar:
-    def __init__(self, total: int, initial: int, enabled: bool):
-        self._bar = None
-        if enabled:
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=total, initial=initial, unit="trial", file=sys.stderr,
-                             dynamic_ncols=True)
-
-    def Step(self, note: str) -> None:
-        if self._bar is not None:
-            self._bar.update(1)
-            self._bar.set_postfix_str(note, refresh=True)
-
-    def Close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()

@@ -24,7 +24,6 @@ import dataclasses as dc
 import gc
 import json
 import math
-import sys
 import time
 import zlib
 from pathlib import Path
@@ -36,6 +35,7 @@ from nauts_drake.data.samples import MakeSamples, PlanarTruth, SampleRows
 from nauts_drake.data.shards import ReadShardMeta, Shard, ShardError, ShardMeta, WriteShard
 from nauts_drake.io import UserInputError, atomic_write_text
 from nauts_drake.jobs.executors import Executor
+from nauts_drake.jobs.progress import ProgressBar
 
 REPO = Path(__file__).resolve().parents[2]
 DIAGRAMS = REPO / "diagrams"
@@ -246,7 +246,8 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
         return -1, total
 
     runner = Executor(executor, workers, address)
-    bar = _Progress(samples * len(tags), sum(prefix(t)[1] for t in tags), progress)
+    bar = ProgressBar(samples * len(tags), "sample", progress,
+                      initial=sum(prefix(t)[1] for t in tags))
     start, sim_total, failed = time.perf_counter(), 0.0, []
     try:
         while True:
@@ -266,7 +267,7 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
                     continue
                 done[task["policy"]][task["episode"]] = result["samples"]
                 sim_total += result["sim_time"]
-                bar.Set(sum(min(prefix(t)[1], samples) if prefix(t)[0] < 0 else samples
+                bar.SetTo(sum(min(prefix(t)[1], samples) if prefix(t)[0] < 0 else samples
                             for t in tags), f"{task['policy']} e{task['episode']} "
                             f"{task['terrain']}: {result['verdict']}")
     finally:
@@ -312,24 +313,3 @@ def EpisodeTask(tag: str, terrains: tuple[str, ...], episode: int, seed: int, dt
     return {"policy": tag, "terrain": plan.terrain, "episode": episode, "seed": seed,
             "dt": dt, "horizon": horizon, "spec_yaml": EpisodeSpecYaml(plan, dt),
             "path": str(out / tag / plan.file_name)}
-
-
-class _Progress:
-    """A tqdm bar over samples (rate and time left); silent when not wanted."""
-
-    def __init__(self, total: int, initial: int, enabled: bool):
-        self._bar = None
-        if enabled:
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=total, initial=min(initial, total), unit="sample",
-                             file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
-
-    def Set(self, value: int, note: str) -> None:
-        if self._bar is not None:
-            self._bar.update(max(0, min(value, self._bar.total) - self._bar.n))
-            self._bar.set_postfix_str(note, refresh=True)
-
-    def Close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()

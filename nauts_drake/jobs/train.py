@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses as dc
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import numpy as np
 from nauts_drake.blocks import EntryFromTag
 from nauts_drake.data.dataset import LoadPolicySamples
 from nauts_drake.io import atomic_write_text
+from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.prediction.evaluate import HeldOutMetrics
 from nauts_drake.prediction.model_file import WriteModelFile
 from nauts_drake.prediction.predictor import PredictorCore
@@ -34,9 +34,13 @@ def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, st
         train = LoadPolicySamples(data, tag, "train")
         held = LoadPolicySamples(data, tag, "validation")
         config = TrainConfig(optimizer=optimizer, steps=steps, inducing=inducing, seed=seed)
-        bar = _Bar(steps, f"{tag} ({optimizer})", progress)
+        bar = ProgressBar(steps, "step", progress, label=f"{tag} ({optimizer})")
         start = time.perf_counter()
-        model, posterior, log = Train(train, config, bar.Update)
+
+        def show_step(step: int, loss: float, nll: float, bar: ProgressBar = bar) -> None:
+            bar.SetTo(step, f"loss {loss:.3f} nll {nll:.2f}")
+
+        model, posterior, log = Train(train, config, show_step)
         seconds = time.perf_counter() - start
         bar.Close()
         dt = float(np.median(np.diff(np.unique(train["time"])))) if len(train["time"]) > 1 \
@@ -58,22 +62,3 @@ def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, st
         atomic_write_text(out / f"{tag}.log.json", json.dumps(dc.asdict(log)) + "\n")
         report[tag] = {"bytes": size, "seconds": round(seconds, 1), **metrics}
     return report
-
-
-class _Bar:
-    def __init__(self, total: int, label: str, enabled: bool):
-        self._bar = None
-        if enabled:
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=total, desc=label, unit="step", file=sys.stderr,
-                             dynamic_ncols=True)
-
-    def Update(self, step: int, loss: float, nlpd: float) -> None:
-        if self._bar is not None:
-            self._bar.update(1)
-            self._bar.set_postfix(loss=f"{loss:.3f}", nll=f"{nlpd:.2f}")
-
-    def Close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()

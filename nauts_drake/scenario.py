@@ -352,10 +352,14 @@ class Avoidance:
 
     trees: bool = True
     logs: bool = True
-    rocks: bool = False
-    """Whether rocks at least `rock_min_diameter` wide count as obstacles."""
-    rock_min_diameter: float = 0.25
+    rocks: bool = True
+    """Whether rocks at least `rock_min_diameter` wide *and* `rock_min_height` tall count as
+    obstacles."""
+    rock_min_diameter: float = 0.0
     """Metres (a rock's largest horizontal extent)."""
+    rock_min_height: float = 0.12
+    """Metres above the ground: taller rocks catch the chassis (the Husky's wheels roll over
+    lower ones), so every demonstrator steers around them, as a driver would."""
     terrain_types: list[str] = dc.field(default_factory=list)
     """Ground of these types counts as an obstacle (e.g. tall_grass)."""
     margin: float = 0.25
@@ -400,7 +404,7 @@ class ObstacleAvoidance:
     turn_in_place_angle: float = 1.0
     slow_radius: float = 1.5
     avoid: Avoidance = dc.field(default_factory=lambda: Avoidance(
-        rocks=True, rock_min_diameter=0.2, terrain_types=["tall_grass"], margin=0.45,
+        rock_min_diameter=0.2, rock_min_height=0.0, terrain_types=["tall_grass"], margin=0.45,
         lookahead=1.2))
 
 

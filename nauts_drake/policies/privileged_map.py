@@ -58,7 +58,8 @@ class PrivilegedMap:
                     discs.append((log.center[0] + c * u, log.center[1] + s * u, log.radius))
         for rock in obstacles.rocks:
             diameter = 2 * max(rock.semi_axes[0], rock.semi_axes[1])
-            if avoid.rocks and diameter >= avoid.rock_min_diameter:
+            if (avoid.rocks and diameter >= avoid.rock_min_diameter
+                    and rock.height_above_ground >= avoid.rock_min_height):
                 discs.append((rock.center[0], rock.center[1], diameter / 2))
         for x, y, r in discs:
             blocked |= np.hypot(self._X - x, self._Y - y) <= r + inflate

@@ -64,9 +64,8 @@ class _PursuitPolicy(Policy):
 
     def Twist(self, t, state, goal, previous):
         c = self.config
-        x, y, yaw = state[:3]
-        carrot = self.map.Carrot(x, y, goal, c.avoid.lookahead)
-        error = WrapAngle(math.atan2(carrot[1] - y, carrot[0] - x) - yaw)
+        x, y = state[:2]
+        error = _HeadingError(self.map, state, goal, c.avoid.lookahead)
         omega = float(np.clip(c.heading_gain * error, -c.max_yaw_rate, c.max_yaw_rate))
         if abs(error) > c.turn_in_place_angle:
             return np.array([0.0, omega])
@@ -105,9 +104,8 @@ class MinSteeringPolicy(Policy):
 
     def Twist(self, t, state, goal, previous):
         c = self.config
-        x, y, yaw = state[:3]
-        carrot = self.map.Carrot(x, y, goal, c.avoid.lookahead)
-        error = WrapAngle(math.atan2(carrot[1] - y, carrot[0] - x) - yaw)
+        x, y = state[:2]
+        error = _HeadingError(self.map, state, goal, c.avoid.lookahead)
         wanted = float(np.clip(c.heading_gain * error, -c.max_yaw_rate, c.max_yaw_rate))
         step = c.max_yaw_acceleration * c.period
         omega = float(previous[1]) + float(np.clip(wanted - previous[1], -step, step))
@@ -198,3 +196,11 @@ def _World(setup: ControllerSetup, tag: str) -> World:
         raise ValueError(f"the {tag} demonstrator reads the world (privileged) but was built "
                          "without one; build it through nauts_drake.diagram.build_diagram")
     return setup.world
+
+
+def _HeadingError(plan: PrivilegedMap, state: np.ndarray, goal: np.ndarray,
+                  lookahead: float) -> float:
+    """Heading error (rad) to the point `lookahead` metres along the planned path."""
+    x, y, yaw = state[:3]
+    carrot = plan.Carrot(x, y, goal, lookahead)
+    return WrapAngle(math.atan2(carrot[1] - y, carrot[0] - x) - yaw)

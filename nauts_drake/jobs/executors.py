@@ -10,9 +10,9 @@ task comes back as an `{"error": ..., "traceback": ...}` result, so a job goes o
   replaced after `tasks_per_worker` tasks each (the tasks run in rounds of workers x
   tasks_per_worker on a fresh pool): a process that builds diagram after diagram grows
   (measured: a collector worker reached 12 GB after about 80 episodes and was killed for
-  memory), a fresh one does not. If a worker dies anyway, the pool is rebuilt and the tasks it
-  may have been running are tried once more; a task that kills a worker twice comes back as an
-  error.
+  memory), a fresh one does not. If a worker dies anyway, every task that was in flight in that
+  pool is tried once more, alone on a fresh worker, so that only the task that kills its worker
+  again comes back as an error.
 - `ray`: `ray.init()` on this machine (or `address` for a cluster), one Ray task per task,
   `num_cpus=1` each. Ray is an optional extra: `pip install -e ".[ray]"`.
 """
@@ -67,29 +67,38 @@ class Executor:
         # Rounds of workers x tasks_per_worker tasks, each on a fresh pool: Python 3.11's own
         # `max_tasks_per_child` can deadlock when a worker retires (CPython gh-115634).
         context = multiprocessing.get_context("spawn")
-        todo, broke = list(range(len(tasks))), dict.fromkeys(range(len(tasks)), 0)
+        todo = list(range(len(tasks)))
+        suspects: list[int] = []  # tasks that were in flight when a pool broke
         round_size = self.workers * self.tasks_per_worker
         while todo:
             now, todo = todo[:round_size], todo[round_size:]
-            with cf.ProcessPoolExecutor(self.workers, mp_context=context) as pool:
-                futures = {pool.submit(_Guarded, function, tasks[k]): k for k in now}
-                try:
-                    for future in cf.as_completed(futures):
-                        k = futures[future]
-                        try:
-                            result = future.result()
-                        except cf.process.BrokenProcessPool:
-                            broke[k] += 1
-                            if broke[k] < 2:
-                                todo.insert(0, k)
-                                continue
-                            result = {"error": "a worker process died running this task "
-                                      "(out of memory?)", "traceback": ""}
-                        yield k, result
-                except BaseException:
-                    for future in futures:
-                        future.cancel()
-                    raise
+            for k, result in self._Round(function, tasks, now, self.workers, context):
+                if result is None:
+                    suspects.append(k)
+                else:
+                    yield k, result
+        for k in suspects:  # each alone on a fresh worker: only the culprit fails again
+            for _, result in self._Round(function, tasks, [k], 1, context):
+                yield k, result if result is not None else {
+                    "error": "a worker process died running this task (out of memory?)",
+                    "traceback": ""}
+
+    @staticmethod
+    def _Round(function, tasks, indices, workers, context):
+        """(index, result) for each task of one pool; result None when the pool broke."""
+        with cf.ProcessPoolExecutor(workers, mp_context=context) as pool:
+            futures = {pool.submit(_Guarded, function, tasks[k]): k for k in indices}
+            try:
+                for future in cf.as_completed(futures):
+                    try:
+                        result = future.result()
+                    except cf.process.BrokenProcessPool:
+                        result = None
+                    yield futures[future], result
+            except BaseException:
+                for future in futures:
+                    future.cancel()
+                raise
 
     def _MapRay(self, function, tasks):
         try:

@@ -72,11 +72,6 @@ def NpzBytes(arrays: dict) -> bytes:
     return buffer.getvalue()
 
 
-def atomic_write_npz(path: str | Path, arrays: dict) -> None:
-    """Writes `arrays` as a compressed .npz, atomically."""
-    atomic_write_bytes(path, NpzBytes(arrays))
-
-
 class OutputBatch:
     """Files that appear together or not at all (one run's logs, recording and graph).
 

@@ -230,11 +230,6 @@ def CheckAgainstSchema(root: yaml.Node, schema: type, filename: str) -> None:
     _check(root, schema, "", filename)
 
 
-def check_yaml_against_schema(text: str, schema: type, filename: str) -> None:
-    """`ReadYamlDocument` + `CheckAgainstSchema` for a document given as text."""
-    CheckAgainstSchema(ReadYamlDocument(text.encode(), filename), schema, filename)
-
-
 def _fields_of(schema: type) -> dict[str, typing.Any] | None:
     if dc.is_dataclass(schema):
         hints = typing.get_type_hints(schema)

@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.io import UserInputError, atomic_write_bytes
+from nauts_drake.io import NpzBytes, UserInputError, atomic_write_bytes
 
 FORMAT = "nauts-drake-shard"
 VERSION = 1
@@ -109,12 +109,8 @@ class Shard:
 def WriteShard(path: str | Path, shard: Shard) -> int:
     """Writes `shard` atomically (compressed .npz); returns its size in bytes."""
     _CheckArrays(shard.arrays, shard.meta.horizon, str(path))
-    import io
-
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, meta=np.array(json.dumps(dc.asdict(shard.meta))),
-                        **{k: shard.arrays[k].astype(ARRAYS[k][1], copy=False) for k in ARRAYS})
-    data = buffer.getvalue()
+    data = NpzBytes({"meta": np.array(json.dumps(dc.asdict(shard.meta))),
+                     **{k: shard.arrays[k].astype(ARRAYS[k][1], copy=False) for k in ARRAYS}})
     atomic_write_bytes(path, data)
     return len(data)
 

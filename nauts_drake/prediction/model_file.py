@@ -16,14 +16,13 @@ another version, or inconsistent (array shapes that do not fit the header).
 from __future__ import annotations
 
 import dataclasses as dc
-import io
 import json
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.io import UserInputError, atomic_write_bytes
+from nauts_drake.io import NpzBytes, UserInputError, atomic_write_bytes
 
 FORMAT = "nauts-drake-policy-model"
 VERSION = 1
@@ -47,10 +46,8 @@ class ModelFile:
 
 def WriteModelFile(path: str | Path, model: ModelFile) -> int:
     _Check(model, str(path))
-    buffer = io.BytesIO()
     header = {**model.header, "format": FORMAT, "version": VERSION}
-    np.savez_compressed(buffer, header=np.array(json.dumps(header)), **model.arrays)
-    data = buffer.getvalue()
+    data = NpzBytes({"header": np.array(json.dumps(header)), **model.arrays})
     atomic_write_bytes(path, data)
     return len(data)
 

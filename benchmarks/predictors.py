@@ -39,7 +39,7 @@ def MakeModel(m: int, pool: int, horizon: int = 9, seed: int = 0) -> ModelFile:
               "kernel": {"layers": 3, "filter_size": 3, "input_pool": pool},
               "params": {"weight_variance": 2.0, "bias_variance": 0.1,
                          "readout_weight_variance": 1.0, "readout_bias_variance": 0.01},
-              "goal_length": 1.0, "noise_variance": 0.1}
+              "goal_length": 1.0, "goal_reach": 1.8, "noise_variance": 0.1}
     arrays = {"inducing_observations": rng.integers(0, 256, (m, 4, 24, 32), dtype=np.uint8),
               "inducing_goals": rng.standard_normal((m, 2)).astype(np.float32),
               "alpha": rng.standard_normal((m, outputs)).astype(np.float32),

@@ -45,6 +45,7 @@ def _Errors(actions: np.ndarray, states: np.ndarray, data: dict[str, np.ndarray]
 
 def HeldOutMetrics(core: PredictorCore, noise_variance: float, data: dict[str, np.ndarray],
                    dt: float, mean_output: np.ndarray) -> dict:
+    """Scores a model's lean predictor on held-out samples (plus its latency per prediction)."""
     n, t = len(data["goal"]), core.horizon
     actions, states = np.zeros((n, t, 2)), np.zeros((n, t, 3))
     variance = np.zeros(n)
@@ -53,13 +54,24 @@ def HeldOutMetrics(core: PredictorCore, noise_variance: float, data: dict[str, n
         actions[k], states[k], variance[k] = core.Predict(data["observation"][k] / 255.0,
                                                           data["goal"][k])
     latency = (time.perf_counter() - start) / max(n, 1)
+    scores = Score(actions, states, (variance + noise_variance)[:, None], core.out_std, data,
+                   dt, mean_output)
+    return {**scores, "latency_ms": 1000 * latency}
+
+
+def Score(actions: np.ndarray, states: np.ndarray, variance: np.ndarray, out_std: np.ndarray,
+          data: dict[str, np.ndarray], dt: float, mean_output: np.ndarray) -> dict:
+    """The metrics of predictions (N, T, 2) and (N, T, 3) with their predictive variance in
+    standardized output units (N, 1) or (N, 5 T), latent + noise (any model: the anchors use
+    this too)."""
+    n, t = actions.shape[0], actions.shape[1]
     flat_pred = np.concatenate([actions.reshape(n, -1), states.reshape(n, -1)], 1)
     flat_true = np.concatenate([data["actions"].reshape(n, -1),
                                 data["states"].reshape(n, -1)], 1)
-    z = (flat_true - flat_pred) / core.out_std
-    total = variance + noise_variance
-    inside = np.abs(z) <= 2 * np.sqrt(total)[:, None]
-    nll = 0.5 * (np.log(2 * np.pi * total)[:, None] + z**2 / total[:, None]).sum(1).mean()
+    z = (flat_true - flat_pred) / out_std
+    total = np.broadcast_to(variance, z.shape)
+    inside = np.abs(z) <= 2 * np.sqrt(total)
+    nll = 0.5 * (np.log(2 * np.pi * total) + z**2 / total).sum(1).mean()
     cv_actions, cv_states = ConstantVelocity(data["estimated_state"], t, dt)
     mean_actions = np.broadcast_to(mean_output[:2 * t].reshape(t, 2), (n, t, 2))
     mean_states = np.broadcast_to(mean_output[2 * t:].reshape(t, 3), (n, t, 3))
@@ -68,4 +80,4 @@ def HeldOutMetrics(core: PredictorCore, noise_variance: float, data: dict[str, n
             "rmse_mean_behaviour": _Errors(mean_actions, mean_states, data),
             "coverage_2sigma": {"actions": float(inside[:, :2 * t].mean()),
                                 "states": float(inside[:, 2 * t:].mean())},
-            "nll": float(nll), "latency_ms": 1000 * latency}
+            "nll": float(nll)}

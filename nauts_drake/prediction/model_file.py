@@ -1,7 +1,8 @@
 """Policy-model files: versioned, self-describing .npz archives (no pickle).
 
 Contents: `header` (JSON: format `nauts-drake-policy-model`, version, policy, horizon, dt,
-kernel config and hyperparameters, goal length scale, noise variance, the training command,
+kernel config and hyperparameters, goal length scale, goal reach (the relative-goal length the
+policy covers over the horizon), noise variance, the training command,
 optimizer and data summary, held-out metrics) and the arrays
 
 - `inducing_observations` (m, C, H, W) uint8 and `inducing_goals` (m, 2): the inducing inputs;
@@ -87,7 +88,7 @@ def ReadModelFile(path: str | Path) -> ModelFile:
 
 
 def _Check(model: ModelFile, name: str) -> None:
-    for key in ("policy", "horizon", "dt", "kernel", "params", "goal_length",
+    for key in ("policy", "horizon", "dt", "kernel", "params", "goal_length", "goal_reach",
                 "noise_variance"):
         if key not in model.header:
             raise ModelFileError(f"{name}: header field '{key}' missing")

@@ -51,9 +51,12 @@ class PolicyModel(torch.nn.Module):
                  inducing_observations: np.ndarray, inducing_goals: np.ndarray,
                  observation_scale: Standardizer, output_scale: Standardizer,
                  params: ConvNetGpParams | None = None, goal_length: float = 1.0,
-                 noise_variance: float = 0.1):
+                 noise_variance: float = 0.1, goal_reach: float = 2.0):
         super().__init__()
         self.horizon = horizon
+        self.goal_reach = float(goal_reach)
+        """The relative goal's length this policy covers over the horizon (metres; the 95th
+        percentile of the training goals): control-time goals are clipped to it."""
         self.kernel = ConvNetGpKernel(kernel_config, params)
         self.log_goal_length = torch.nn.Parameter(torch.tensor(math.log(goal_length),
                                                                dtype=torch.float64))

@@ -7,7 +7,9 @@ prediction is one kernel row k(x, Z) (1 x m), `alpha` and `w` products.
 
 `GpPredictor` is the Drake system, one per policy:
 - input `observation` (C*H*W, the contract's camera tensor in [0, 1]) and `relative_goal` (2:
-  [dx, dy] of the goal in the robot frame, metres, clipped to what the horizon can reach);
+  [dx, dy] of the goal in the robot frame, metres); the goal's length is clipped to the model's
+  `goal_reach` (what this policy covered over the horizon in its training data: the models were
+  trained on hindsight goals, so a goal 20 m away is asked as "head that way, at your pace");
 - outputs `predicted_actions` (2 T: [v, omega] for steps 1..T, row-major), `predicted_states`
   (3 T: [dx, dy, dyaw] relative to now, robot frame) and `predicted_variance` (1: the latent
   predictive variance in standardized output units), all published from discrete state
@@ -47,6 +49,7 @@ class PredictorCore:
         self.w_var, self.b_var = p["weight_variance"], p["bias_variance"]
         self.rw_var, self.rb_var = p["readout_weight_variance"], p["readout_bias_variance"]
         self.goal_length = float(h["goal_length"])
+        self.goal_reach = float(h["goal_reach"])
         a = model.arrays
         self.obs_mean, self.obs_std = a["observation_mean"], a["observation_std"]
         self.out_mean, self.out_std = a["output_mean"], a["output_std"]
@@ -164,6 +167,9 @@ class GpPredictor(LeafSystem):
         goal = self._goal.Eval(context)
         if not (np.all(np.isfinite(observation)) and np.all(np.isfinite(goal))):
             return  # keep the previous prediction
+        distance = float(np.hypot(goal[0], goal[1]))
+        if distance > self.core.goal_reach:
+            goal = goal * (self.core.goal_reach / distance)
         actions, states, variance = self.core.Predict(observation, goal)
         state.set_value(self._actions, actions.ravel())
         state.set_value(self._states, states.ravel())

@@ -92,7 +92,8 @@ def MakeModel(train: dict[str, np.ndarray], config: TrainConfig) -> PolicyModel:
     chosen = ChooseInducing(observations, goals, config.inducing, config.seed)
     return PolicyModel(config.kernel, horizon, observations[chosen], goals[chosen],
                        observation_scale, Standardizer.Of(flat, axis=0),
-                       goal_length=float(np.median(np.linalg.norm(goals, axis=1))) or 1.0)
+                       goal_length=float(np.median(np.linalg.norm(goals, axis=1))) or 1.0,
+                       goal_reach=float(np.percentile(np.linalg.norm(goals, axis=1), 95)))
 
 
 class Eq1:
@@ -182,7 +183,7 @@ def ToModelFile(model: PolicyModel, posterior: SgprPosterior, policy: str, dt: f
     """The model file of a trained model (`extra`: training command, data summary, metrics)."""
     header = {"policy": policy, "horizon": model.horizon, "dt": dt,
               "kernel": dc.asdict(model.kernel.config), "params": dc.asdict(model.kernel.Params()),
-              "goal_length": float(model.log_goal_length.exp()),
+              "goal_length": float(model.log_goal_length.exp()), "goal_reach": model.goal_reach,
               "noise_variance": float(model.log_noise_variance.exp()),
               "jitter": posterior.jitter, **(extra or {})}
     inducing = np.asarray(model.inducing_observations)

@@ -95,6 +95,13 @@ def test_model_file_round_trip_and_the_lean_predictor_agree(tmp_path):
     predictor.GetInputPort("relative_goal").FixValue(context, [np.nan, 0.0])
     held = predictor.EvalUniquePeriodicDiscreteUpdate(context)
     np.testing.assert_array_equal(held.get_vector(0).value(), state.get_vector(0).value())
+    # A far goal is asked at the policy's own reach (the models learned hindsight goals).
+    heading = test["goal"][0] / np.linalg.norm(test["goal"][0])
+    assert 0.5 < core.goal_reach < 2.0
+    predictor.GetInputPort("relative_goal").FixValue(context, 50.0 * heading)
+    far = predictor.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).value()
+    at_reach, _, _ = core.Predict(test["observation"][0] / 255.0, core.goal_reach * heading)
+    np.testing.assert_allclose(far, at_reach.ravel(), rtol=1e-6, atol=1e-9)
 
     # Bad files say which and why.
     truncated = tmp_path / "truncated.npz"

@@ -1,0 +1,160 @@
+"""Negotiation objectives: from the policies' regrets to their weights, each selectable by name.
+
+The negotiator (`nauts_drake.negotiation.negotiator`) calls `NegotiationStep` once per
+negotiation with the state it keeps in its Context -- the previous weights w_prev (N,) and the
+paper's V (N, q) -- the observation o (q,) and the regrets r (N, T) of the current forecasts
+(Eq. 2 or a variant, `nauts_drake.negotiation.regret`). Objectives (`ObjectiveConfig.name`):
+
+- `paper`: Eq. 4 by Alg. 1 as printed with the constraint sum w = 1 restored (`lagrange`),
+  warm-started from V (`nauts_drake.negotiation.solver.solve`). Faithful; what it does is in
+  docs/negotiation.md (the lowest-regret policy can get weight 0).
+- `paper_normalize`: the printed closed form, V rescaled so that the weights sum to one.
+- `hedge`: exponential weights over the discounted excess regret
+  R_i = sum_k beta^(k-1) (r[i, k] - r*_k),  r*_k = min_i r[i, k]:
+  w ∝ w_prev * exp(-R / tau), then mixed with the uniform share gamma / N. It is the
+  KL-proximal step argmin_w <w, R> + tau KL(w || w_prev) on the simplex (closed form, O(N)):
+  every weight stays positive, lower regret always weighs more, and w_prev carries what earlier
+  negotiations learned. tau = `temperature` x the spread max R - min R (so the step is
+  scale-free: Eq. 2's effort term sets the regret's scale), floored at `min_temperature`.
+- `simplex_qp`: argmin_w <w, R> + (mu / 2) |w - 1/N|^2 s.t. sum w = 1, w >= w_min, in closed
+  form: w_i = max(w_min, 1/N + (nu - R_i) / mu) with nu found by bisection; mu = `mu` x the
+  spread of R. Memoryless (each negotiation from the uniform centre).
+- `terrain_softmax`: the paper's idea of V mapping the observation to weights, made convex:
+  w = softmax(V o / |o|); after each negotiation one mirror-descent step on <w, R> / spread,
+  V <- V - eta * (w * (R - <w, R>)) (o / |o|)^T, so V learns which policies do well on which
+  observations.
+
+Every objective returns finite weights on the simplex; a non-finite regret or observation
+leaves the state and the weights as they were (the caller keeps its plan finite).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from nauts_drake.negotiation.solver import NegotiationConfig, solve
+
+OBJECTIVES = ("paper", "paper_normalize", "hedge", "simplex_qp", "terrain_softmax")
+
+
+@dc.dataclass
+class ObjectiveConfig:
+    name: str = "hedge"
+    """One of OBJECTIVES."""
+    discount: float = 0.8
+    """beta of the excess regret over the horizon (1 weighs every step alike)."""
+    temperature: float = 0.5
+    """hedge: tau as a fraction of the excess-regret spread."""
+    min_temperature: float = 1e-3
+    """hedge: tau's floor (regret units)."""
+    uniform_mix: float = 0.05
+    """hedge: gamma, the share spread uniformly after each step (keeps every policy alive)."""
+    mu: float = 1.0
+    """simplex_qp: the pull toward uniform, as a multiple of the excess-regret spread."""
+    w_min: float = 0.02
+    """simplex_qp: the floor of every weight (needs N w_min <= 1)."""
+    learning_rate: float = 5.0
+    """terrain_softmax: eta, the mirror-descent step (logits move by at most about eta / N per
+    negotiation: the gradient is w (R - <w, R>) / spread)."""
+    lambda3: float = 1.0
+    """paper: weight of the regret fit (paper: 1)."""
+    lambda4: float = 0.1
+    """paper: weight of the exploration norm (paper: 0.1)."""
+
+    def __post_init__(self):
+        if self.name not in OBJECTIVES:
+            raise ValueError(f"negotiation objective must be one of {OBJECTIVES}, got "
+                             f"{self.name!r}")
+        for field, low in (("temperature", 0.0), ("min_temperature", 0.0), ("mu", 0.0),
+                           ("learning_rate", 0.0), ("lambda3", 0.0)):
+            if not getattr(self, field) > low:
+                raise ValueError(f"{field} must be > {low}, got {getattr(self, field)}")
+        if not (0.0 < self.discount <= 1.0):
+            raise ValueError(f"discount must be in (0, 1], got {self.discount}")
+        if not (0.0 <= self.uniform_mix < 1.0):
+            raise ValueError(f"uniform_mix must be in [0, 1), got {self.uniform_mix}")
+        if not (0.0 <= self.w_min < 1.0) or not self.lambda4 >= 0.0:
+            raise ValueError(f"need 0 <= w_min < 1 and lambda4 >= 0, got w_min={self.w_min}, "
+                             f"lambda4={self.lambda4}")
+
+    @property
+    def uses_v(self) -> bool:
+        return self.name in ("paper", "paper_normalize", "terrain_softmax")
+
+
+def ExcessRegret(r: np.ndarray, discount: float) -> np.ndarray:
+    """R (N,): the discounted sum over the horizon of each policy's regret above the best."""
+    r = np.asarray(r, np.float64)
+    return ((r - r.min(axis=0)) * discount ** np.arange(r.shape[1])).sum(axis=1)
+
+
+def HedgeWeights(w_prev: np.ndarray, excess: np.ndarray, temperature: float,
+                 min_temperature: float, uniform_mix: float) -> np.ndarray:
+    n = len(excess)
+    tau = max(temperature * float(np.ptp(excess)), min_temperature)
+    logits = np.log(np.maximum(w_prev, 1e-300)) - (excess - excess.min()) / tau
+    w = np.exp(logits - logits.max())
+    w /= w.sum()
+    return (1.0 - uniform_mix) * w + uniform_mix / n
+
+
+def SimplexQpWeights(excess: np.ndarray, mu: float, w_min: float) -> np.ndarray:
+    n = len(excess)
+    if n * w_min > 1.0:
+        raise ValueError(f"simplex_qp: N w_min = {n * w_min:g} > 1 is infeasible")
+    scale = mu * max(float(np.ptp(excess)), 1e-12)
+
+    def weights(nu: float) -> np.ndarray:
+        return np.maximum(w_min, 1.0 / n + (nu - excess) / scale)
+
+    # sum(weights(nu)) rises monotonically in nu; bracket the root, then bisect.
+    low, high = float(excess.min()) - scale, float(excess.max()) + scale
+    for _ in range(100):
+        mid = 0.5 * (low + high)
+        if weights(mid).sum() > 1.0:
+            high = mid
+        else:
+            low = mid
+    w = weights(0.5 * (low + high))
+    return w / w.sum()
+
+
+def Softmax(logits: np.ndarray) -> np.ndarray:
+    w = np.exp(logits - logits.max())
+    return w / w.sum()
+
+
+def NegotiationStep(config: ObjectiveConfig, w_prev: np.ndarray, V: np.ndarray,
+                    o: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+    """One negotiation: (weights (N,), V (N, q), ok). Not ok: a non-finite input or a failed
+    solve; then the previous weights and V come back unchanged."""
+    o = np.asarray(o, np.float64)
+    r = np.asarray(r, np.float64)
+    if not (np.all(np.isfinite(r)) and np.all(np.isfinite(o))):
+        return w_prev, V, False
+    n = r.shape[0]
+    if n == 1:
+        return np.ones(1), V, True
+    if config.name in ("paper", "paper_normalize"):
+        constraint = "lagrange" if config.name == "paper" else "normalize"
+        solved = solve(o, r, V0=V if np.any(V) else None,
+                       config=NegotiationConfig(solver="alg1", constraint=constraint,
+                                                lambda3=config.lambda3, lambda4=config.lambda4),
+                       fallback_weights=w_prev)
+        return (solved.weights, solved.V, True) if solved.ok else (w_prev, V, False)
+    excess = ExcessRegret(r, config.discount)
+    if config.name == "hedge":
+        return HedgeWeights(w_prev, excess, config.temperature, config.min_temperature,
+                            config.uniform_mix), V, True
+    if config.name == "simplex_qp":
+        return SimplexQpWeights(excess, config.mu, config.w_min), V, True
+    # terrain_softmax
+    norm = float(np.linalg.norm(o))
+    unit = o / norm if norm > 0 else o
+    w = Softmax(V @ unit)
+    spread = max(float(np.ptp(excess)), 1e-12)
+    gradient = w * (excess - w @ excess) / spread
+    V = V - config.learning_rate * np.outer(gradient, unit)
+    return Softmax(V @ unit), V, True

@@ -31,7 +31,9 @@ from nauts_drake.blocks import EntryFor
 from nauts_drake.control.contract import (
     ESTIMATED_STATE,
     GOAL,
+    LOCAL_PLAN,
     OBSERVATION,
+    POLICY_WEIGHTS,
     TWIST_COMMAND,
     CheckControllerPorts,
     ControllerSetup,
@@ -54,7 +56,8 @@ LOGGED_SIGNALS = ("true_pose", "estimated_state", "twist_command", "wheel_rate_c
 ekf_covariance (36): the full covariance, row-major; ekf_diagnostics: see
 nauts_drake.estimation.ekf.DIAGNOSTIC_NAMES; gps (4): [x, y, valid, t_sample] of the latest fix;
 gps_valid (1): 1 while the latest fix is valid. With `!GroundTruthState` the EKF signals are
-zeros. With `logging.observation` also `observation` (C*H*W) and `imu` (7)."""
+zeros. With `logging.observation` also `observation` (C*H*W) and `imu` (7). A controller with
+`policy_weights` (N) or `local_plan` (2 T) outputs (NAUTS) has them logged too."""
 
 
 @dc.dataclass
@@ -152,6 +155,10 @@ def build_diagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -
         **estimator_block.logs,
     }
     logged = list(LOGGED_SIGNALS)
+    for optional in (POLICY_WEIGHTS, LOCAL_PLAN):  # NAUTS: the weight trace and the plan
+        if controller.HasOutputPort(optional):
+            sources[optional] = controller.GetOutputPort(optional)
+            logged.append(optional)
     if spec.logging.observation:
         sources["observation"] = observation.get_output_port()
         sources["imu"] = sensors.imu.get_output_port()

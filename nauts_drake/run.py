@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.framework import Diagram, EventStatus
 
 from nauts_drake.blocks import EntryFor
+from nauts_drake.control.contract import POLICY_WEIGHTS
 from nauts_drake.diagram import BuiltDiagram, build_diagram
 from nauts_drake.evaluation.metrics import TrialJudge
 from nauts_drake.io import NpzBytes, OutputBatch
@@ -105,6 +106,7 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
     sim_time = context.get_time()
     built.LogFinalSample(context)
     log_data = built.Logs(context)
+    _AddTerrainAndPolicyLabels(log_data, built)
     # The verdict is the one that stopped the run (the monitor's judge saw every pose it
     # judged on; the logs hold the same poses, but their sample times need not fall on the
     # monitor's, so a replay of a borderline "stuck" window could differ).
@@ -160,3 +162,17 @@ class _Monitor:
         if verdict is not None:
             return EventStatus.ReachedTermination(None, f"trial ended: {verdict}")
         return EventStatus.DidNothing()
+
+
+def _AddTerrainAndPolicyLabels(logs: dict[str, np.ndarray], built: BuiltDiagram) -> None:
+    """`terrain_type` (K,): the index, into `terrain_type_names`, of the ground type under the
+    robot's true position at each logged sample (privileged, for plots and metrics only); and
+    for a NAUTS controller `policy_names` (N), the policies in `policy_weights`' order."""
+    pose = logs["true_pose"]
+    names = np.asarray(built.terrain_type_at(pose[:, 0], pose[:, 1]), dtype=str).reshape(-1)
+    unique = sorted(set(names.tolist()))
+    logs["terrain_type_names"] = np.array(unique, dtype=str)
+    logs["terrain_type"] = np.array([unique.index(n) for n in names], dtype=np.int32)
+    if POLICY_WEIGHTS in logs and isinstance(built.controller, Diagram):
+        negotiator = built.controller.GetSubsystemByName("nauts.negotiator")
+        logs["policy_names"] = np.array(negotiator.policies, dtype=str)

@@ -321,6 +321,57 @@ class GoToGoal:
     """Within this distance of the goal the block commands zero twist, metres."""
 
 
+SHIPPED_POLICY_MODELS = [f"models/policies/{name}.npz" for name in (
+    "MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")]
+
+
+@RegisterBlock("controller", "nauts_drake.control.nauts:AddNautsController")
+@dc.dataclass
+class Nauts:
+    """NAUTS: per-policy GP forecasts, negotiated weights, the blended plan followed.
+
+    nauts_drake.control.nauts builds it: one GP predictor per policy model, the negotiator, the
+    plan follower. Paper defaults where the paper gives them."""
+
+    policies: list[str] = dc.field(default_factory=lambda: list(SHIPPED_POLICY_MODELS))
+    """Policy model files (absolute, or relative to the working directory or the project)."""
+    objective: str = "hedge"
+    """paper | paper_normalize | hedge | simplex_qp | terrain_softmax
+    (nauts_drake.negotiation.objectives)."""
+    regret: str = "paper"
+    """Eq. 2 variant: paper | progress | uncertainty | progress_uncertainty."""
+    horizon: int = 9
+    """T, steps forecast (paper: 9); must match the model files."""
+    dt: float = 0.2
+    """Forecast step and predictor period, seconds (paper: 5 Hz); must match the models."""
+    negotiation_period: float = 0.2
+    """Seconds between negotiations of the weights (paper: about 4 s)."""
+    period: float = 0.05
+    """Plan-follower update period, seconds."""
+    lambda3: float = 1.0
+    """paper objectives: weight of the regret fit (paper: 1)."""
+    lambda4: float = 0.1
+    """paper objectives: weight of the exploration norm (paper: 0.1)."""
+    discount: float = 0.8
+    """Discount of the excess regret over the horizon (hedge, simplex_qp, terrain_softmax)."""
+    temperature: float = 0.5
+    """hedge: tau as a fraction of the excess-regret spread."""
+    uniform_mix: float = 0.05
+    """hedge: share spread uniformly after each step."""
+    mu: float = 1.0
+    """simplex_qp: pull toward uniform weights, a multiple of the excess-regret spread."""
+    w_min: float = 0.02
+    """simplex_qp: floor of every weight."""
+    learning_rate: float = 5.0
+    """terrain_softmax: mirror-descent step."""
+    angle_cap: float = 10.0
+    """Eq. 2: cap of the angle term."""
+    progress_weight: float = 1.0
+    """Eq. 2 progress variants: weight of the progress shortfall."""
+    uncertainty_weight: float = 1.0
+    """Eq. 2 uncertainty variants: weight of the planar variance, 1/m^2."""
+
+
 @dc.dataclass
 class TwistSegment:
     """One piece of a scripted twist sequence: hold [v, omega] for `duration` seconds."""

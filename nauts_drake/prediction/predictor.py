@@ -10,11 +10,14 @@ prediction is one kernel row k(x, Z) (1 x m), `alpha` and `w` products.
   [dx, dy] of the goal in the robot frame, metres); the goal's length is clipped to the model's
   `goal_reach` (what this policy covered over the horizon in its training data: the models were
   trained on hindsight goals, so a goal 20 m away is asked as "head that way, at your pace");
-- outputs `predicted_actions` (2 T: [v, omega] for steps 1..T, row-major), `predicted_states`
-  (3 T: [dx, dy, dyaw] relative to now, robot frame) and `predicted_variance` (1: the latent
-  predictive variance in standardized output units), all published from discrete state
-  updated every `period` (reading them calls no Python). A non-finite input keeps the previous
-  prediction. The five predictors of NAUTS share no mutable state.
+- outputs `predicted_actions` (2 T: [v, omega] for steps 1..T, m/s and rad/s, row-major;
+  step 1 is the command for [t_p, t_p + dt)), `predicted_states` (3 T: [dx, dy, dyaw] at the end
+  of steps 1..T relative to the pose at t_p, robot frame then, m and rad),
+  `predicted_variance` (3 T: the predictive variance of each state output, latent + noise, in
+  m^2 and rad^2) and `prediction_time` (1: t_p, the time the prediction was made; -1 before
+  the first), all published from discrete state updated every `period` (reading them calls no
+  Python). A non-finite input keeps the previous prediction (and its time). The predictors of
+  NAUTS share no mutable state.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ RELATIVE_GOAL = "relative_goal"
 PREDICTED_ACTIONS = "predicted_actions"
 PREDICTED_STATES = "predicted_states"
 PREDICTED_VARIANCE = "predicted_variance"
+PREDICTION_TIME = "prediction_time"
 
 
 class PredictorCore:
@@ -156,10 +160,14 @@ class GpPredictor(LeafSystem):
         self._goal = self.DeclareVectorInputPort(RELATIVE_GOAL, 2)
         self._actions = self.DeclareDiscreteState(2 * t)
         self._states = self.DeclareDiscreteState(3 * t)
-        self._variance = self.DeclareDiscreteState(1)
+        self._variance = self.DeclareDiscreteState(3 * t)
+        self._time = self.DeclareDiscreteState([-1.0])
         self.DeclareStateOutputPort(PREDICTED_ACTIONS, self._actions)
         self.DeclareStateOutputPort(PREDICTED_STATES, self._states)
         self.DeclareStateOutputPort(PREDICTED_VARIANCE, self._variance)
+        self.DeclareStateOutputPort(PREDICTION_TIME, self._time)
+        self._state_scale = self.core.out_std[2 * t:].astype(np.float64) ** 2
+        self._noise = float(model.header["noise_variance"])
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Update)
 
     def _Update(self, context: Context, state: DiscreteValues) -> None:
@@ -173,4 +181,5 @@ class GpPredictor(LeafSystem):
         actions, states, variance = self.core.Predict(observation, goal)
         state.set_value(self._actions, actions.ravel())
         state.set_value(self._states, states.ravel())
-        state.set_value(self._variance, [variance])
+        state.set_value(self._variance, (variance + self._noise) * self._state_scale)
+        state.set_value(self._time, [context.get_time()])

@@ -1,0 +1,175 @@
+"""The NAUTS controller: a sub-diagram of policy predictors, a negotiator and a plan follower.
+
+    estimated_state, goal --> nauts.relative_goal --relative_goal--+--> nauts.predictor.<policy>
+    observation -------------------------------------------------+-+      (one per model file)
+                                                                   |  --> nauts.negotiator
+                                  forecasts (actions, states, variance, time) ---^
+    nauts.negotiator --local_plan, plan_time--> nauts.plan_follower --> twist_command
+
+Built like Drake's station idiom (manipulation's `MakeHardwareStation`): its own
+DiagramBuilder, the contract's inputs exported with `ExportInput` (`estimated_state`,
+`observation`, `goal`), the outputs with `ExportOutput` (`twist_command`, `policy_weights`,
+`local_plan`, `regrets`). Inner systems carry dotted names (`nauts.relative_goal`,
+`nauts.predictor.max_speed`, ..., `nauts.negotiator`, `nauts.plan_follower`).
+
+- `RelativeGoal`: the goal in the robot frame ([dx, dy], metres) from `estimated_state` and
+  `goal` (world frame). Not clipped: each predictor clips it to its policy's reach, the
+  negotiator to the horizon's.
+- `GpPredictor` (nauts_drake.prediction.predictor): one per model file, every `dt`.
+- `Negotiator` (nauts_drake.negotiation.negotiator): regrets, weights, the blended plan.
+- `PlanFollower`: every `period`, the blended plan's command for the current time (step
+  floor((t - t_p) / dt) + 1 of the plan made from forecasts at t_p), clipped to the Husky limits;
+  zero before the first plan, for a non-finite plan, or for a plan older than the horizon. It is
+  the final guard (a Diagram does not inherit `ControllerBlock`'s): its command is held in
+  discrete state, so the driver's reads call no Python, and is always finite and within limits.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, DiscreteValues, LeafSystem
+
+from nauts_drake.control.contract import (
+    ESTIMATED_STATE,
+    ESTIMATED_STATE_SIZE,
+    GOAL,
+    GOAL_SIZE,
+    LOCAL_PLAN,
+    OBSERVATION,
+    POLICY_WEIGHTS,
+    TWIST_COMMAND,
+    TWIST_SIZE,
+    ClipTwist,
+    ControllerSetup,
+)
+from nauts_drake.io import UserInputError
+from nauts_drake.negotiation.negotiator import PLAN_TIME, REGRETS, RELATIVE_GOAL, Negotiator
+from nauts_drake.negotiation.objectives import ObjectiveConfig
+from nauts_drake.negotiation.regret import RegretConfig
+from nauts_drake.prediction.model_file import ReadModelFile
+from nauts_drake.prediction.predictor import GpPredictor
+from nauts_drake.scenario import Nauts
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+
+
+class RelativeGoal(LeafSystem):
+    """Input `estimated_state` ([x, y, yaw, v, omega], world); input `goal` ([x, y], world, m);
+    output `relative_goal` ([dx, dy] in the robot frame, m; NaN in gives NaN out, which every
+    consumer skips)."""
+
+    def __init__(self):
+        super().__init__()
+        self._state = self.DeclareVectorInputPort(ESTIMATED_STATE, ESTIMATED_STATE_SIZE)
+        self._goal = self.DeclareVectorInputPort(GOAL, GOAL_SIZE)
+        self.DeclareVectorOutputPort(RELATIVE_GOAL, 2, self._Calc)
+
+    def _Calc(self, context: Context, output) -> None:
+        x, y, yaw = self._state.Eval(context)[:3]
+        gx, gy = self._goal.Eval(context)
+        dx, dy = gx - x, gy - y
+        c, s = math.cos(yaw), math.sin(yaw)
+        output.SetFromVector([c * dx + s * dy, -s * dx + c * dy])
+
+
+class PlanFollower(LeafSystem):
+    """Inputs `local_plan` (2 T) and `plan_time` (1); output `twist_command` (see the module
+    docstring)."""
+
+    def __init__(self, horizon: int, dt: float, period: float):
+        super().__init__()
+        if not (dt > 0 and period > 0):
+            raise ValueError(f"plan follower needs dt > 0 and period > 0, got {dt}, {period}")
+        self.horizon, self.dt = horizon, dt
+        self._plan = self.DeclareVectorInputPort(LOCAL_PLAN, 2 * horizon)
+        self._plan_time = self.DeclareVectorInputPort(PLAN_TIME, 1)
+        self._twist = self.DeclareDiscreteState(TWIST_SIZE)
+        self.DeclareStateOutputPort(TWIST_COMMAND, self._twist)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Update)
+
+    def _Update(self, context: Context, state: DiscreteValues) -> None:
+        t_p = float(self._plan_time.Eval(context)[0])
+        step = math.floor((context.get_time() - t_p) / self.dt + 1e-9)
+        if t_p < 0 or not math.isfinite(t_p) or step >= self.horizon:
+            state.set_value(self._twist, np.zeros(TWIST_SIZE))
+            return
+        plan = self._plan.Eval(context).reshape(self.horizon, 2)
+        state.set_value(self._twist, ClipTwist(plan[max(step, 0)]))
+
+
+def ResolveModelPath(path: str) -> Path:
+    """A model path as written in the YAML: absolute, relative to the working directory, or
+    relative to the project (where `models/policies/` is shipped), tried in that order."""
+    candidate = Path(path).expanduser()
+    if candidate.is_absolute() or candidate.exists():
+        return candidate
+    shipped = PROJECT_ROOT / candidate
+    return shipped if shipped.exists() else candidate
+
+
+def SnakeCase(name: str) -> str:
+    return "".join(f"_{c.lower()}" if c.isupper() and i else c.lower()
+                   for i, c in enumerate(name))
+
+
+def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: ControllerSetup
+                       ) -> Diagram:
+    paths = [ResolveModelPath(p) for p in config.policies]
+    models = [ReadModelFile(p) for p in paths]
+    names = []
+    for path, model in zip(paths, models, strict=True):
+        if model.horizon != config.horizon or not math.isclose(model.header["dt"], config.dt):
+            raise UserInputError(f"{path}: model horizon T = {model.horizon}, dt = "
+                                 f"{model.header['dt']} does not match the NAUTS controller's "
+                                 f"horizon = {config.horizon}, dt = {config.dt}")
+        names.append(SnakeCase(str(model.header["policy"])))
+    if len(set(names)) != len(names):
+        raise UserInputError(f"NAUTS policies must be different policies, got {names} from "
+                             f"{[str(p) for p in paths]}")
+
+    inner = DiagramBuilder()
+    relative_goal = inner.AddNamedSystem("nauts.relative_goal", RelativeGoal())
+    objective = ObjectiveConfig(
+        name=config.objective, discount=config.discount, temperature=config.temperature,
+        uniform_mix=config.uniform_mix, mu=config.mu, w_min=config.w_min,
+        learning_rate=config.learning_rate, lambda3=config.lambda3, lambda4=config.lambda4)
+    regret = RegretConfig(variant=config.regret, angle_cap=config.angle_cap,
+                          progress_weight=config.progress_weight,
+                          uncertainty_weight=config.uncertainty_weight)
+    reach = max(float(m.header["goal_reach"]) for m in models)
+    negotiator = inner.AddNamedSystem("nauts.negotiator", Negotiator(
+        names, config.horizon, setup.observation_size, config.dt, config.negotiation_period,
+        objective, regret, reach))
+    follower = inner.AddNamedSystem("nauts.plan_follower",
+                                    PlanFollower(config.horizon, config.dt, config.period))
+
+    inner.ExportInput(relative_goal.GetInputPort(ESTIMATED_STATE), ESTIMATED_STATE)
+    inner.ExportInput(relative_goal.GetInputPort(GOAL), GOAL)
+    observation = inner.ExportInput(negotiator.GetInputPort(OBSERVATION), OBSERVATION)
+    inner.Connect(relative_goal.GetOutputPort(RELATIVE_GOAL),
+                  negotiator.GetInputPort(RELATIVE_GOAL))
+    for name, path in zip(names, paths, strict=True):
+        predictor = inner.AddNamedSystem(f"nauts.predictor.{name}",
+                                         GpPredictor(path, period=config.dt))
+        if predictor.GetInputPort(OBSERVATION).size() != setup.observation_size:
+            raise UserInputError(f"{path}: the model sees observations of size "
+                                 f"{predictor.GetInputPort(OBSERVATION).size()}, the diagram's "
+                                 f"camera gives {setup.observation_size}")
+        inner.ConnectInput(observation, predictor.GetInputPort(OBSERVATION))
+        inner.Connect(relative_goal.GetOutputPort(RELATIVE_GOAL),
+                      predictor.GetInputPort(RELATIVE_GOAL))
+        for port in ("predicted_actions", "predicted_states", "predicted_variance",
+                     "prediction_time"):
+            inner.Connect(predictor.GetOutputPort(port), negotiator.ForecastInput(name, port))
+    inner.Connect(negotiator.GetOutputPort(LOCAL_PLAN), follower.GetInputPort(LOCAL_PLAN))
+    inner.Connect(negotiator.GetOutputPort(PLAN_TIME), follower.GetInputPort(PLAN_TIME))
+    inner.ExportOutput(follower.GetOutputPort(TWIST_COMMAND), TWIST_COMMAND)
+    inner.ExportOutput(negotiator.GetOutputPort(POLICY_WEIGHTS), POLICY_WEIGHTS)
+    inner.ExportOutput(negotiator.GetOutputPort(LOCAL_PLAN), LOCAL_PLAN)
+    inner.ExportOutput(negotiator.GetOutputPort(REGRETS), REGRETS)
+    diagram = inner.Build()
+    diagram.set_name("nauts")
+    return builder.AddSystem(diagram)

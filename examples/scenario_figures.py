@@ -54,17 +54,6 @@ def _Ring(image: np.ndarray, px: float, py: float, radius: float, color) -> None
     image[(d >= radius - 1.5) & (d <= radius + 1.5)] = color
 
 
-def _ToPixel(viewer: WorldViewer, x: float, y: float) -> tuple[float, float]:
-    """World (x, y) on the ground -> pixel (column, row) of the top-down picture (the viewer's
-    top camera frames the map's `span` metres over the picture's height, ground at z = 0)."""
-    f = viewer.world.heightfield
-    cx, cy = (f.x0 + f.x_max) / 2, (f.y0 + f.y_max) / 2
-    w, h = TOP
-    span = max((f.x_max - f.x0) * h / w, f.y_max - f.y0) * 1.02
-    scale = h / span  # pixels per metre (the picture's height spans `span` metres)
-    return w / 2 + (x - cx) * scale, h / 2 - (y - cy) * scale
-
-
 def Figure(name: str, seed: int | None) -> np.ndarray:
     spec = LoadDiagramSpec(REPO / "diagrams" / f"{name}.yaml")
     scenario = spec.scenario if seed is None else dc.replace(spec.scenario, seed=seed)
@@ -75,10 +64,10 @@ def Figure(name: str, seed: int | None) -> np.ndarray:
         scenario.goal[1] - scenario.start[1], scenario.goal[0] - scenario.start[0])))
     top = big.TopImage().copy()
     for (x, y), color in ((scenario.start[:2], (255, 255, 255)), (scenario.goal, (230, 30, 30))):
-        px, py = _ToPixel(big, x, y)
+        px, py = big.TopPixel(x, y)
         _Ring(top, px, py, 7, color)
     if pose[:2] != tuple(scenario.start[:2]):
-        px, py = _ToPixel(big, *pose[:2])
+        px, py = big.TopPixel(*pose[:2])
         _Ring(top, px, py, 5, (255, 230, 0))
     big.PlaceRobot(*pose)
     frame = big.RobotImage()

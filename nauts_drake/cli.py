@@ -186,6 +186,22 @@ def BuildParser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=int, default=0, help="seed (batches, inducing choice)")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    plot = commands.add_parser(
+        "plot", parents=[common], help="figures from a run's logs (weights, path)",
+        description="Figures from the logs of `nauts-drake simulate --logs LOGS.npz`: "
+        "`weights`, the negotiated policy weights over time with the terrain under the robot "
+        "as a band (the paper's Fig. 4c / 5c; NAUTS runs); `path`, the true and estimated "
+        "path over a top-down picture of the diagram's map.",
+        epilog="examples:\n  nauts-drake plot weights out/nauts.npz --out out/weights.png\n"
+        "  nauts-drake plot path out/nauts.npz --diagram diagrams/nauts_tall_grass.yaml "
+        "--out out/path.png", formatter_class=argparse.RawDescriptionHelpFormatter)
+    plot.add_argument("figure", choices=("weights", "path"), help="which figure")
+    plot.add_argument("logs", help="the run's logs (.npz from simulate --logs)")
+    plot.add_argument("--out", required=True, help="the PNG to write")
+    plot.add_argument("--diagram", help="path: the diagram YAML the run used (draws its map)")
+    plot.add_argument("--set", dest="overrides", action="append", default=[],
+                      metavar="FIELD=VALUE", help="path: overrides the run used, as simulate")
+
     blocks = commands.add_parser(
         "blocks", parents=[common], help="list the swappable blocks by YAML tag",
         description="List the registered blocks that a diagram spec can name by tag "
@@ -214,6 +230,8 @@ def main(argv: list[str] | None = None) -> int:
             return _Campaign(args)
         if args.command == "train":
             return _Train(args)
+        if args.command == "plot":
+            return _Plot(args)
         spec = _LoadSpec(args)
         outputs = _CheckOutputs(args)
         if args.command == "simulate":
@@ -342,6 +360,32 @@ def _Train(args: argparse.Namespace) -> int:
                            args.steps, args.inducing, args.seed, progress=not args.quiet,
                            command=" ".join(["nauts-drake", *sys.argv[1:]]))
     print(json.dumps(report))
+    return 0
+
+
+def _Plot(args: argparse.Namespace) -> int:
+    import numpy as np
+    from pydrake.math import RigidTransform
+
+    from nauts_drake.evaluation.plots import LoadLogs, PlotPath, PlotWeights
+    from nauts_drake.world.views import WorldViewer
+
+    out = CheckOutputPath(args.out, (".png",), "--out")
+    if args.figure == "weights":
+        PlotWeights(LoadLogs(args.logs, ("t", "policy_weights")), out,
+                    title=f"policy weights: {Path(args.logs).name}")
+    else:
+        if not args.diagram:
+            raise UserInputError("plot path: --diagram YAML is needed (the map to draw on)")
+        logs = LoadLogs(args.logs, ("t", "true_pose", "estimated_state"))
+        spec = LoadDiagramSpec(args.diagram, list(args.overrides))
+        if not args.verbose:  # the top camera's far plane exceeds 16-bit depth: not used here
+            logging.getLogger("drake").setLevel(logging.ERROR)
+        viewer = WorldViewer(spec.scenario, RigidTransform(), 16, 12, top_size=(800, 500))
+        viewer.PlaceRobot(*logs["true_pose"][-1, [0, 1, 5]])
+        PlotPath(logs, viewer.TopImage(), viewer.TopPixel, np.asarray(spec.scenario.start),
+                 np.asarray(spec.scenario.goal), out, title=f"path: {Path(args.logs).name}")
+    print(out)
     return 0
 
 

@@ -97,7 +97,7 @@ class DiagramGraph:
     """Why a rendering was skipped and how to make it (None when everything asked was made)."""
 
 
-def MakeDiagramGraph(diagram: Diagram, path: str | Path, max_depth: int = 1) -> DiagramGraph:
+def MakeDiagramGraph(diagram: Diagram, path: str | Path, max_depth: int = 2) -> DiagramGraph:
     """The diagram's Graphviz graph for `path`: `.dot` text always; `.svg`/`.png` rendered by
     Graphviz's `dot`, with the `.dot` beside it. Without `dot` (Debian package `graphviz`) only
     the `.dot` is made and the note says how to render it: a missing renderer never costs a run.
@@ -120,7 +120,7 @@ def MakeDiagramGraph(diagram: Diagram, path: str | Path, max_depth: int = 1) -> 
     return DiagramGraph({dot_path: dot_text, path: rendered})
 
 
-def WriteDiagramGraph(diagram: Diagram, path: str | Path, max_depth: int = 1) -> DiagramGraph:
+def WriteDiagramGraph(diagram: Diagram, path: str | Path, max_depth: int = 2) -> DiagramGraph:
     """`MakeDiagramGraph`, its files written together (atomically)."""
     graph = MakeDiagramGraph(diagram, path, max_depth)
     with OutputBatch() as batch:

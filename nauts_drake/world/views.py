@@ -67,6 +67,7 @@ class WorldViewer:
         w_px, h_px = top_size
         top_fov = 0.25  # from high up: little perspective
         span = max((f.x_max - f.x0) * h_px / w_px, f.y_max - f.y0) * 1.02
+        self._top_frame = (cx, cy, w_px, h_px, h_px / span)
         altitude = span / 2 / np.tan(top_fov / 2)
         # Looking down (-z), image right = +x, image down = -y: north (+y) up in the picture.
         R = RotationMatrix(np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]))
@@ -112,6 +113,12 @@ class WorldViewer:
     def RobotImage(self, depth: bool = False) -> np.ndarray:
         """The robot camera's (h, w, 3) uint8 colour image, or (h, w) depth in metres."""
         return self._Image(self.robot_camera, depth)
+
+    def TopPixel(self, x, y):
+        """World (x, y) on the ground -> (column, row) in `TopImage` (arrays give arrays; the
+        top camera frames `span` metres over the picture's height, with little perspective)."""
+        cx, cy, w_px, h_px, scale = self._top_frame
+        return w_px / 2 + (np.asarray(x) - cx) * scale, h_px / 2 - (np.asarray(y) - cy) * scale
 
     def TopImage(self) -> np.ndarray:
         """The top-down (h, w, 3) uint8 colour image of the whole map (north up)."""

@@ -256,9 +256,8 @@ def _RaiseTerminated(signum, frame) -> None:
 
 
 def _LoadSpec(args: argparse.Namespace) -> DiagramSpec:
-    overrides: list[str | tuple[str, str]] = list(args.overrides)
-    if getattr(args, "seed", None) is not None:
-        overrides.append((f"--seed {args.seed}", f"scenario.seed={args.seed}"))
+    # The swapped-in block first, so that `--set controller.x=...` refines it.
+    overrides: list[str | tuple[str, str]] = []
     if args.controller:
         from nauts_drake.blocks import EntryFromTag, UnknownBlockError
 
@@ -267,6 +266,9 @@ def _LoadSpec(args: argparse.Namespace) -> DiagramSpec:
         except UnknownBlockError as e:
             raise SpecError(f"--controller: {e}") from e
         overrides.append((f"--controller {args.controller}", f"controller=!{tag} {{}}"))
+    overrides += list(args.overrides)
+    if getattr(args, "seed", None) is not None:
+        overrides.append((f"--seed {args.seed}", f"scenario.seed={args.seed}"))
     duration = getattr(args, "duration", None)
     if duration is not None and not duration > 0:  # also NaN
         raise SpecError(f"--duration {duration}: must be a positive number of seconds")

@@ -55,20 +55,22 @@ def PlanTrials(diagrams: list[str], controllers: list[str | None], trials: int,
 
     plans = []
     for diagram in diagrams:
-        base = LoadDiagramSpec(diagram, overrides).scenario.seed
         for controller in controllers:
-            plans += [TrialPlan(diagram, controller, base + k, tuple(overrides))
-                      for k in range(trials)]
+            probe = TrialPlan(diagram, controller, 0, tuple(overrides))
+            base = LoadDiagramSpec(diagram, TrialOverrides(probe)[:-1]).scenario.seed
+            plans += [dc.replace(probe, seed=base + k) for k in range(trials)]
     return plans
 
 
 def TrialOverrides(plan: TrialPlan) -> list[str]:
-    extra = [f"scenario.seed={plan.seed}"]
+    """The swapped-in controller first (so `--set controller.x=...` refines it), then the
+    campaign's overrides, then the trial's seed."""
+    swap = []
     if plan.controller:
         from nauts_drake.blocks import EntryFromTag
 
-        extra.append(f"controller=!{EntryFromTag('controller', plan.controller).tag} {{}}")
-    return [*plan.overrides, *extra]
+        swap.append(f"controller=!{EntryFromTag('controller', plan.controller).tag} {{}}")
+    return [*swap, *plan.overrides, f"scenario.seed={plan.seed}"]
 
 
 def RunTrial(task: dict) -> dict:

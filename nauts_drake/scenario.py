@@ -366,8 +366,11 @@ class Nauts:
     """terrain_softmax: mirror-descent step."""
     angle_cap: float = 10.0
     """Eq. 2: cap of the angle term."""
-    progress_weight: float = 1.0
-    """Eq. 2 progress variants: weight of the progress shortfall."""
+    progress_weight: float = 40.0
+    """Eq. 2 progress variants: weight of the progress shortfall (a fraction of the horizon's
+    reach). 40 puts being a whole horizon behind on the scale of Eq. 2's effort term, which
+    reaches 36 (m/s)^2 at k = T = 9 for 1 m/s; at 1 the effort term decides alone and the
+    slowest policy always wins (docs/nauts.md)."""
     uncertainty_weight: float = 1.0
     """Eq. 2 uncertainty variants: weight of the planar variance, 1/m^2."""
 

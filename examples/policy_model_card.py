@@ -1,0 +1,91 @@
+"""Writes the model card of a folder of policy models from their headers (models/policies/).
+
+    python examples/policy_model_card.py [models/policies]
+
+Every figure comes from the model files themselves: the data summary, the training command,
+optimizer and time, and the held-out metrics the training job computed on the dataset's
+held-out episodes (nauts_drake.jobs.train, nauts_drake.prediction.evaluate).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from nauts_drake.io import atomic_write_text  # noqa: E402
+from nauts_drake.prediction.model_file import ReadModelFile  # noqa: E402
+
+ORDER = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")
+
+
+def Card(folder: Path) -> str:
+    models = {p.stem: ReadModelFile(p) for p in sorted(folder.glob("*.npz"))}
+    names = [n for n in ORDER if n in models] + sorted(set(models) - set(ORDER))
+    first = models[names[0]].header
+    lines = [
+        "# Policy models: model card", "",
+        "One ConvNet-GP shallow GP per demonstrator (docs/prediction.md): f(o, g) -> the next "
+        f"T = {first['horizon']} commands [v, ω] and states [dx, dy, dyaw] at dt = "
+        f"{first['dt']} s, with a predictive variance. Written by "
+        "`python examples/policy_model_card.py models/policies` from the files' headers.", "",
+        "## Data and training", "",
+        "| policy | train samples (episodes) | held-out samples (episodes) | optimizer | steps | "
+        "m | training (s) | file (KB) |", "|---|---:|---:|---|---:|---:|---:|---:|"]
+    for name in names:
+        h, d = models[name].header, models[name].header["data"]
+        c = h["train_config"]
+        lines.append(f"| {name} | {d['train_samples']} ({d['train_episodes']}) | "
+                     f"{d['validation_samples']} ({d['validation_episodes']}) | {h['optimizer']} | "
+                     f"{c['steps']} | {c['inducing']} | {h['training_seconds']:.0f} | "
+                     f"{(folder / f'{name}.npz').stat().st_size // 1024} |")
+    lines += ["", f"Terrains: {', '.join(first['data']['terrains'])}. Command: "
+              f"`{first['command']}` (MaxSpeed's; the others differ in `--policy`; on the "
+              "dataset of `nauts-drake collect --policy all "
+              "--samples 10000 --workers 2 --seed 0`, split by `nauts-drake data split`).", "",
+              "## Held-out quality", "",
+              "RMSE of v and ω over the horizon and of dx, dy, dyaw at its end; in brackets the "
+              "constant-velocity predictor / the policy's mean behaviour on the same samples. "
+              "2σ coverage: the share of held-out targets inside mean ± 2σ (calibrated: about "
+              "0.95). NLL: Gaussian negative log predictive density, standardized outputs, "
+              f"summed over the {5 * first['horizon']} outputs.", "",
+              "| policy | NLL | RMSE v (m/s) | RMSE ω (rad/s) | RMSE dx_T (m) | RMSE dy_T (m) | "
+              "RMSE dyaw_T (rad) | 2σ coverage actions / states |",
+              "|---|---:|---|---|---|---|---|---|"]
+    for name in names:
+        held = models[name].header["held_out"]
+        cells = [f"{held['rmse'][k]:.3f} ({held['rmse_constant_velocity'][k]:.3f} / "
+                 f"{held['rmse_mean_behaviour'][k]:.3f})"
+                 for k in ("v", "omega", "dx_T", "dy_T", "dyaw_T")]
+        c = held["coverage_2sigma"]
+        lines.append(f"| {name} | {held['nll']:.1f} | {' | '.join(cells)} | "
+                     f"{c['actions']:.3f} / {c['states']:.3f} |")
+    lines += ["", "Hyperparameters (learned, Eq. 1): ", "",
+              "| policy | σ_w² | σ_b² | σ_rw² | σ_rb² | goal length (m) | noise | goal reach (m) |",
+              "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for name in names:
+        h = models[name].header
+        p = h["params"]
+        lines.append(f"| {name} | {p['weight_variance']:.3f} | {p['bias_variance']:.3f} | "
+                     f"{p['readout_weight_variance']:.3f} | {p['readout_bias_variance']:.4f} | "
+                     f"{h['goal_length']:.3f} | {h['noise_variance']:.3f} | "
+                     f"{h['goal_reach']:.2f} |")
+    lines += ["", "dx_T and dy_T are small by construction: the goal input is the hindsight "
+              "displacement at T (DESIGN.md), so the final displacement is largely given; at "
+              "control time the goal is clipped to the policy's goal reach. Limits: trained on "
+              "the six training terrains only (no tall grass, no forest test textures); "
+              "MinSteering's speed is constant by design (RMSE v = 0).", ""]
+    return "\n".join(lines)
+
+
+def main() -> int:
+    folder = Path(sys.argv[1]) if len(sys.argv) > 1 else REPO / "models" / "policies"
+    atomic_write_text(folder / "README.md", Card(folder))
+    print(folder / "README.md")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,156 @@
+"""The NAUTS controller: its sub-diagram, the negotiator's state and guards, the plan follower,
+and (slow) whole runs with the shipped models from the CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+
+from nauts_drake.cli import main
+from nauts_drake.control.contract import CheckControllerPorts, ControllerSetup
+from nauts_drake.control.nauts import AddNautsController, PlanFollower
+from nauts_drake.negotiation.negotiator import Negotiator
+from nauts_drake.negotiation.objectives import ObjectiveConfig
+from nauts_drake.negotiation.regret import RegretConfig
+from nauts_drake.scenario import SHIPPED_POLICY_MODELS, Nauts
+
+REPO = Path(__file__).resolve().parents[1]
+T = 9
+
+
+@pytest.mark.parametrize("count", [5, 4, 1])
+def test_the_sub_diagram_exports_the_contract_and_names_its_blocks(count):
+    builder = DiagramBuilder()
+    nauts = AddNautsController(builder, Nauts(policies=SHIPPED_POLICY_MODELS[:count]),
+                               ControllerSetup(observation_size=4 * 24 * 32))
+    CheckControllerPorts(nauts, 4 * 24 * 32)
+    assert nauts.get_name() == "nauts"
+    names = {s.get_name() for s in nauts.GetSystems()}
+    assert {"nauts.relative_goal", "nauts.negotiator", "nauts.plan_follower"} <= names
+    assert {n for n in names if n.startswith("nauts.predictor.")} == {
+        "nauts.predictor." + p for p in ("max_speed", "obstacle_avoidance", "min_steering",
+                                         "adaptive_maneuvers", "no_bias")[:count]}
+    for port in ("twist_command", "policy_weights", "local_plan", "regrets"):
+        assert nauts.HasOutputPort(port)
+    assert nauts.GetOutputPort("policy_weights").size() == count
+
+
+def test_model_files_that_do_not_fit_are_refused_with_their_name(tmp_path):
+    from nauts_drake.io import UserInputError
+
+    with pytest.raises(UserInputError, match="horizon"):
+        AddNautsController(DiagramBuilder(), Nauts(horizon=8),
+                           ControllerSetup(observation_size=4 * 24 * 32))
+    with pytest.raises(UserInputError, match="different policies"):
+        AddNautsController(DiagramBuilder(), Nauts(policies=SHIPPED_POLICY_MODELS[:1] * 2),
+                           ControllerSetup(observation_size=4 * 24 * 32))
+    with pytest.raises(UserInputError, match="nope.npz"):
+        AddNautsController(DiagramBuilder(), Nauts(policies=[str(tmp_path / "nope.npz")]),
+                           ControllerSetup(observation_size=4 * 24 * 32))
+
+
+def _Negotiator(objective: str = "hedge") -> tuple[Negotiator, object]:
+    negotiator = Negotiator(["fast", "slow"], T, 6, 0.2, 0.2, ObjectiveConfig(name=objective),
+                            RegretConfig(variant="progress", progress_weight=40.0), 1.8)
+    context = negotiator.CreateDefaultContext()
+    negotiator.GetInputPort("observation").FixValue(context, np.ones(6))
+    negotiator.GetInputPort("relative_goal").FixValue(context, [20.0, 0.0])
+    return negotiator, context
+
+
+def _Forecast(negotiator, context, policy: str, speed: float, time: float) -> None:
+    steps = np.arange(1, T + 1) * 0.2
+    actions = np.column_stack([np.full(T, speed), np.zeros(T)])
+    states = np.column_stack([speed * steps, np.zeros(T), np.zeros(T)])
+    for name, value in (("predicted_actions", actions), ("predicted_states", states),
+                        ("predicted_variance", np.full(3 * T, 0.01)),
+                        ("prediction_time", [time])):
+        negotiator.GetInputPort(f"{policy}.{name}").FixValue(context, np.ravel(value))
+
+
+def _Step(negotiator, context, time: float) -> None:
+    context.SetTime(time)
+    context.SetDiscreteState(negotiator.EvalUniquePeriodicDiscreteUpdate(context))
+
+
+def test_negotiator_weighs_by_regret_blends_the_plan_and_holds_on_nan():
+    negotiator, context = _Negotiator()
+    weights = negotiator.GetOutputPort("policy_weights")
+    np.testing.assert_allclose(weights.Eval(context), [0.5, 0.5])
+    _Forecast(negotiator, context, "fast", 1.0, -1.0)  # the predictors' state at first
+    _Forecast(negotiator, context, "slow", 0.3, -1.0)
+    _Step(negotiator, context, 0.0)  # no forecast yet: nothing changes
+    assert negotiator.GetOutputPort("plan_time").Eval(context)[0] == -1.0
+    for k in range(1, 4):
+        _Forecast(negotiator, context, "fast", 1.0, 0.2 * (k - 1))
+        _Forecast(negotiator, context, "slow", 0.3, 0.2 * (k - 1))
+        _Step(negotiator, context, 0.2 * k)
+    w = weights.Eval(context)
+    assert w[0] > 0.9 and w.sum() == pytest.approx(1.0)  # on open ground, progress wins
+    plan = negotiator.GetOutputPort("local_plan").Eval(context).reshape(T, 2)
+    np.testing.assert_allclose(plan[:, 0], w[0] * 1.0 + w[1] * 0.3)
+    assert negotiator.GetOutputPort("plan_time").Eval(context)[0] == pytest.approx(0.4)
+
+    # A NaN forecast leaves weights and plan as they were (and finite).
+    _Forecast(negotiator, context, "fast", np.nan, 0.6)
+    _Forecast(negotiator, context, "slow", 0.3, 0.6)
+    _Step(negotiator, context, 0.8)
+    np.testing.assert_array_equal(weights.Eval(context), w)
+    np.testing.assert_array_equal(negotiator.GetOutputPort("local_plan").Eval(context),
+                                  plan.ravel())
+
+
+def test_plan_follower_steps_through_the_plan_and_stops_on_a_stale_one():
+    follower = PlanFollower(T, 0.2, 0.05)
+    context = follower.CreateDefaultContext()
+    plan = np.column_stack([np.linspace(0.1, 0.9, T), np.linspace(-1, 1, T)])
+    follower.GetInputPort("local_plan").FixValue(context, plan.ravel())
+    twist = follower.GetOutputPort("twist_command")
+
+    def at(time: float, plan_time: float) -> np.ndarray:
+        follower.GetInputPort("plan_time").FixValue(context, [plan_time])
+        context.SetTime(time)
+        context.SetDiscreteState(follower.EvalUniquePeriodicDiscreteUpdate(context))
+        return twist.Eval(context)
+
+    np.testing.assert_allclose(at(1.0, -1.0), [0, 0])  # no plan yet
+    np.testing.assert_allclose(at(1.25, 1.0), plan[1])  # step 2 of a plan made at 1.0
+    np.testing.assert_allclose(at(1.0 + 0.2 * T, 1.0), [0, 0])  # older than the horizon
+    plan[2] = [np.nan, 5.0]
+    follower.GetInputPort("local_plan").FixValue(context, plan.ravel())
+    np.testing.assert_allclose(at(1.45, 1.0), [0.0, 2.0])  # NaN -> 0, clipped to the limits
+
+
+@pytest.mark.slow
+def test_nauts_reaches_the_goal_on_rough_goto_from_the_cli(tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["simulate", str(REPO / "diagrams" / "rough_goto.yaml"), "--controller",
+                 "nauts", "--record", str(out / "nauts.html"), "--logs", str(out / "nauts.npz"),
+                 "--graph", str(out / "nauts.dot")])
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert code == 0 and summary["reached_goal"], summary
+    assert summary["controller"] == "Nauts" and not summary["privileged"]
+    dot = (out / "nauts.dot").read_text()
+    for name in ("nauts.negotiator", "nauts.plan_follower", "nauts.predictor.max_speed"):
+        assert f"name={name}" in dot
+    assert (out / "nauts.html").stat().st_size > 1_000_000
+    logs = np.load(out / "nauts.npz")
+    weights = logs["policy_weights"]
+    np.testing.assert_allclose(weights.sum(axis=1), 1.0, atol=1e-9)
+    assert weights.shape[1] == 5 and np.all(np.isfinite(logs["twist_command"]))
+    assert main(["plot", "weights", str(out / "nauts.npz"), "--out",
+                 str(out / "weights.png")]) == 0
+    assert (out / "weights.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("diagram", ["tall_grass", "medium_rocks"])
+def test_nauts_reaches_the_goal_on_the_test_and_a_training_terrain(diagram, capsys):
+    code = main(["simulate", str(REPO / "diagrams" / f"{diagram}.yaml"), "--controller",
+                 "nauts"])
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert code == 0 and summary["reached_goal"], summary

@@ -3,6 +3,7 @@ single policy alone and GoToGoal, on tall grass, forest and one training terrain
 
     python examples/nauts_ablation.py --out OUT [--trials 10] [--workers 2]
         [--diagrams tall_grass forest large_rocks] [--groups nauts singles gotogoal]
+        [--cells CELL ...]
 
 Each cell is one campaign (`nauts_drake.jobs.campaign`, the same runner and judge as
 `nauts-drake campaign`) in its own folder `OUT/<cell>/`, resumable: a stopped ablation goes on
@@ -87,9 +88,12 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--diagrams", nargs="+", default=["tall_grass", "forest", "large_rocks"])
     parser.add_argument("--groups", nargs="+", default=["nauts", "singles", "gotogoal"])
+    parser.add_argument("--cells", nargs="+", help="only these cells (names as in the table)")
     parser.add_argument("--table-only", action="store_true")
     args = parser.parse_args()
     cells = Cells(args.groups)
+    if args.cells:
+        cells = {k: v for k, v in cells.items() if k in args.cells}
     if not args.table_only:
         for diagram in args.diagrams:
             for cell, (controller, overrides) in cells.items():

@@ -1,0 +1,111 @@
+"""The NAUTS controller's cost per forecast tick (dt = 0.2 s), block by block, one thread.
+
+    python benchmarks/nauts_step.py [--repeats 200]
+
+With the shipped models and a camera frame of rough_goto held on the inputs, it times the
+discrete updates of the real systems of the sub-diagram (`AddNautsController`): each
+`nauts.predictor.<policy>` update (one GP prediction), the negotiator's update per objective
+(regret + negotiation + the Eq. 5 blend; negotiating every tick, the costliest setting), and the
+plan follower's update; medians in milliseconds, with each figure's ratio to one predictor
+update measured in the same run (the ratio travels between machines, the milliseconds do not).
+Goal (issue 10): one prediction <= 1 ms, all five <= 5 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from pydrake.systems.framework import DiagramBuilder  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from nauts_drake.control.contract import ControllerSetup  # noqa: E402
+from nauts_drake.control.nauts import AddNautsController  # noqa: E402
+from nauts_drake.negotiation.objectives import OBJECTIVES  # noqa: E402
+from nauts_drake.scenario import Nauts  # noqa: E402
+
+SIZE = 4 * 24 * 32
+
+
+def Median(function, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return 1000 * statistics.median(times)
+
+
+def Build(objective: str):
+    builder = DiagramBuilder()
+    nauts = AddNautsController(builder, Nauts(objective=objective, regret="progress"),
+                               ControllerSetup(observation_size=SIZE))
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    inner = nauts.GetMyContextFromRoot(context)
+    rng = np.random.default_rng(0)
+    nauts.GetInputPort("observation").FixValue(inner, rng.random(SIZE))
+    nauts.GetInputPort("estimated_state").FixValue(inner, [0.0, 0.0, 0.0, 0.8, 0.0])
+    nauts.GetInputPort("goal").FixValue(inner, [20.0, 3.0])
+    return diagram, nauts, context
+
+
+def Update(system, root_context, at: float):
+    """Times `system`'s periodic discrete update (its state is then advanced)."""
+    context = system.GetMyMutableContextFromRoot(root_context)
+
+    def step():
+        root_context.SetTime(at)
+        context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+    return step
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeats", type=int, default=200)
+    args = parser.parse_args()
+    diagram, nauts, context = Build("hedge")
+    predictors = [s for s in nauts.GetSystems() if s.get_name().startswith("nauts.predictor.")]
+    for p in predictors:  # one prediction first, so the negotiator has forecasts
+        Update(p, context, 0.0)()
+    one = {p.get_name(): Median(Update(p, context, 0.0), args.repeats) for p in predictors}
+    reference = statistics.median(one.values())
+    print("NAUTS per forecast tick, median ms (one thread); ratio to one predictor update\n")
+    print("| block | ms | ratio |\n|---|---:|---:|")
+    for name, ms in one.items():
+        print(f"| {name} | {ms:.3f} | {ms / reference:.2f} |")
+    print(f"| all five predictors | {sum(one.values()):.3f} | "
+          f"{sum(one.values()) / reference:.2f} |")
+    for objective in OBJECTIVES:
+        diagram, nauts, context = Build(objective)
+        for p in [s for s in nauts.GetSystems() if s.get_name().startswith("nauts.predictor.")]:
+            Update(p, context, 0.0)()
+        negotiator = nauts.GetSubsystemByName("nauts.negotiator")
+        times = iter(0.2 * np.arange(1, 10**6))
+
+        def negotiate(n=negotiator, c=context, times=times):
+            # A fresh forecast time each call, so that every call negotiates and blends.
+            t = next(times)
+            for p in [s for s in nauts.GetSystems()
+                      if s.get_name().startswith("nauts.predictor.")]:
+                p.GetMyMutableContextFromRoot(c).get_mutable_discrete_state(3).SetAtIndex(0, t)
+            Update(n, c, t + 0.2)()
+        ms = Median(negotiate, args.repeats)
+        print(f"| nauts.negotiator ({objective}) | {ms:.3f} | {ms / reference:.2f} |")
+    follower = nauts.GetSubsystemByName("nauts.plan_follower")
+    ms = Median(Update(follower, context, 0.3), args.repeats)
+    print(f"| nauts.plan_follower | {ms:.3f} | {ms / reference:.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -76,3 +76,61 @@ def test_jitter_escalates_and_an_indefinite_matrix_is_a_clear_error():
         FitSgpr(torch.eye(3), torch.zeros(3, 5), torch.zeros(4, 2), 0.1)
     assert math.isfinite(float(FitSgpr(_Rbf(z, z), _Rbf(z, x), torch.ones(5, 1), 0.1)
                                .alpha.sum()))
+
+
+def test_against_gpytorch_sgpr():
+    """GPyTorch is the anchor. With every input inducing, ours, GPyTorch's InducingPointKernel
+    GP and the exact GP agree (mean and variance). With a subset, ours is Titsias' (DTC)
+    predictive mean to rounding; GPyTorch's InducingPointKernel predicts with FITC's diagonal
+    correction instead (its mean matches the FITC closed form), so the two differ by design."""
+    gpytorch = pytest.importorskip("gpytorch")
+    torch.manual_seed(0)
+    x = torch.rand(200, 2, dtype=torch.float64) * 4
+    y = torch.sin(x[:, 0]) * torch.cos(x[:, 1]) + 0.1 * torch.randn(200, dtype=torch.float64)
+    test = torch.rand(30, 2, dtype=torch.float64) * 5
+    rbf = gpytorch.kernels.RBFKernel().double()
+    rbf.lengthscale = 0.7
+    noise = 0.05
+
+    def kernel(a, b):
+        return rbf(a, b).to_dense()
+
+    def theirs(z):
+        class Model(gpytorch.models.ExactGP):
+            def __init__(self, likelihood):
+                super().__init__(x, y, likelihood)
+                self.covar_module = gpytorch.kernels.InducingPointKernel(rbf, z.clone(),
+                                                                         likelihood)
+
+            def forward(self, inputs):
+                return gpytorch.distributions.MultivariateNormal(
+                    torch.zeros(len(inputs), dtype=torch.float64), self.covar_module(inputs))
+
+        likelihood = gpytorch.likelihoods.GaussianLikelihood().double()
+        likelihood.noise = noise
+        model = Model(likelihood).double().eval()
+        with gpytorch.settings.fast_computations(False, False, False), \
+                gpytorch.settings.max_cholesky_size(10**6):
+            f = model(test)
+            return f.mean, f.variance
+
+    with torch.no_grad():
+        for z in (x, x[::10]):
+            posterior = FitSgpr(kernel(z, z), kernel(z, x), y[:, None], noise)
+            mean, var = PredictSgpr(posterior, kernel(test, z),
+                                    torch.ones(len(test), dtype=torch.float64))
+            their_mean, their_var = theirs(z)
+            kzz, kxz, kzx = kernel(z, z), kernel(test, z), kernel(z, x)
+            if len(z) == len(x):
+                k = kernel(x, x) + noise * torch.eye(len(x), dtype=torch.float64)
+                exact = kernel(test, x) @ torch.linalg.solve(k, y)
+                torch.testing.assert_close(mean[:, 0], exact, atol=1e-6, rtol=0)
+                torch.testing.assert_close(their_mean, exact, atol=1e-6, rtol=0)
+                torch.testing.assert_close(var, their_var, atol=1e-6, rtol=0)
+            else:
+                dtc = kxz @ torch.linalg.solve(noise * kzz + kzx @ kzx.T, kzx @ y)
+                torch.testing.assert_close(mean[:, 0], dtc, atol=1e-9, rtol=0)
+                lam = 1 + noise - torch.einsum("mn,mk,kn->n", kzx, torch.linalg.inv(kzz), kzx)
+                fitc = kxz @ torch.linalg.solve(kzz + kzx @ (kzx.T / lam[:, None]),
+                                                kzx @ (y / lam))
+                torch.testing.assert_close(their_mean, fitc, atol=1e-6, rtol=0)

@@ -91,12 +91,13 @@ def main() -> int:
             Update(p, context, 0.0)()
         negotiator = nauts.GetSubsystemByName("nauts.negotiator")
         times = iter(0.2 * np.arange(1, 10**6))
+        predictors = [s for s in nauts.GetSystems()
+                      if s.get_name().startswith("nauts.predictor.")]
 
-        def negotiate(n=negotiator, c=context, times=times):
+        def negotiate(n=negotiator, c=context, times=times, predictors=predictors):
             # A fresh forecast time each call, so that every call negotiates and blends.
             t = next(times)
-            for p in [s for s in nauts.GetSystems()
-                      if s.get_name().startswith("nauts.predictor.")]:
+            for p in predictors:
                 p.GetMyMutableContextFromRoot(c).get_mutable_discrete_state(3).SetAtIndex(0, t)
             Update(n, c, t + 0.2)()
         ms = Median(negotiate, args.repeats)

@@ -194,8 +194,11 @@ def _AddController(builder: DiagramBuilder, spec: DiagramSpec, world: World) -> 
     """The controller block its registry entry builds, checked against the port contract. Only a
     block registered as privileged (a demonstrator) is handed the world."""
     entry = EntryFor(spec.controller)
+    camera = spec.sensors.camera
     setup = ControllerSetup(observation_size=spec.observation.size, seed=spec.scenario.seed,
-                            world=world if entry.privileged else None)
+                            world=world if entry.privileged else None,
+                            camera=camera if camera.enabled else None,
+                            observation=spec.observation)
     controller = entry.Builder()(builder, spec.controller, setup)
     CheckControllerPorts(controller, setup.observation_size)
     return controller

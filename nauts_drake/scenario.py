@@ -375,6 +375,65 @@ class Nauts:
     """Eq. 2 uncertainty variants: weight of the planar variance, 1/m^2."""
 
 
+@RegisterBlock("controller", "nauts_drake.control.mppi:AddMppiController")
+@dc.dataclass
+class Mppi:
+    """MPPI: sampled command sequences, unicycle rollouts, a depth-built obstacle map.
+
+    Williams et al. 2016 (nauts_drake.control.mppi). Sample count and temperature after Nav2's
+    MPPI defaults (about 1000-2000 samples); the horizon is 2.5 s in 0.1 s steps, one per
+    control period."""
+
+    period: float = 0.1
+    """Control update period, seconds."""
+    samples: int = 1000
+    """K, sampled sequences per iteration."""
+    horizon_steps: int = 25
+    """H, steps per sequence."""
+    step: float = 0.1
+    """Rollout step, seconds (the control period: the nominal shifts by one step per update)."""
+    iterations: int = 1
+    """MPPI iterations per control update."""
+    temperature: float = 0.3
+    """lambda of the path-integral weights, in cost units."""
+    noise: list[float] = dc.field(default_factory=lambda: [0.3, 0.8])
+    """Sampling std of [v, omega], m/s and rad/s."""
+    max_speed: float = 1.0
+    """Command limits: v in [min_speed, max_speed] m/s, |omega| <= max_yaw_rate rad/s."""
+    min_speed: float = -0.2
+    max_yaw_rate: float = 1.5
+    goal_weight: float = 1.0
+    """Weight of the mean distance to the goal over the horizon (1/m)."""
+    terminal_weight: float = 2.0
+    """Weight of the final distance to the goal (1/m)."""
+    obstacle_weight: float = 50.0
+    """Cost of each step spent in an occupied (inflated) cell."""
+    control_weight: float = 0.05
+    """Weight of the commands' squared magnitude, per second."""
+    reverse_weight: float = 2.0
+    """Weight of backward speed, per (m/s) second."""
+    max_slope: float = 1.5
+    """A depth cell rising from the one below it in the image more steeply than this (rise over
+    run; 1.5 is about 56 degrees) is an obstacle."""
+    min_step: float = 0.06
+    """... and by more than this, m (smaller steps are bumps the Husky drives over)."""
+    max_range: float = 6.0
+    """Depth points farther than this (horizontal, m) are ignored (block-averaged depth is
+    coarse far away)."""
+    inflation: float = 0.5
+    """Obstacle cells are inflated by this radius, m (the Husky's half width plus a margin)."""
+    goal_cost: str = "cost_to_go"
+    """cost_to_go (path length around the obstacles seen so far) or euclidean."""
+    cost_to_go_pool: int = 2
+    """The cost-to-go is computed on the grid coarsened by this factor (0.5 m cells)."""
+    grid_resolution: float = 0.25
+    """Obstacle grid cell, m."""
+    grid_size: float = 80.0
+    """Obstacle grid side, m (centred midway between the start and the goal)."""
+    stop_radius: float = 0.3
+    """Within this distance of the goal the block commands zero twist, m."""
+
+
 @dc.dataclass
 class TwistSegment:
     """One piece of a scripted twist sequence: hold [v, omega] for `duration` seconds."""

@@ -27,6 +27,7 @@ import dataclasses as dc
 import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem, System
 
+from nauts_drake.scenario import CameraConfig, ObservationConfig
 from nauts_drake.signals import (
     ESTIMATED_STATE,
     ESTIMATED_STATE_SIZE,
@@ -58,6 +59,11 @@ class ControllerSetup:
     world: World | None = None
     """The scenario's world (terrain map, obstacles, grass). PRIVILEGED: given only to blocks
     registered `privileged=True` (the demonstrators); None for every other block."""
+    camera: CameraConfig | None = None
+    """The robot's own camera (mount, field of view, depth range; not privileged): what a block
+    needs to read geometry from the observation's depth channel. None when disabled."""
+    observation: ObservationConfig | None = None
+    """The observation's layout (channels x height x width)."""
 
 
 class PortContractError(ValueError):
@@ -126,6 +132,14 @@ class ControllerBlock(LeafSystem):
         """The block's policy: return [v, omega] (it is clipped afterwards)."""
         raise NotImplementedError
 
+    def ComputeTwistAndState(self, context: Context, discrete_state: DiscreteValues,
+                             estimated_state: np.ndarray, observation: np.ndarray,
+                             goal: np.ndarray) -> np.ndarray:
+        """For a block with memory of its own (declared discrete state, e.g. MPPI's nominal
+        sequence and map): update it in `discrete_state` and return [v, omega]. The default
+        calls `ComputeTwist`."""
+        return self.ComputeTwist(context, estimated_state, observation, goal)
+
     def _UpdateTwist(self, context: Context, discrete_state: DiscreteValues) -> None:
         estimated_state = self.get_input_port(0).Eval(context)
         observation = (self.get_input_port(1).Eval(context)
@@ -134,7 +148,8 @@ class ControllerBlock(LeafSystem):
         if not (np.all(np.isfinite(estimated_state)) and np.all(np.isfinite(goal))):
             twist = np.zeros(TWIST_SIZE)  # no trustworthy estimate: stop
         else:
-            twist = self.ComputeTwist(context, estimated_state, observation, goal)
+            twist = self.ComputeTwistAndState(context, discrete_state, estimated_state,
+                                              observation, goal)
         discrete_state.set_value(self._twist_index, ClipTwist(twist))
 
 

@@ -1,0 +1,250 @@
+"""MPPI (Williams et al. 2016): sampled control sequences on a kinematic skid-steer model, the
+cost from the goal, the control effort and a geometric obstacle map built from depth.
+
+Every `period` the block
+1. adds the observation's steep depth cells (a surface rising more steeply than `max_slope`
+   from the ground below it in the image: `MppiCore.AddObstacles`; `DepthPoints`, base_link
+   frame, placed in the world with the EKF's pose) to an occupancy grid in the world frame, each
+   inflated by `inflation` (the robot's half width plus a margin). Anything that stands up is
+   an obstacle: tall grass too (the paper's point about geometric planners);
+2. samples K sequences of H commands [v, omega] around its nominal sequence (Gaussian noise,
+   std `noise`, clipped to the limits), rolls each out on the unicycle model of a skid-steer
+   base (x' = v cos yaw, y' = v sin yaw, yaw' = omega) from the EKF's estimate, and costs it:
+   goal_weight x the mean distance to the goal over the horizon + terminal_weight x the final
+   distance + obstacle_weight x the steps spent in occupied cells + control_weight x the
+   commands' squared magnitude + reverse_weight x the backward speed. The distance to the goal
+   is by default the path length around the obstacles seen so far (`goal_cost: cost_to_go`, a
+   Dijkstra cost-to-go on the coarsened grid, as an MPPI local planner follows a global
+   planner's cost map); `euclidean` is the straight distance, with which a 2.5 s horizon stops
+   in front of any obstacle wider than it can see around (measured: `tests/test_mppi.py`);
+3. updates the nominal sequence by the path-integral rule, U <- U + sum_k w_k eps_k with
+   w = softmax(-(S - min S) / temperature), executes U[0] and shifts U by one step.
+
+State (discrete, in the Context): the nominal sequence (H x 2), the grid (cells x cells, 1 =
+occupied after inflation), the grid's origin (set at the first update: midway between the robot
+and the goal, so the grid covers both), and the update counter (with the scenario seed, it
+seeds each update's samples: reruns are identical). `MppiCore` holds the numerics (no Drake) and
+is what `benchmarks/mppi.py` times against pytorch-mppi.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+import scipy.sparse
+import scipy.sparse.csgraph
+from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues
+
+from nauts_drake.control.contract import ControllerBlock, ControllerSetup
+from nauts_drake.scenario import Mppi
+from nauts_drake.sensors.camera import DepthPoints
+
+
+@dc.dataclass
+class Rollouts:
+    """One MPPI iteration's samples: commands (K, H, 2), positions (K, H, 2), costs (K,)."""
+
+    commands: np.ndarray
+    positions: np.ndarray
+    costs: np.ndarray
+
+
+class MppiCore:
+    """The sampler, the rollout, the cost and the update (numpy)."""
+
+    def __init__(self, config: Mppi):
+        self.config = config
+        c = config
+        self.low = np.array([c.min_speed, -c.max_yaw_rate])
+        self.high = np.array([c.max_speed, c.max_yaw_rate])
+        self.noise = np.array(c.noise)
+        self.cells = int(round(c.grid_size / c.grid_resolution))
+        r = int(np.ceil(c.inflation / c.grid_resolution))
+        dy, dx = np.mgrid[-r:r + 1, -r:r + 1]
+        disk = dx**2 + dy**2 <= (c.inflation / c.grid_resolution) ** 2
+        self.stamp = np.stack([dx[disk], dy[disk]], axis=1)
+
+    # --- the map -----------------------------------------------------------------------------
+
+    def AddObstacles(self, grid: np.ndarray, origin: np.ndarray, pose: np.ndarray,
+                     points_b: np.ndarray) -> int:
+        """Marks (in place) the inflated cells of the obstacles in a depth frame; returns how
+        many depth cells were obstacles. `points_b`: (H, W, 3) base-frame points of the frame
+        (NaN: no depth), `pose`: the robot's [x, y, yaw] (world), `origin`: the world position
+        of the grid's centre.
+
+        A depth cell is an obstacle where the surface rises steeply from the cell below it in
+        the image (the ground nearer along the same column): by more than `min_step` metres at
+        a slope above `max_slope` (rise over horizontal run; a vertical face has run ~ 0). A
+        slope, not a height above an assumed ground plane, because the EKF's state has no
+        pitch: on 12 cm bumps the robot pitches by up to ~15 degrees, which tilts a plane test
+        by 0.8 m at 3 m ahead, while it changes a slope by only about tan(15 deg) = 0.27."""
+        c = self.config
+        upper, lower = points_b[:-1], points_b[1:]
+        rise = upper[..., 2] - lower[..., 2]
+        run = np.hypot(upper[..., 0], upper[..., 1]) - np.hypot(lower[..., 0], lower[..., 1])
+        with np.errstate(invalid="ignore"):
+            steep = (rise > c.min_step) & (rise > c.max_slope * np.maximum(run, 0.0))
+            near = np.hypot(upper[..., 0], upper[..., 1]) < c.max_range
+        tall = upper[steep & near]
+        if len(tall) == 0:
+            return 0
+        cos, sin = np.cos(pose[2]), np.sin(pose[2])
+        xy = np.column_stack([pose[0] + cos * tall[:, 0] - sin * tall[:, 1],
+                              pose[1] + sin * tall[:, 0] + cos * tall[:, 1]])
+        cells = self.Cells(xy, origin)
+        marks = (cells[:, None, :] + self.stamp[None, :, :]).reshape(-1, 2)
+        inside = np.all((marks >= 0) & (marks < self.cells), axis=1)
+        grid[marks[inside, 1], marks[inside, 0]] = 1.0
+        return len(tall)
+
+    def Cells(self, xy: np.ndarray, origin: np.ndarray) -> np.ndarray:
+        """World (..., 2) -> integer grid [column, row] (may lie outside the grid)."""
+        return np.floor((xy - origin) / self.config.grid_resolution + self.cells / 2).astype(int)
+
+    def Occupied(self, grid: np.ndarray, origin: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        cells = self.Cells(xy, origin)
+        inside = np.all((cells >= 0) & (cells < self.cells), axis=-1)
+        values = np.zeros(xy.shape[:-1])
+        values[inside] = grid[cells[inside][:, 1], cells[inside][:, 0]]
+        return values
+
+    # --- one iteration -----------------------------------------------------------------------
+
+    def Rollout(self, commands: np.ndarray, pose: np.ndarray) -> np.ndarray:
+        """Positions (K, H, 2) of command sequences (K, H, 2) from [x, y, yaw]."""
+        dt = self.config.step
+        yaw = pose[2] + np.cumsum(commands[..., 1], axis=1) * dt
+        heading = yaw - commands[..., 1] * dt / 2  # midpoint heading of each step
+        x = pose[0] + np.cumsum(commands[..., 0] * np.cos(heading), axis=1) * dt
+        y = pose[1] + np.cumsum(commands[..., 0] * np.sin(heading), axis=1) * dt
+        return np.stack([x, y], axis=-1)
+
+    def CostToGo(self, grid: np.ndarray, origin: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Path length (m) from each coarse cell to the goal around the known obstacles: an
+        8-connected Dijkstra on the grid max-pooled by `cost_to_go_pool` (unknown = free;
+        blocked or cut-off cells get the largest finite value + 10 m). A pure function of
+        (grid, goal), memoized on the occupied-cell count: the grid only ever gains cells."""
+        key = (int(grid.sum()), tuple(np.round(goal, 6)), tuple(np.round(origin, 6)))
+        if getattr(self, "_cost_to_go_key", None) == key:
+            return self._cost_to_go
+        pool = self.config.cost_to_go_pool
+        n = self.cells // pool
+        blocked = grid[:n * pool, :n * pool].reshape(n, pool, n, pool).max(axis=(1, 3)) > 0
+        index = np.arange(n * n).reshape(n, n)
+        rows, cols, weights = [], [], []
+        cell = self.config.grid_resolution * pool
+        for dr, dc_ in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            a = index[max(0, -dr):n - max(0, dr), max(0, -dc_):n - max(0, dc_)]
+            b = index[max(0, dr):n + min(0, dr) or None, max(0, dc_):n + min(0, dc_) or None]
+            free = ~blocked.ravel()[a.ravel()] & ~blocked.ravel()[b.ravel()]
+            rows.append(a.ravel()[free])
+            cols.append(b.ravel()[free])
+            weights.append(np.full(free.sum(), cell * np.hypot(dr, dc_)))
+        graph = scipy.sparse.coo_matrix(
+            (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(n * n, n * n)).tocsr()
+        column, row = np.clip(self.Cells(goal[None], origin)[0] // pool, 0, n - 1)
+        distance = scipy.sparse.csgraph.dijkstra(graph, directed=False,
+                                                 indices=int(index[row, column]))
+        finite = np.isfinite(distance)
+        distance[~finite] = (distance[finite].max() if finite.any() else 0.0) + 10.0
+        self._cost_to_go, self._cost_to_go_key = distance.reshape(n, n), key
+        return self._cost_to_go
+
+    def GoalDistance(self, positions: np.ndarray, goal: np.ndarray, grid: np.ndarray,
+                     origin: np.ndarray) -> np.ndarray:
+        """(K, H) distance to the goal: straight (`goal_cost: euclidean`) or around the known
+        obstacles (`cost_to_go`: the coarse cost-to-go plus the straight distance to the
+        goal within the last cell)."""
+        straight = np.linalg.norm(positions - goal, axis=-1)
+        if self.config.goal_cost == "euclidean":
+            return straight
+        table = self.CostToGo(grid, origin, goal)
+        n, pool = len(table), self.config.cost_to_go_pool
+        cells = np.clip(self.Cells(positions, origin) // pool, 0, n - 1)
+        around = table[cells[..., 1], cells[..., 0]]
+        cell = self.config.grid_resolution * pool
+        return np.where(around <= cell * 1.5, straight, np.maximum(around, straight))
+
+    def Cost(self, commands: np.ndarray, positions: np.ndarray, goal: np.ndarray,
+             grid: np.ndarray, origin: np.ndarray) -> np.ndarray:
+        c = self.config
+        distance = self.GoalDistance(positions, goal, grid, origin)  # (K, H)
+        cost = c.goal_weight * distance.mean(axis=1) + c.terminal_weight * distance[:, -1]
+        cost += c.obstacle_weight * self.Occupied(grid, origin, positions).sum(axis=1)
+        cost += c.control_weight * (commands**2).sum(axis=(1, 2)) * c.step
+        cost += c.reverse_weight * np.maximum(-commands[..., 0], 0.0).sum(axis=1) * c.step
+        return cost
+
+    def Iterate(self, nominal: np.ndarray, pose: np.ndarray, goal: np.ndarray,
+                grid: np.ndarray, origin: np.ndarray, rng: np.random.Generator
+                ) -> tuple[np.ndarray, Rollouts]:
+        """The updated nominal sequence (H, 2) and the samples it came from."""
+        c = self.config
+        eps = rng.standard_normal((c.samples, c.horizon_steps, 2)) * self.noise
+        eps[0] = 0.0  # the nominal itself is always a candidate
+        commands = np.clip(nominal[None] + eps, self.low, self.high)
+        eps = commands - nominal[None]
+        positions = self.Rollout(commands, pose)
+        costs = self.Cost(commands, positions, goal, grid, origin)
+        weights = np.exp(-(costs - costs.min()) / c.temperature)
+        weights /= weights.sum()
+        updated = np.clip(nominal + np.einsum("k,khc->hc", weights, eps), self.low, self.high)
+        return updated, Rollouts(commands, positions, costs)
+
+
+class MppiController(ControllerBlock):
+    """The MPPI block behind the port contract (see the module docstring)."""
+
+    def __init__(self, config: Mppi, setup: ControllerSetup):
+        super().__init__(config.period, setup.observation_size)
+        self.core = MppiCore(config)
+        self._camera, self._layout, self._seed = setup.camera, setup.observation, setup.seed
+        cells = self.core.cells
+        self._nominal = self.DeclareDiscreteState(np.zeros(2 * config.horizon_steps))
+        self._grid = self.DeclareDiscreteState(np.zeros(cells * cells))
+        self._origin = self.DeclareDiscreteState([np.nan, np.nan])
+        self._count = self.DeclareDiscreteState([0.0])
+
+    def ComputeTwistAndState(self, context: Context, discrete_state: DiscreteValues,
+                             estimated_state: np.ndarray, observation: np.ndarray | None,
+                             goal: np.ndarray) -> np.ndarray:
+        c, core = self.core.config, self.core
+        pose = np.asarray(estimated_state[:3], float)
+        origin = context.get_discrete_state(self._origin).value().copy()
+        if not np.all(np.isfinite(origin)):
+            origin = (pose[:2] + goal) / 2
+        grid = context.get_discrete_state(self._grid).value().reshape(core.cells, core.cells
+                                                                      ).copy()
+        if self._camera is not None and observation is not None and np.all(
+                np.isfinite(observation)) and np.any(observation):
+            core.AddObstacles(grid, origin, pose, DepthPoints(observation, self._camera,
+                                                              self._layout))
+        nominal = context.get_discrete_state(self._nominal).value().reshape(-1, 2)
+        count = int(context.get_discrete_state(self._count).value()[0])
+        rng = np.random.default_rng([self._seed, count])
+        updated = nominal
+        for _ in range(c.iterations):
+            updated, _ = core.Iterate(updated, pose, np.asarray(goal, float), grid, origin, rng)
+        twist = updated[0].copy()
+        shifted = np.vstack([updated[1:], updated[-1:]])
+        discrete_state.set_value(self._nominal, shifted.ravel())
+        discrete_state.set_value(self._grid, grid.ravel())
+        discrete_state.set_value(self._origin, origin)
+        discrete_state.set_value(self._count, [count + 1])
+        if np.linalg.norm(goal - pose[:2]) < c.stop_radius:
+            return np.zeros(2)
+        return twist
+
+    def Grid(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
+        """The occupancy grid (cells, cells) and its centre (world), for tests and plots."""
+        cells = self.core.cells
+        return (context.get_discrete_state(self._grid).value().reshape(cells, cells),
+                context.get_discrete_state(self._origin).value())
+
+
+def AddMppiController(builder: DiagramBuilder, config: Mppi, setup: ControllerSetup
+                      ) -> MppiController:
+    return builder.AddNamedSystem("mppi", MppiController(config, setup))

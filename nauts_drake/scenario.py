@@ -982,6 +982,8 @@ def SpecProblems(spec: DiagramSpec) -> list[tuple[str, str]]:
     for field, value in _PositiveFields(spec):
         need(value > 0, field, f"must be positive, got {value}")
 
+    problems += _ControllerProblems(spec.controller)
+
     camera, observation = spec.sensors.camera, spec.observation
     need(observation.channels in (1, 3, 4), "observation.channels",
          f"must be 4 (RGB-D), 3 (RGB) or 1 (depth), got {observation.channels}")
@@ -1011,6 +1013,60 @@ def SpecProblems(spec: DiagramSpec) -> list[tuple[str, str]]:
     need(spec.simulator.integration_scheme in schemes, "simulator.integration_scheme",
          f"unknown integration scheme {spec.simulator.integration_scheme!r}; Drake's schemes: "
          + ", ".join(schemes))
+    return problems
+
+
+NAUTS_OBJECTIVES = ("paper", "paper_normalize", "hedge", "simplex_qp", "terrain_softmax")
+"""The negotiation objectives by name (nauts_drake.negotiation.objectives.OBJECTIVES)."""
+NAUTS_REGRETS = ("paper", "progress", "uncertainty", "progress_uncertainty")
+"""The Eq. 2 variants by name (nauts_drake.negotiation.regret.VARIANTS)."""
+
+
+def _ControllerProblems(controller) -> list[tuple[str, str]]:
+    """Ranges of the NAUTS and MPPI blocks' fields (names and counts a type cannot say)."""
+    problems: list[tuple[str, str]] = []
+
+    def need(ok: bool, field: str, message: str) -> None:
+        if not ok:
+            problems.append((f"controller.{field}", message))
+
+    if isinstance(controller, Nauts):
+        need(controller.objective in NAUTS_OBJECTIVES, "objective",
+             f"must be one of {', '.join(NAUTS_OBJECTIVES)}, got {controller.objective!r}")
+        need(controller.regret in NAUTS_REGRETS, "regret",
+             f"must be one of {', '.join(NAUTS_REGRETS)}, got {controller.regret!r}")
+        need(len(controller.policies) >= 1, "policies", "must name at least one model file")
+        for name in ("dt", "temperature", "mu", "learning_rate", "lambda3"):
+            need(getattr(controller, name) > 0, name,
+                 f"must be positive, got {getattr(controller, name)}")
+        need(controller.horizon >= 1, "horizon", f"must be >= 1, got {controller.horizon}")
+        need(0 < controller.discount <= 1, "discount",
+             f"must lie in (0, 1], got {controller.discount}")
+        need(0 <= controller.uniform_mix < 1, "uniform_mix",
+             f"must lie in [0, 1), got {controller.uniform_mix}")
+        need(0 <= controller.w_min < 1 / max(len(controller.policies), 1), "w_min",
+             f"must lie in [0, 1/N) for N = {len(controller.policies)} policies, got "
+             f"{controller.w_min}")
+    if isinstance(controller, Mppi):
+        need(controller.samples >= 2, "samples", f"must be >= 2, got {controller.samples}")
+        for name in ("step", "temperature", "grid_resolution", "grid_size", "max_speed"):
+            need(getattr(controller, name) > 0, name,
+                 f"must be positive, got {getattr(controller, name)}")
+        need(controller.horizon_steps >= 1, "horizon_steps",
+             f"must be >= 1, got {controller.horizon_steps}")
+        need(controller.iterations >= 1, "iterations",
+             f"must be >= 1, got {controller.iterations}")
+        need(len(controller.noise) == 2 and min(controller.noise) >= 0, "noise",
+             f"must be [std v, std omega] >= 0, got {controller.noise}")
+        need(controller.min_speed < controller.max_speed, "min_speed",
+             f"must be below max_speed ({controller.max_speed}), got {controller.min_speed}")
+        need(controller.goal_cost in ("cost_to_go", "euclidean"), "goal_cost",
+             f"must be cost_to_go or euclidean, got {controller.goal_cost!r}")
+        need(controller.cost_to_go_pool >= 1, "cost_to_go_pool",
+             f"must be >= 1, got {controller.cost_to_go_pool}")
+        need(controller.grid_size / max(controller.grid_resolution, 1e-9) <= 1000, "grid_size",
+             f"grid_size / grid_resolution must be <= 1000 cells a side, got "
+             f"{controller.grid_size} / {controller.grid_resolution}")
     return problems
 
 

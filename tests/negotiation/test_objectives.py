@@ -115,3 +115,10 @@ def test_bad_configs_name_the_field():
         ObjectiveConfig(temperature=0.0)
     with pytest.raises(ValueError, match="discount"):
         ObjectiveConfig(discount=1.5)
+
+
+def test_the_yaml_schema_names_the_same_objectives_and_regrets():
+    from nauts_drake.negotiation.regret import VARIANTS
+    from nauts_drake.scenario import NAUTS_OBJECTIVES, NAUTS_REGRETS
+
+    assert NAUTS_OBJECTIVES == OBJECTIVES and NAUTS_REGRETS == VARIANTS

@@ -94,12 +94,12 @@ def test_depth_points_and_steep_cells_from_a_synthetic_frame():
     assert core.Occupied(grid, np.zeros(2), np.array([[2.0, 0.0]]))[0] == 1.0
 
 
-def _Scenario(patches, grass=(), trees=()) -> DiagramSpec:
+def _Scenario(patches, grass=(), trees=(), seed: int = 3) -> DiagramSpec:
     terrain = PatchworkTerrain(size_x=20.0, size_y=14.0, center=[6.0, 0.0], resolution=0.25,
                                base="short_grass", patches=list(patches), grass=list(grass),
                                trees=list(trees))
     return DiagramSpec(scenario=ScenarioConfig(terrain=terrain, goal=[12.0, 0.0],
-                                               goal_radius=0.6, time_limit=45.0, seed=3),
+                                               goal_radius=0.6, time_limit=45.0, seed=seed),
                        controller=Mppi())
 
 
@@ -124,12 +124,13 @@ def test_mppi_drives_around_a_tall_grass_patch():
 
 @pytest.mark.slow
 def test_mppi_drives_around_a_tree():
-    spec = _Scenario([TerrainPatch(type="forest", center=[6.0, 0.0], size=[0.8, 0.8])],
-                     trees=[TreeField(ground="forest", density=3.0, trunk_radius=[0.25, 0.3],
-                                      min_spacing=0.5)])
+    # Seed 1 puts one trunk (r 0.25-0.3 m) at (6.3, -0.05), on the straight line to the goal.
+    spec = _Scenario([TerrainPatch(type="forest", center=[6.0, 0.0], size=[1.0, 1.0])],
+                     trees=[TreeField(ground="forest", density=1.0, trunk_radius=[0.25, 0.3],
+                                      min_spacing=0.5)], seed=1)
     result, path = _Drive(spec)
     trees = result.world.obstacles.trees
-    assert trees, "the scenario must put a tree in the way"
+    assert trees and abs(trees[0].position[1]) < 0.2, "a tree must stand in the way"
     assert result.reached_goal, result.Summary()
     for tree in trees:
         x, y, _ = tree.position

@@ -186,6 +186,19 @@ def BuildParser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=int, default=0, help="seed (batches, inducing choice)")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    baseline = commands.add_parser(
+        "train-baseline", parents=[common], help="train a baseline's model (TRAL)",
+        description="Train a baseline controller's model on a dataset's training episodes "
+        "(the same demonstrations as the NAUTS predictors), score it on the held-out "
+        "episodes, and write the model file (docs/baselines.md). The dataset needs a split: "
+        "nauts-drake data split DIR.")
+    baseline.add_argument("baseline", choices=("tral",), help="which baseline")
+    baseline.add_argument("--data", required=True, metavar="DIR", help="dataset folder")
+    baseline.add_argument("--out", required=True, metavar="FILE",
+                          help="the model file (.npz), e.g. models/baselines/tral.npz")
+    baseline.add_argument("--penalty", type=float, default=0.01,
+                          help="TRAL: group-lasso weight (default 0.01)")
+
     plot = commands.add_parser(
         "plot", parents=[common], help="figures from a run's logs (weights, path)",
         description="Figures from the logs of `nauts-drake simulate --logs LOGS.npz`: "
@@ -232,6 +245,8 @@ def main(argv: list[str] | None = None) -> int:
             return _Train(args)
         if args.command == "plot":
             return _Plot(args)
+        if args.command == "train-baseline":
+            return _TrainBaseline(args)
         spec = _LoadSpec(args)
         outputs = _CheckOutputs(args)
         if args.command == "simulate":
@@ -361,6 +376,16 @@ def _Train(args: argparse.Namespace) -> int:
     report = TrainPolicies(Path(args.data), policies, Path(args.out), args.optimizer,
                            args.steps, args.inducing, args.seed, progress=not args.quiet,
                            command=" ".join(["nauts-drake", *sys.argv[1:]]))
+    print(json.dumps(report))
+    return 0
+
+
+def _TrainBaseline(args: argparse.Namespace) -> int:
+    from nauts_drake.jobs.train_baseline import TrainTral
+
+    out = CheckOutputPath(args.out, (".npz",), "--out")
+    report = TrainTral(Path(args.data), out, args.penalty,
+                       command=" ".join(["nauts-drake", *sys.argv[1:]]))
     print(json.dumps(report))
     return 0
 

@@ -434,6 +434,30 @@ class Mppi:
     """Within this distance of the goal the block commands zero twist, m."""
 
 
+@RegisterBlock("controller", "nauts_drake.control.tral:AddTralController")
+@dc.dataclass
+class Tral:
+    """TRAL: terrain features -> learned speed and steering gain, heading for the goal.
+
+    After Siva et al. 2019, simplified (nauts_drake.control.tral); the model from
+    `nauts-drake train-baseline tral`."""
+
+    model: str = "models/baselines/tral.npz"
+    """The TRAL model file (absolute, or relative to the working directory or the project)."""
+    period: float = 0.1
+    """Control update period, seconds."""
+    min_speed: float = 0.2
+    """The learned speed is clipped to [min_speed, max_speed], m/s."""
+    max_speed: float = 1.0
+    min_gain: float = 0.3
+    """The learned steering gain is clipped to [min_gain, max_gain], (rad/s) per rad."""
+    max_gain: float = 3.0
+    turn_in_place_angle: float = 1.2
+    """Above this heading error (rad) the block turns in place."""
+    stop_radius: float = 0.3
+    """Within this distance of the goal the block commands zero twist, m."""
+
+
 @dc.dataclass
 class TwistSegment:
     """One piece of a scripted twist sequence: hold [v, omega] for `duration` seconds."""

@@ -27,7 +27,6 @@ DiagramBuilder, the contract's inputs exported with `ExportInput` (`estimated_st
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, DiscreteValues, LeafSystem
@@ -45,15 +44,13 @@ from nauts_drake.control.contract import (
     ClipTwist,
     ControllerSetup,
 )
-from nauts_drake.io import UserInputError
+from nauts_drake.io import ResolveModelPath, UserInputError
 from nauts_drake.negotiation.negotiator import PLAN_TIME, REGRETS, RELATIVE_GOAL, Negotiator
 from nauts_drake.negotiation.objectives import ObjectiveConfig
 from nauts_drake.negotiation.regret import RegretConfig
 from nauts_drake.prediction.model_file import ReadModelFile
 from nauts_drake.prediction.predictor import GpPredictor
 from nauts_drake.scenario import Nauts
-
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
 
 
 class RelativeGoal(LeafSystem):
@@ -98,16 +95,6 @@ class PlanFollower(LeafSystem):
             return
         plan = self._plan.Eval(context).reshape(self.horizon, 2)
         state.set_value(self._twist, ClipTwist(plan[max(step, 0)]))
-
-
-def ResolveModelPath(path: str) -> Path:
-    """A model path as written in the YAML: absolute, relative to the working directory, or
-    relative to the project (where `models/policies/` is shipped), tried in that order."""
-    candidate = Path(path).expanduser()
-    if candidate.is_absolute() or candidate.exists():
-        return candidate
-    shipped = PROJECT_ROOT / candidate
-    return shipped if shipped.exists() else candidate
 
 
 def SnakeCase(name: str) -> str:

@@ -8,8 +8,13 @@ import json
 import numpy as np
 import pytest
 
-from nauts_drake.control.tral import (FitGroupLasso, PredictBehaviour, ReadTralModel,
-                                      TerrainFeatures, WriteTralModel)
+from nauts_drake.control.tral import (
+    FitGroupLasso,
+    PredictBehaviour,
+    ReadTralModel,
+    TerrainFeatures,
+    WriteTralModel,
+)
 from nauts_drake.io import UserInputError
 
 from .conftest import DIAGRAMS, REPO

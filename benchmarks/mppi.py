@@ -1,6 +1,6 @@
 """Our MPPI (numpy) against pytorch-mppi on the same dynamics, cost, samples and horizon, one core.
 
-    pip install pytorch-mppi==0.9.1     (the anchor; not a dependency of the package)
+    (pytorch-mppi, the anchor, comes with the dev extra: pip install -e ".[dev]")
     python benchmarks/mppi.py [--iterations 40] [--seeds 5]
 
 Problem: the Husky at the origin facing +x, the goal 5 m ahead, a 1.5 m wall of occupied cells

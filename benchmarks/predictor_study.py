@@ -110,11 +110,12 @@ def Brief(result: dict) -> str:
 
 
 def Row(name: str, r: dict, seconds: float | None) -> str:
-    e, c = r["rmse"], r["coverage_2sigma"]
-    time_cell = f"{seconds:.0f}" if seconds is not None else "--"
-    return (f"| {name} | {r['nll']:.1f} | {e['v']:.3f} | {e['omega']:.3f} | {e['dx_T']:.3f} | "
-            f"{e['dy_T']:.3f} | {e['dyaw_T']:.3f} | {c['actions']:.2f} / {c['states']:.2f} | "
-            f"{time_cell} |")
+    e, c = r["rmse"], r.get("coverage_2sigma")
+    time_cell = f"{seconds:.0f}" if seconds is not None else "—"
+    nll = f"{r['nll']:.1f}" if r.get("nll") is not None else "—"
+    coverage = f"{c['actions']:.2f} / {c['states']:.2f}" if c else "—"
+    return (f"| {name} | {nll} | {e['v']:.3f} | {e['omega']:.3f} | {e['dx_T']:.3f} | "
+            f"{e['dy_T']:.3f} | {e['dyaw_T']:.3f} | {coverage} | {time_cell} |")
 
 
 HEADER = ("| | held-out NLL | RMSE v (m/s) | RMSE ω (rad/s) | RMSE dx_T (m) | RMSE dy_T (m) | "
@@ -202,10 +203,14 @@ def Anchors(args, out: Path) -> None:
         shipped = Path(args.models) / f"{policy}.npz"
         if shipped.exists():
             h = ReadModelFile(shipped).header
-            print(Row(f"{policy}, ConvNet-GP (shipped)", h["held_out"], h["training_seconds"]))
+            print(Row(f"{policy}, ConvNet-GP (shipped: per-output noise)", h["held_out"],
+                      h["training_seconds"]))
+            if "held_out_shared_noise" in h:
+                print(Row(f"{policy}, ConvNet-GP (Eq. 1's shared noise)",
+                          h["held_out_shared_noise"], h["training_seconds"]))
             cv = h["held_out"]
-            print(Row(f"{policy}, constant velocity", {**cv, "rmse": cv["rmse_constant_velocity"],
-                                                       "nll": float("nan")}, None))
+            print(Row(f"{policy}, constant velocity", {"rmse": cv["rmse_constant_velocity"]},
+                      None))
         for kind in ("rbf_svgp", "cnn"):
             cell = Cached(out, f"anchor_{policy}_{kind}",
                           lambda k=kind, t=train, v=held: AnchorCell(k, t, v, config))

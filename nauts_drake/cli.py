@@ -185,6 +185,9 @@ def BuildParser() -> argparse.ArgumentParser:
                        help="inducing inputs m (default 128)")
     train.add_argument("--seed", type=int, default=0, help="seed (batches, inducing choice)")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.add_argument("--recalibrate", action="store_true",
+                       help="do not train: add the per-output noise and fresh held-out metrics "
+                       "to the model files already in --out")
 
     baseline = commands.add_parser(
         "train-baseline", parents=[common], help="train a baseline's model (TRAL)",
@@ -373,6 +376,11 @@ def _Train(args: argparse.Namespace) -> int:
     from nauts_drake.jobs.train import TrainPolicies
 
     policies = list(DEMONSTRATORS) if args.policy == ["all"] else args.policy
+    if args.recalibrate:
+        from nauts_drake.jobs.train import RecalibratePolicies
+
+        print(json.dumps(RecalibratePolicies(Path(args.data), policies, Path(args.out))))
+        return 0
     report = TrainPolicies(Path(args.data), policies, Path(args.out), args.optimizer,
                            args.steps, args.inducing, args.seed, progress=not args.quiet,
                            command=" ".join(["nauts-drake", *sys.argv[1:]]))

@@ -20,8 +20,8 @@ from nauts_drake.blocks import EntryFromTag
 from nauts_drake.data.dataset import LoadPolicySamples
 from nauts_drake.io import atomic_write_text
 from nauts_drake.jobs.progress import ProgressBar
-from nauts_drake.prediction.evaluate import HeldOutMetrics
-from nauts_drake.prediction.model_file import WriteModelFile
+from nauts_drake.prediction.evaluate import HeldOutMetrics, OutputNoise
+from nauts_drake.prediction.model_file import ModelFile, ReadModelFile, WriteModelFile
 from nauts_drake.prediction.predictor import PredictorCore
 from nauts_drake.prediction.train import ToModelFile, Train, TrainConfig
 
@@ -54,11 +54,41 @@ def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, st
                      "train_episodes": int(len(np.unique(train["episode"]))),
                      "validation_episodes": int(len(np.unique(held["episode"]))),
                      "terrains": sorted(map(str, np.unique(train["terrain"])))}})
-        metrics = HeldOutMetrics(PredictorCore(model_file),
-                                 float(model.log_noise_variance.exp()), held, dt,
-                                 model.output_scale.mean)
-        model_file.header["held_out"] = metrics
+        model_file = Calibrated(model_file, train, held)
         size = WriteModelFile(out / f"{tag}.npz", model_file)
         atomic_write_text(out / f"{tag}.log.json", json.dumps(dc.asdict(log)) + "\n")
-        report[tag] = {"bytes": size, "seconds": round(seconds, 1), **metrics}
+        report[tag] = {"bytes": size, "seconds": round(seconds, 1),
+                       **model_file.header["held_out"]}
+    return report
+
+
+def Calibrated(model_file: ModelFile, train: dict[str, np.ndarray],
+               held: dict[str, np.ndarray]) -> ModelFile:
+    """The model file with its per-output noise (`OutputNoise`, from training residuals) and
+    its held-out metrics under it (`held_out`), and under the shared noise of Eq. 1
+    (`held_out_shared_noise`: the model as Eq. 1 left it)."""
+    dt = float(model_file.header["dt"])
+    mean = model_file.arrays["output_mean"].astype(np.float64)
+    arrays = {k: v for k, v in model_file.arrays.items() if k != "output_noise"}
+    shared = PredictorCore(ModelFile(model_file.header, arrays))
+    noise = OutputNoise(shared, train)
+    header = {**model_file.header,
+              "held_out_shared_noise": HeldOutMetrics(
+                  shared, float(model_file.header["noise_variance"]), held, dt, mean),
+              "held_out": HeldOutMetrics(shared, noise, held, dt, mean)}
+    return ModelFile(header, {**arrays, "output_noise": noise.astype(np.float64)})
+
+
+def RecalibratePolicies(data: Path, policies: list[str], out: Path) -> dict:
+    """Adds the per-output noise and fresh held-out metrics to existing model files in `out`
+    (the GP itself unchanged; `nauts-drake train --recalibrate`)."""
+    report = {}
+    for name in policies:
+        tag = EntryFromTag("controller", name).tag
+        path = out / f"{tag}.npz"
+        model_file = Calibrated(ReadModelFile(path), LoadPolicySamples(data, tag, "train"),
+                                LoadPolicySamples(data, tag, "validation"))
+        WriteModelFile(path, ModelFile({k: v for k, v in model_file.header.items()
+                                        if k not in ("format", "version")}, model_file.arrays))
+        report[tag] = model_file.header["held_out"]
     return report

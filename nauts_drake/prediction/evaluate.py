@@ -43,18 +43,48 @@ def _Errors(actions: np.ndarray, states: np.ndarray, data: dict[str, np.ndarray]
             "dyaw_T": float(np.sqrt(np.mean((states[:, -1, 2] - s[:, -1, 2]) ** 2)))}
 
 
-def HeldOutMetrics(core: PredictorCore, noise_variance: float, data: dict[str, np.ndarray],
-                   dt: float, mean_output: np.ndarray) -> dict:
-    """Scores a model's lean predictor on held-out samples (plus its latency per prediction)."""
+def Predictions(core: PredictorCore, data: dict[str, np.ndarray]
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The lean predictor's actions (N, T, 2), states (N, T, 3) and latent variances (N,)."""
     n, t = len(data["goal"]), core.horizon
     actions, states = np.zeros((n, t, 2)), np.zeros((n, t, 3))
     variance = np.zeros(n)
-    start = time.perf_counter()
     for k in range(n):
         actions[k], states[k], variance[k] = core.Predict(data["observation"][k] / 255.0,
                                                           data["goal"][k])
+    return actions, states, variance
+
+
+def OutputNoise(core: PredictorCore, train: dict[str, np.ndarray], samples: int = 2000,
+                seed: int = 0) -> np.ndarray:
+    """The noise variance of each standardized output (5 T,), from the trained model's
+    residuals on up to `samples` training samples: mean squared residual minus the mean latent
+    variance, floored at 1e-4. Eq. 1 learns one noise variance for all 5 T outputs (they share
+    one factorization); but some outputs are nearly determined by the inputs (the final
+    displacement by the hindsight goal) and others are not (omega), so one noise is too wide
+    for the first and too narrow for the second. With the kernel and the posterior mean fixed,
+    the per-output noise is the likelihood's own maximum-likelihood estimate given the latent
+    variance; the predictive variance of output d becomes latent + noise_d."""
+    rows = np.random.default_rng(seed).permutation(len(train["goal"]))[:samples]
+    subset = {k: v[rows] for k, v in train.items()}
+    actions, states, variance = Predictions(core, subset)
+    n = len(rows)
+    flat = np.concatenate([actions.reshape(n, -1), states.reshape(n, -1)], 1)
+    true = np.concatenate([subset["actions"].reshape(n, -1), subset["states"].reshape(n, -1)], 1)
+    z = (true - flat) / core.out_std
+    return np.maximum((z**2).mean(axis=0) - variance.mean(), 1e-4)
+
+
+def HeldOutMetrics(core: PredictorCore, noise_variance: float | np.ndarray,
+                   data: dict[str, np.ndarray], dt: float, mean_output: np.ndarray) -> dict:
+    """Scores a model's lean predictor on held-out samples (plus its latency per prediction);
+    `noise_variance` shared by the outputs, or one per standardized output (5 T,)."""
+    n = len(data["goal"])
+    start = time.perf_counter()
+    actions, states, variance = Predictions(core, data)
     latency = (time.perf_counter() - start) / max(n, 1)
-    scores = Score(actions, states, (variance + noise_variance)[:, None], core.out_std, data,
+    noise = np.broadcast_to(np.asarray(noise_variance, np.float64), (5 * core.horizon,))
+    scores = Score(actions, states, variance[:, None] + noise[None], core.out_std, data,
                    dt, mean_output)
     return {**scores, "latency_ms": 1000 * latency}
 

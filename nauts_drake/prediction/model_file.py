@@ -8,7 +8,9 @@ optimizer and data summary, held-out metrics) and the arrays
 - `inducing_observations` (m, C, H, W) uint8 and `inducing_goals` (m, 2): the inducing inputs;
 - `alpha` (m, 5 T) and `w` (m, m): the SGPR solve vectors (`nauts_drake.prediction.sparse_gp`);
 - `observation_mean`, `observation_std` (C,): the observation standardizer;
-- `output_mean`, `output_std` (5 T,): the output standardizer.
+- `output_mean`, `output_std` (5 T,): the output standardizer;
+- optional `output_noise` (5 T,): the noise variance of each standardized output (absent: the
+  shared `noise_variance` for all), see `nauts_drake.prediction.evaluate.OutputNoise`.
 
 `ReadModelFile` names the file and what is wrong when it is missing, truncated, foreign, of
 another version, or inconsistent (array shapes that do not fit the header).
@@ -29,6 +31,7 @@ FORMAT = "nauts-drake-policy-model"
 VERSION = 1
 ARRAYS = ("inducing_observations", "inducing_goals", "alpha", "w", "observation_mean",
           "observation_std", "output_mean", "output_std")
+OPTIONAL_ARRAYS = ("output_noise",)
 
 
 class ModelFileError(UserInputError):
@@ -79,7 +82,8 @@ def ReadModelFile(path: str | Path) -> ModelFile:
             raise ModelFileError(f"{name}: incomplete model file (arrays missing: "
                                  f"{', '.join(missing)})")
         try:
-            arrays = {key: archive[key] for key in ARRAYS}
+            arrays = {key: archive[key] for key in ARRAYS + OPTIONAL_ARRAYS
+                      if key in archive.files}
         except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
             raise ModelFileError(f"{name}: corrupted model file ({e})") from e
     model = ModelFile(header, arrays)
@@ -98,8 +102,10 @@ def _Check(model: ModelFile, name: str) -> None:
                 "inducing_goals": (m, 2), "alpha": (m, outputs), "w": (m, m),
                 "observation_mean": (a["inducing_observations"].shape[1],),
                 "observation_std": (a["inducing_observations"].shape[1],),
-                "output_mean": (outputs,), "output_std": (outputs,)}
+                "output_mean": (outputs,), "output_std": (outputs,), "output_noise": (outputs,)}
     for key, shape in expected.items():
+        if key not in a:
+            continue
         if a[key].shape != shape:
             raise ModelFileError(f"{name}: array '{key}' has shape {a[key].shape}, expected "
                                  f"{shape} (m = {m} inducing inputs, T = {model.horizon})")

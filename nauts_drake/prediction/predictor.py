@@ -57,6 +57,9 @@ class PredictorCore:
         a = model.arrays
         self.obs_mean, self.obs_std = a["observation_mean"], a["observation_std"]
         self.out_mean, self.out_std = a["output_mean"], a["output_std"]
+        self.output_noise = np.asarray(a["output_noise"], np.float64) if "output_noise" in a \
+            else np.full(5 * model.horizon, float(h["noise_variance"]))
+        """Noise variance per standardized output (the shared one when the file has none)."""
         self.alpha, self.w = a["alpha"].astype(self.dtype), a["w"].astype(np.float64)
         self.shape = a["inducing_observations"].shape[1:]
         self.z = self._Prepare(a["inducing_observations"].astype(np.float64) / 255.0)
@@ -167,7 +170,7 @@ class GpPredictor(LeafSystem):
         self.DeclareStateOutputPort(PREDICTED_VARIANCE, self._variance)
         self.DeclareStateOutputPort(PREDICTION_TIME, self._time)
         self._state_scale = self.core.out_std[2 * t:].astype(np.float64) ** 2
-        self._noise = float(model.header["noise_variance"])
+        self._noise = self.core.output_noise[2 * t:]
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Update)
 
     def _Update(self, context: Context, state: DiscreteValues) -> None:

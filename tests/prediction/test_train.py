@@ -114,3 +114,24 @@ def test_model_file_round_trip_and_the_lean_predictor_agree(tmp_path):
     np.savez(foreign, header=np.array('{"format": "other"}'))
     with pytest.raises(ModelFileError, match="foreign.npz: not a nauts-drake-policy-model"):
         ReadModelFile(foreign)
+
+
+def test_per_output_noise_improves_the_held_out_likelihood():
+    from nauts_drake.prediction.evaluate import HeldOutMetrics, OutputNoise
+    from nauts_drake.prediction.predictor import PredictorCore
+    from nauts_drake.prediction.train import ToModelFile
+
+    data = _SyntheticPolicy(240, seed=3)
+    config = TrainConfig(steps=6, inducing=32, fit_batch=96, eval_batch=64,
+                         kernel=ConvNetGpConfig(layers=2, input_pool=2))
+    model, posterior, _ = Train(data, config)
+    core = PredictorCore(ToModelFile(model, posterior, "Synthetic", 0.2))
+    noise = OutputNoise(core, data)
+    assert noise.shape == (5 * 4,) and np.all(noise >= 1e-4)
+    held = _SyntheticPolicy(120, seed=4)
+    held["estimated_state"] = np.zeros((120, 5))
+    mean = model.output_scale.mean
+    shared = HeldOutMetrics(core, float(model.log_noise_variance.exp()), held, 0.2, mean)
+    per_output = HeldOutMetrics(core, noise, held, 0.2, mean)
+    assert per_output["nll"] < shared["nll"]
+    assert per_output["rmse"] == shared["rmse"]  # the mean is the same

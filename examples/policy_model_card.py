@@ -50,7 +50,9 @@ def Card(folder: Path) -> str:
               "constant-velocity predictor / the policy's mean behaviour on the same samples. "
               "2σ coverage: the share of held-out targets inside mean ± 2σ (calibrated: about "
               "0.95). NLL: Gaussian negative log predictive density, standardized outputs, "
-              f"summed over the {5 * first['horizon']} outputs.", "",
+              f"summed over the {5 * first['horizon']} outputs, with the per-output noise the "
+              "files carry (`nauts-drake train --recalibrate`; in brackets with the one noise "
+              "variance Eq. 1 learns for all outputs).", "",
               "| policy | NLL | RMSE v (m/s) | RMSE ω (rad/s) | RMSE dx_T (m) | RMSE dy_T (m) | "
               "RMSE dyaw_T (rad) | 2σ coverage actions / states |",
               "|---|---:|---|---|---|---|---|---|"]
@@ -60,7 +62,9 @@ def Card(folder: Path) -> str:
                  f"{held['rmse_mean_behaviour'][k]:.3f})"
                  for k in ("v", "omega", "dx_T", "dy_T", "dyaw_T")]
         c = held["coverage_2sigma"]
-        lines.append(f"| {name} | {held['nll']:.1f} | {' | '.join(cells)} | "
+        shared = models[name].header.get("held_out_shared_noise")
+        nll = f"{held['nll']:.1f}" + (f" ({shared['nll']:.1f})" if shared else "")
+        lines.append(f"| {name} | {nll} | {' | '.join(cells)} | "
                      f"{c['actions']:.3f} / {c['states']:.3f} |")
     lines += ["", "Hyperparameters (learned, Eq. 1): ", "",
               "| policy | σ_w² | σ_b² | σ_rw² | σ_rb² | goal length (m) | noise | goal reach (m) |",

@@ -44,7 +44,9 @@ def Card(folder: Path) -> str:
     lines += ["", f"Terrains: {', '.join(first['data']['terrains'])}. Command: "
               f"`{first['command']}` (MaxSpeed's; the others differ in `--policy`; on the "
               "dataset of `nauts-drake collect --policy all "
-              "--samples 10000 --workers 2 --seed 0`, split by `nauts-drake data split`).", "",
+              "--samples 10000 --workers 2 --seed 0`, split by `nauts-drake data split`); then "
+              "`nauts-drake train --data /work/data/demos --policy all --out models/policies "
+              "--recalibrate` added the per-output noise.", "",
               "## Held-out quality", "",
               "RMSE of v and ω over the horizon and of dx, dy, dyaw at its end; in brackets the "
               "constant-velocity predictor / the policy's mean behaviour on the same samples. "

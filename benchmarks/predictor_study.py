@@ -153,7 +153,10 @@ def Curve(args, out: Path) -> None:
                    label="v, constant velocity")
         right.set(xscale="log", xlabel="training samples", ylabel="held-out RMSE")
         right.legend(fontsize=7)
-        fig.suptitle(f"{args.policy}: ConvNet-GP learning curve")
+        for axis in (left, right):
+            axis.set_xticks(n, [f"{k:,}" for k in n])
+            axis.minorticks_off()
+        fig.suptitle(f"{args.policy}: ConvNet-GP learning curve (Eq. 1's shared noise)")
         fig.tight_layout()
         Save(fig, Path(args.figures) / "prediction_learning_curve.png")
 

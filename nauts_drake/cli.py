@@ -190,17 +190,20 @@ def BuildParser() -> argparse.ArgumentParser:
                        "to the model files already in --out")
 
     baseline = commands.add_parser(
-        "train-baseline", parents=[common], help="train a baseline's model (TRAL)",
+        "train-baseline", parents=[common], help="train a baseline's model (TRAL, BADGR, LaND)",
         description="Train a baseline controller's model on a dataset's training episodes "
         "(the same demonstrations as the NAUTS predictors), score it on the held-out "
         "episodes, and write the model file (docs/baselines.md). The dataset needs a split: "
         "nauts-drake data split DIR.")
-    baseline.add_argument("baseline", choices=("tral",), help="which baseline")
+    baseline.add_argument("baseline", choices=("tral", "badgr", "land"), help="which baseline")
     baseline.add_argument("--data", required=True, metavar="DIR", help="dataset folder")
     baseline.add_argument("--out", required=True, metavar="FILE",
                           help="the model file (.npz), e.g. models/baselines/tral.npz")
     baseline.add_argument("--penalty", type=float, default=0.01,
                           help="TRAL: group-lasso weight (default 0.01)")
+    baseline.add_argument("--epochs", type=int, default=8,
+                          help="BADGR, LaND: training epochs (default 8)")
+    baseline.add_argument("--quiet", action="store_true", help="no progress bar")
 
     plot = commands.add_parser(
         "plot", parents=[common], help="figures from a run's logs (weights, path)",
@@ -389,11 +392,15 @@ def _Train(args: argparse.Namespace) -> int:
 
 
 def _TrainBaseline(args: argparse.Namespace) -> int:
-    from nauts_drake.jobs.train_baseline import TrainTral
+    from nauts_drake.jobs.train_baseline import TrainEvents, TrainTral
 
     out = CheckOutputPath(args.out, (".npz",), "--out")
-    report = TrainTral(Path(args.data), out, args.penalty,
-                       command=" ".join(["nauts-drake", *sys.argv[1:]]))
+    command = " ".join(["nauts-drake", *sys.argv[1:]])
+    if args.baseline == "tral":
+        report = TrainTral(Path(args.data), out, args.penalty, command=command)
+    else:
+        report = TrainEvents(args.baseline, Path(args.data), out, args.epochs, command=command,
+                             progress=not args.quiet)
     print(json.dumps(report))
     return 0
 

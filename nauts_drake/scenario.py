@@ -337,8 +337,9 @@ class Nauts:
     """Policy model files (absolute, or relative to the working directory or the project)."""
     objective: str = "hedge"
     """paper | paper_normalize | hedge | simplex_qp | terrain_softmax
-    (nauts_drake.negotiation.objectives)."""
-    regret: str = "paper"
+    (nauts_drake.negotiation.objectives). The default is the ablation's best (docs/nauts.md);
+    the paper's faithful setting is `objective: paper, regret: paper`."""
+    regret: str = "progress"
     """Eq. 2 variant: paper | progress | uncertainty | progress_uncertainty."""
     horizon: int = 9
     """T, steps forecast (paper: 9); must match the model files."""
@@ -454,6 +455,76 @@ class Tral:
     max_gain: float = 3.0
     turn_in_place_angle: float = 1.2
     """Above this heading error (rad) the block turns in place."""
+    stop_radius: float = 0.3
+    """Within this distance of the goal the block commands zero twist, m."""
+
+
+@RegisterBlock("controller", "nauts_drake.control.badgr:AddBadgrController", fixed_speed=True)
+@dc.dataclass
+class Badgr:
+    """BADGR: predicted collision and bumpiness per command sequence, fixed speed.
+
+    After Kahn et al. 2021 (nauts_drake.control.badgr); the model from `nauts-drake
+    train-baseline badgr`."""
+
+    model: str = "models/baselines/badgr.npz"
+    """The BADGR model file (absolute, or relative to the working directory or the project)."""
+    period: float = 0.2
+    """Control update period, seconds (one step of the predictor: the nominal shifts by one)."""
+    speed: float = 0.8
+    """The fixed forward speed, m/s (BADGR's and LaND's setting)."""
+    horizon: int = 8
+    """H, steps of the candidate command sequences (the model's horizon)."""
+    step: float = 0.2
+    """Seconds per step (the training data's)."""
+    samples: int = 256
+    """K, candidate sequences per update."""
+    steering_noise: float = 0.6
+    """Sampling std of omega, rad/s."""
+    max_yaw_rate: float = 1.2
+    """|omega| limit, rad/s."""
+    temperature: float = 0.3
+    """lambda of the path-integral weights, in cost units."""
+    event_weight: float = 5.0
+    """Weight of the summed predicted event probability."""
+    goal_weight: float = 2.0
+    """Weight of the predicted final heading's angle to the goal (/ pi)."""
+    stop_radius: float = 0.3
+    """Within this distance of the goal the block commands zero twist, m."""
+    bump_weight: float = 0.2
+    """Weight of the summed predicted bumpiness (standardized)."""
+
+
+@RegisterBlock("controller", "nauts_drake.control.badgr:AddLandController", fixed_speed=True)
+@dc.dataclass
+class Land:
+    """LaND: predicted disengagement per command sequence, fixed speed.
+
+    After Kahn et al. 2021 (nauts_drake.control.badgr); the model from `nauts-drake
+    train-baseline land`."""
+
+    model: str = "models/baselines/land.npz"
+    """The LaND model file (absolute, or relative to the working directory or the project)."""
+    period: float = 0.2
+    """Control update period, seconds (one step of the predictor: the nominal shifts by one)."""
+    speed: float = 0.8
+    """The fixed forward speed, m/s (BADGR's and LaND's setting)."""
+    horizon: int = 8
+    """H, steps of the candidate command sequences (the model's horizon)."""
+    step: float = 0.2
+    """Seconds per step (the training data's)."""
+    samples: int = 256
+    """K, candidate sequences per update."""
+    steering_noise: float = 0.6
+    """Sampling std of omega, rad/s."""
+    max_yaw_rate: float = 1.2
+    """|omega| limit, rad/s."""
+    temperature: float = 0.3
+    """lambda of the path-integral weights, in cost units."""
+    event_weight: float = 5.0
+    """Weight of the summed predicted event probability."""
+    goal_weight: float = 2.0
+    """Weight of the predicted final heading's angle to the goal (/ pi)."""
     stop_radius: float = 0.3
     """Within this distance of the goal the block commands zero twist, m."""
 

@@ -182,17 +182,29 @@ class MppiCore:
                 grid: np.ndarray, origin: np.ndarray, rng: np.random.Generator
                 ) -> tuple[np.ndarray, Rollouts]:
         """The updated nominal sequence (H, 2) and the samples it came from."""
+        commands, eps = self.SampleCommands(nominal, rng)
+        positions = self.Rollout(commands, pose)
+        costs = self.Cost(commands, positions, goal, grid, origin)
+        return self.UpdateNominal(nominal, eps, costs), Rollouts(commands, positions, costs)
+
+    def SampleCommands(self, nominal: np.ndarray, rng: np.random.Generator
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """K sequences (K, H, 2) around the nominal (H, 2), clipped to the limits, and their
+        offsets from it; the first is the nominal itself. The sampler of every sampling
+        planner here (MPPI, and BADGR's and LaND's, which fix the speed by its limits)."""
         c = self.config
         eps = rng.standard_normal((c.samples, c.horizon_steps, 2)) * self.noise
         eps[0] = 0.0  # the nominal itself is always a candidate
         commands = np.clip(nominal[None] + eps, self.low, self.high)
-        eps = commands - nominal[None]
-        positions = self.Rollout(commands, pose)
-        costs = self.Cost(commands, positions, goal, grid, origin)
-        weights = np.exp(-(costs - costs.min()) / c.temperature)
+        return commands, commands - nominal[None]
+
+    def UpdateNominal(self, nominal: np.ndarray, eps: np.ndarray, costs: np.ndarray
+                      ) -> np.ndarray:
+        """The path-integral update: nominal + sum_k w_k eps_k, w = softmax(-(S - min S)/lambda),
+        clipped to the limits."""
+        weights = np.exp(-(costs - costs.min()) / self.config.temperature)
         weights /= weights.sum()
-        updated = np.clip(nominal + np.einsum("k,khc->hc", weights, eps), self.low, self.high)
-        return updated, Rollouts(commands, positions, costs)
+        return np.clip(nominal + np.einsum("k,khc->hc", weights, eps), self.low, self.high)
 
 
 class MppiController(ControllerBlock):

@@ -18,16 +18,21 @@ from nauts_drake.blocks import EntryFromTag
 from nauts_drake.control.tral import FitTral, PredictBehaviour, WriteTralModel
 from nauts_drake.data.dataset import LoadPolicySamples
 
-BASELINES = ("tral",)
+BASELINES = ("tral", "badgr", "land")
 
 
-def _Pooled(data: Path, part: str) -> dict[str, np.ndarray]:
+def _Pooled(data: Path, part: str,
+            keys: tuple[str, ...] = ("observation", "command", "goal", "terrain")
+            ) -> dict[str, np.ndarray]:
     from nauts_drake.jobs.collect import DEMONSTRATORS
 
     policies = [EntryFromTag("controller", name).tag for name in DEMONSTRATORS]
     loaded = [LoadPolicySamples(data, tag, part) for tag in policies]
-    keys = ("observation", "command", "goal", "terrain")
-    return {k: np.concatenate([d[k] for d in loaded]) for k in keys}
+    pooled = {k: np.concatenate([d[k] for d in loaded]) for k in keys}
+    if "episode" in keys:  # episodes are numbered per policy: keep them apart
+        pooled["terrain"] = np.concatenate([np.char.add(f"{tag}/", d["terrain"].astype(str))
+                                            for tag, d in zip(policies, loaded, strict=True)])
+    return pooled
 
 
 def TrainTral(data: Path, out: Path, penalty: float = 0.01, command: str = "") -> dict:
@@ -62,4 +67,40 @@ def TrainTral(data: Path, out: Path, penalty: float = 0.01, command: str = "") -
                        "terrains": sorted(map(str, np.unique(train["terrain"])))},
               "channel_groups_kept": kept, "held_out": scores}
     size = WriteTralModel(out, arrays, header)
+    return {"bytes": size, "seconds": round(seconds, 1), **scores}
+
+
+EVENT_KEYS = ("observation", "actions", "states", "collision", "stuck", "flipped", "bumpiness",
+              "time", "episode", "terrain")
+
+
+def TrainEvents(kind: str, data: Path, out: Path, epochs: int = 8, command: str = "",
+                progress: bool = True) -> dict:
+    """BADGR's or LaND's event predictor (`nauts_drake.control.badgr`) on every demonstrator's
+    training episodes; scored on the held-out ones (AUC and accuracy of the event, RMSE of the
+    final position and, BADGR, of the bumpiness)."""
+    from nauts_drake.control.badgr import (
+        EventTargets,
+        HeldOutScores,
+        TrainEventNet,
+        WriteEventModel,
+    )
+    from nauts_drake.jobs.progress import ProgressBar
+
+    horizon = 8
+    train = EventTargets(_Pooled(data, "train", EVENT_KEYS), kind, horizon)
+    held = EventTargets(_Pooled(data, "validation", EVENT_KEYS), kind, horizon)
+    bar = ProgressBar(epochs, "epoch", progress, label=kind)
+    start = time.perf_counter()
+    net, stats = TrainEventNet(kind, train, epochs=epochs,
+                               progress=lambda e, loss: bar.SetTo(e, f"loss {loss:.3f}"))
+    seconds = time.perf_counter() - start
+    bar.Close()
+    scores = HeldOutScores(net, held, stats)
+    header = {"command": command, "horizon": horizon, "epochs": epochs, "stats": stats,
+              "training_seconds": seconds,
+              "data": {"dir": str(data), "train_samples": len(train["commands"]),
+                       "validation_samples": len(held["commands"])},
+              "held_out": scores}
+    size = WriteEventModel(out, net, header)
     return {"bytes": size, "seconds": round(seconds, 1), **scores}

@@ -1,0 +1,92 @@
+"""BADGR and LaND: self-supervised labels, the AUC, the model files, the shipped models'
+held-out quality, and (slow) closed-loop drives at their fixed speed."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from nauts_drake.control.badgr import (Auc, EventNet, EventTargets, ReadEventModel,
+                                       WriteEventModel)
+from nauts_drake.io import UserInputError
+
+from .conftest import DIAGRAMS, REPO
+
+MODELS = REPO / "models" / "baselines"
+
+
+def _Episodes() -> dict[str, np.ndarray]:
+    """Two episodes of 12 samples; a collision at sample 6 of the first."""
+    n = 24
+    collision = np.zeros(n, bool)
+    collision[6] = True
+    return {"observation": np.zeros((n, 4, 24, 32), np.uint8),
+            "actions": np.ones((n, 9, 2), np.float32), "states": np.ones((n, 9, 3), np.float32),
+            "collision": collision, "stuck": np.zeros(n, bool), "flipped": np.zeros(n, bool),
+            "bumpiness": np.arange(n, dtype=np.float32),
+            "time": np.tile(np.arange(12) * 0.2, 2).astype(np.float32),
+            "episode": np.repeat([0, 1], 12), "terrain": np.full(n, "gravel")}
+
+
+def test_event_labels_accumulate_within_an_episode():
+    targets = EventTargets(_Episodes(), "badgr", horizon=8)
+    assert len(targets["commands"]) == 2 * (12 - 8)  # no window crosses an episode's end
+    events = targets["events"][..., 0]
+    # Sample 0 sees the collision at sample 6 from step 6 on; sample 3 from step 3 on.
+    np.testing.assert_array_equal(events[0], [0, 0, 0, 0, 0, 1, 1, 1])
+    np.testing.assert_array_equal(events[3], [0, 0, 1, 1, 1, 1, 1, 1])
+    assert not events[4:].any()  # the second episode has none
+    np.testing.assert_array_equal(targets["bumpiness"][0], np.arange(1, 9))
+
+
+def test_auc_is_the_rank_statistic():
+    metrics = pytest.importorskip("sklearn.metrics")
+    rng = np.random.default_rng(0)
+    labels = rng.random(500) < 0.1
+    scores = rng.random(500) + labels * 0.5
+    assert Auc(scores, labels) == pytest.approx(metrics.roc_auc_score(labels, scores))
+    assert Auc(scores, np.zeros(500, bool)) is None
+
+
+def test_model_files_round_trip_and_name_what_is_wrong(tmp_path):
+    net = EventNet("land")
+    path = tmp_path / "land.npz"
+    WriteEventModel(path, net, {"stats": {}})
+    _, again = ReadEventModel(path, "land")
+    o, c = torch.zeros(1, 4, 24, 32), torch.zeros(3, 8, 2)
+    with torch.no_grad():
+        torch.testing.assert_close(again.Roll(again.Encode(o), c), net.Roll(net.Encode(o), c))
+    with pytest.raises(UserInputError, match="a land model, not a badgr one"):
+        ReadEventModel(path, "badgr")
+    with pytest.raises(UserInputError, match="no such model file"):
+        ReadEventModel(tmp_path / "none.npz", "land")
+    path.write_bytes(path.read_bytes()[:300])
+    with pytest.raises(UserInputError, match="truncated"):
+        ReadEventModel(path, "land")
+
+
+@pytest.mark.parametrize("kind", ["badgr", "land"])
+def test_shipped_models_predict_events_better_than_chance(kind):
+    header, _ = ReadEventModel(MODELS / f"{kind}.npz", kind)
+    held = header["held_out"]
+    assert held["samples"] > 5000 and held["auc"] > 0.6
+    assert held["rmse_position_T"] < 0.3  # m, after 1.6 s
+    if kind == "badgr":
+        assert held["bumpiness_correlation"] > 0.3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["badgr", "land"])
+def test_fixed_speed_and_reaches_the_goal_on_rough_goto(kind, tmp_path, capsys):
+    from nauts_drake.cli import main
+
+    logs = tmp_path / "logs.npz"
+    assert main(["simulate", str(DIAGRAMS / "rough_goto.yaml"), "--controller", kind,
+                 "--logs", str(logs)]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["reached_goal"]
+    v = np.load(logs)["twist_command"][:, 0]
+    moving = v[v > 0]
+    np.testing.assert_allclose(moving[: len(moving) * 9 // 10], 0.8, atol=1e-9)

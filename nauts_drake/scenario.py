@@ -488,7 +488,10 @@ class Badgr:
     event_weight: float = 5.0
     """Weight of the summed predicted event probability."""
     goal_weight: float = 2.0
-    """Weight of the predicted final heading's angle to the goal (/ pi)."""
+    """Weight of the final position's angle to the goal (/ pi)."""
+    goal_from: str = "kinematics"
+    """The final position for the goal term: kinematics (the unicycle rollout) or model (the
+    learned position head, BADGR's own choice; it steers poorly here: docs/baselines.md)."""
     stop_radius: float = 0.3
     """Within this distance of the goal the block commands zero twist, m."""
     bump_weight: float = 0.2
@@ -524,7 +527,10 @@ class Land:
     event_weight: float = 5.0
     """Weight of the summed predicted event probability."""
     goal_weight: float = 2.0
-    """Weight of the predicted final heading's angle to the goal (/ pi)."""
+    """Weight of the final position's angle to the goal (/ pi)."""
+    goal_from: str = "kinematics"
+    """The final position for the goal term: kinematics (the unicycle rollout) or model (the
+    learned position head, BADGR's own choice; it steers poorly here: docs/baselines.md)."""
     stop_radius: float = 0.3
     """Within this distance of the goal the block commands zero twist, m."""
 
@@ -1162,6 +1168,12 @@ def _ControllerProblems(controller) -> list[tuple[str, str]]:
         need(controller.grid_size / max(controller.grid_resolution, 1e-9) <= 1000, "grid_size",
              f"grid_size / grid_resolution must be <= 1000 cells a side, got "
              f"{controller.grid_size} / {controller.grid_resolution}")
+    if isinstance(controller, Badgr | Land):
+        need(controller.goal_from in ("kinematics", "model"), "goal_from",
+             f"must be kinematics or model, got {controller.goal_from!r}")
+        need(controller.samples >= 2 and controller.horizon >= 1, "samples",
+             f"need samples >= 2 and horizon >= 1, got {controller.samples}, "
+             f"{controller.horizon}")
     return problems
 
 

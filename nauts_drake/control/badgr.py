@@ -19,9 +19,14 @@ episode (the shards' `collision`, `stuck`, `flipped`, `bumpiness`).
 **The planner** (`LearnedPlannerController`): every `period`, K command sequences around the
 nominal one with the speed fixed (v = `speed`, BADGR's and LaND's fixed-speed setting) and
 omega sampled, from MPPI's sampler (`MppiCore.SampleCommands` / `UpdateNominal`); each costed by
-the predictor: event_weight x sum_k P(event by k) (+ bump_weight x sum_k predicted bumpiness,
-BADGR) + goal_weight x the angle between the predicted final position and the goal direction
-(/ pi); the nominal updated by the path-integral rule, its first command executed.
+the predictor: event_weight x sum_k P(event by k) (the probability with the positive class
+weight of training taken back out of the logit, so that it is calibrated) (+ bump_weight x sum_k predicted bumpiness,
+BADGR) + goal_weight x the angle between the final position and the goal direction (/ pi); the
+nominal updated by the path-integral rule, its first command executed. The final position is by
+default the unicycle rollout's (`goal_from: kinematics`): the learned position head came out
+nearly blind to the steering on this data (final dy +0.09 to -0.14 m for omega from -0.8 to
++0.8 rad/s: the wrong sign; docs/baselines.md), and with it (`goal_from: model`, BADGR's own
+choice) the planner does not steer toward the goal.
 
 Model files (`WriteEventModel` / `ReadEventModel`): .npz with a JSON header (kind, architecture,
 horizon, training command and held-out scores) and every parameter tensor as an array; no
@@ -247,11 +252,14 @@ class LearnedPlannerController(ControllerBlock):
             o = torch.from_numpy(np.asarray(observation, np.float32).reshape((1,) + self._shape))
             out = self._net.Roll(self._net.Encode(o), torch.from_numpy(
                 commands.astype(np.float32))).numpy()
-        event = 1 / (1 + np.exp(-out[..., 0]))
+        # Training weighted the rare positives by w (pos_weight): that shifts the logit by
+        # log w; undo it so that the costs see calibrated probabilities.
+        event = 1 / (1 + np.exp(-(out[..., 0] - math.log(self._stats["positive_weight"]))))
         cost = c.event_weight * event.sum(axis=1)
         if self._net.kind == "badgr":
             cost += c.bump_weight * np.maximum(out[..., 1], 0.0).sum(axis=1)
-        final = out[:, -1, -2:]
+        final = out[:, -1, -2:] if c.goal_from == "model" else \
+            self.sampler.Rollout(commands, np.zeros(3))[:, -1]
         angle = np.abs(np.angle(np.exp(1j * (np.arctan2(final[:, 1], final[:, 0])
                                               - goal_bearing))))
         return cost + c.goal_weight * angle / math.pi

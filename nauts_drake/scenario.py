@@ -335,11 +335,12 @@ class Nauts:
 
     policies: list[str] = dc.field(default_factory=lambda: list(SHIPPED_POLICY_MODELS))
     """Policy model files (absolute, or relative to the working directory or the project)."""
-    objective: str = "hedge"
+    objective: str = "paper"
     """paper | paper_normalize | hedge | simplex_qp | terrain_softmax
-    (nauts_drake.negotiation.objectives). The default is the ablation's best (docs/nauts.md);
-    the paper's faithful setting is `objective: paper, regret: paper`."""
-    regret: str = "progress"
+    (nauts_drake.negotiation.objectives). The default is the ablation's best by fewest
+    failures, then time, over both test scenarios (docs/nauts.md): the paper's own setting.
+    `objective: hedge, regret: progress` is the one that adapts to the terrain."""
+    regret: str = "paper"
     """Eq. 2 variant: paper | progress | uncertainty | progress_uncertainty."""
     horizon: int = 9
     """T, steps forecast (paper: 9); must match the model files."""

@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from nauts_drake.control.badgr import (Auc, EventNet, EventTargets, ReadEventModel,
-                                       WriteEventModel)
+from nauts_drake.control.badgr import Auc, EventNet, EventTargets, ReadEventModel, WriteEventModel
 from nauts_drake.io import UserInputError
 
 from .conftest import DIAGRAMS, REPO

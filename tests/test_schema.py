@@ -8,6 +8,7 @@ from nauts_drake.scenario import (
     ControllerConfigFromTag,
     GoToGoal,
     LoadDiagramSpec,
+    Nauts,
     RoughTerrain,
     ScriptedTwist,
 )
@@ -83,8 +84,9 @@ def test_valid_overrides_apply(tmp_path):
 def test_controller_tag_is_case_insensitive():
     assert isinstance(ControllerConfigFromTag("gotogoal"), GoToGoal)
     assert isinstance(ControllerConfigFromTag("ScriptedTwist"), ScriptedTwist)
-    with pytest.raises(SpecError, match="known blocks: GoToGoal, ScriptedTwist"):
-        ControllerConfigFromTag("nauts")
+    assert isinstance(ControllerConfigFromTag("nauts"), Nauts)
+    with pytest.raises(SpecError, match="known blocks: GoToGoal, Nauts, Mppi"):
+        ControllerConfigFromTag("nope")
 
 
 # --- Overrides (--set) ------------------------------------------------------------------------

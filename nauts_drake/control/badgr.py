@@ -21,8 +21,9 @@ nominal one with the speed fixed (v = `speed`, BADGR's and LaND's fixed-speed se
 omega sampled, from MPPI's sampler (`MppiCore.SampleCommands` / `UpdateNominal`); each costed by
 the predictor: event_weight x sum_k P(event by k) (the probability with the positive class
 weight of training taken back out of the logit, so that it is calibrated), + bump_weight x
-sum_k predicted bumpiness (BADGR), + goal_weight x the angle between the final position and the goal direction (/ pi); the
-nominal updated by the path-integral rule, its first command executed. The final position is by
+sum_k predicted bumpiness (BADGR), + goal_weight x the angle between the final position and
+the goal direction (/ pi); the nominal updated by the path-integral rule, its first command
+executed. The final position is by
 default the unicycle rollout's (`goal_from: kinematics`): the learned position head came out
 nearly blind to the steering on this data (final dy +0.09 to -0.14 m for omega from -0.8 to
 +0.8 rad/s: the wrong sign; docs/baselines.md), and with it (`goal_from: model`, BADGR's own

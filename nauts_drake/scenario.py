@@ -536,6 +536,25 @@ class Land:
     """Within this distance of the goal the block commands zero twist, m."""
 
 
+@RegisterBlock("controller", "nauts_drake.control.random_explorer:AddRandomExplorer",
+               fixed_speed=True)
+@dc.dataclass
+class RandomExplorer:
+    """Random steering at a fixed speed: BADGR's data-collection policy (not a controller to
+    compare; nauts_drake.control.random_explorer)."""
+
+    period: float = 0.1
+    """Control update period, seconds."""
+    speed: float = 0.8
+    """The fixed forward speed, m/s."""
+    max_yaw_rate: float = 1.0
+    """Random yaw rates are drawn in +-max_yaw_rate, rad/s."""
+    segment: list[float] = dc.field(default_factory=lambda: [1.0, 3.0])
+    """Each yaw rate is held for a duration drawn in [min, max], seconds."""
+    goal_bias: float = 0.3
+    """Probability that a draw turns toward the goal instead."""
+
+
 @dc.dataclass
 class TwistSegment:
     """One piece of a scripted twist sequence: hold [v, omega] for `duration` seconds."""

@@ -43,6 +43,8 @@ TRAINING_TERRAINS = ("concrete", "short_grass", "gravel", "medium_rocks", "large
                      "forest_train")
 DEMONSTRATORS = ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_maneuvers",
                  "no_bias")
+EXPLORERS = ("RandomExplorer",)
+"""Non-privileged blocks the collector also drives: exploration for BADGR's and LaND's labels."""
 LOG_PERIOD = 0.05
 """Logging period of collection runs (s); dt must be a multiple of it."""
 COLLISION_CLEARANCE = 0.05
@@ -204,8 +206,9 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     """Collects at least `samples` samples per policy (see the module docstring)."""
     tags = [EntryFromTag("controller", p).tag for p in policies]
     for tag, name in zip(tags, policies, strict=True):
-        if not EntryFromTag("controller", tag).privileged:
-            raise CollectionError(f"--policy {name}: {tag} is not a demonstrator")
+        if not (EntryFromTag("controller", tag).privileged or tag in EXPLORERS):
+            raise CollectionError(f"--policy {name}: {tag} is not a demonstrator (nor an "
+                                  f"explorer: {', '.join(EXPLORERS)})")
     for terrain in terrains:
         if not (DIAGRAMS / f"{terrain}.yaml").exists():
             raise CollectionError(f"--terrain {terrain}: no diagrams/{terrain}.yaml (training "

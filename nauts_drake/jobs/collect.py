@@ -6,7 +6,8 @@ world seed, start yaw and goal are drawn from (S, terrain, e) -- not from the po
 demonstrator drives the same worlds. The start is the terrain's own (its obstacles keep clear
 of it), the yaw uniform in +-0.5 rad, the goal 10-17 m away within +-0.45 rad of straight ahead
 (kept 2 m inside the terrain). An episode runs to its verdict (goal, stuck, flipped, timeout);
-all its samples count, failures included (the stuck and flipped labels need them).
+all its samples count, failures included (the stuck and flipped labels need them). Exploration
+episodes judge "stuck" over a shorter window (`EXPLORER_STUCK_WINDOW`).
 
 Stopping rule (deterministic). For each policy the dataset is the shortest prefix of episodes
 0, 1, 2, ... holding at least `samples` samples. Episodes run in parallel batches sized from the
@@ -45,6 +46,11 @@ DEMONSTRATORS = ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_ma
                  "no_bias")
 EXPLORERS = ("RandomExplorer",)
 """Non-privileged blocks the collector also drives: exploration for BADGR's and LaND's labels."""
+EXPLORER_STUCK_WINDOW = 4.0
+"""The stuck window (s) of exploration episodes. Random steering closes loops: over the judge's
+10 s window a loop can end within 0.3 m of where it began, which is no disengagement. The
+explorer's yaw rate is at most 1 rad/s at about 0.6 m/s (a circle of at least 0.6 m radius),
+so in 4 s its chord is at least 2 * 0.6 * sin(2) = 1.1 m: only a robot held in place is stuck."""
 LOG_PERIOD = 0.05
 """Logging period of collection runs (s); dt must be a multiple of it."""
 COLLISION_CLEARANCE = 0.05
@@ -103,7 +109,8 @@ def EpisodeSpecYaml(plan: EpisodePlan, dt: float) -> str:
         f"controller=!{plan.policy} {{}}", f"scenario.seed={plan.world_seed}",
         f"scenario.start=[{plan.start[0]}, {plan.start[1]}, {plan.start[2]}]",
         f"scenario.goal=[{plan.goal[0]}, {plan.goal[1]}]", f"logging.period={LOG_PERIOD}",
-        "logging.observation=true", f"sensors.camera.period={dt}"])
+        "logging.observation=true", f"sensors.camera.period={dt}",
+        *([f"failure.stuck_window={EXPLORER_STUCK_WINDOW}"] if plan.policy in EXPLORERS else [])])
     return yaml_dump_typed(spec, schema=DiagramSpec)
 
 

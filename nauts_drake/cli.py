@@ -191,12 +191,16 @@ def BuildParser() -> argparse.ArgumentParser:
 
     baseline = commands.add_parser(
         "train-baseline", parents=[common], help="train a baseline's model (TRAL, BADGR, LaND)",
-        description="Train a baseline controller's model on a dataset's training episodes "
-        "(the same demonstrations as the NAUTS predictors), score it on the held-out "
-        "episodes, and write the model file (docs/baselines.md). The dataset needs a split: "
-        "nauts-drake data split DIR.")
+        description="Train a baseline controller's model on the training episodes of one or "
+        "more datasets (demonstrations, exploration), score it on the held-out episodes, and "
+        "write the model file (docs/baselines.md). TRAL takes the demonstrators' episodes, "
+        "BADGR and LaND every policy's (--policies narrows either). Each dataset needs a "
+        "split: nauts-drake data split DIR.")
     baseline.add_argument("baseline", choices=("tral", "badgr", "land"), help="which baseline")
-    baseline.add_argument("--data", required=True, metavar="DIR", help="dataset folder")
+    baseline.add_argument("--data", required=True, nargs="+", metavar="DIR",
+                          help="dataset folders (pooled)")
+    baseline.add_argument("--policies", nargs="+", metavar="TAG",
+                          help="only these policies' episodes (e.g. random_explorer max_speed)")
     baseline.add_argument("--out", required=True, metavar="FILE",
                           help="the model file (.npz), e.g. models/baselines/tral.npz")
     baseline.add_argument("--penalty", type=float, default=0.01,
@@ -396,11 +400,13 @@ def _TrainBaseline(args: argparse.Namespace) -> int:
 
     out = CheckOutputPath(args.out, (".npz",), "--out")
     command = " ".join(["nauts-drake", *sys.argv[1:]])
+    datasets = [Path(d) for d in args.data]
     if args.baseline == "tral":
-        report = TrainTral(Path(args.data), out, args.penalty, command=command)
+        report = TrainTral(datasets, out, args.penalty, command=command,
+                           policies=args.policies)
     else:
-        report = TrainEvents(args.baseline, Path(args.data), out, args.epochs, command=command,
-                             progress=not args.quiet)
+        report = TrainEvents(args.baseline, datasets, out, args.epochs, command=command,
+                             progress=not args.quiet, policies=args.policies)
     print(json.dumps(report))
     return 0
 

@@ -89,3 +89,36 @@ def test_fixed_speed_and_reaches_the_goal_on_rough_goto(kind, tmp_path, capsys):
     v = np.load(logs)["twist_command"][:, 0]
     moving = v[v > 0]
     np.testing.assert_allclose(moving[: len(moving) * 9 // 10], 0.8, atol=1e-9)
+
+
+def test_training_pools_datasets_and_policies_and_names_what_is_missing(tmp_path):
+    from nauts_drake.data.dataset import WriteSplit
+    from nauts_drake.data.shards import WriteShard
+    from nauts_drake.jobs.train_baseline import TrainEvents, _Pooled
+
+    from .test_data import _Shard
+
+    demos, explore = tmp_path / "demos", tmp_path / "explore"
+    for folder, policy in ((demos, "MaxSpeed"), (demos, "MinSteering"),
+                           (explore, "RandomExplorer")):
+        for episode in range(5):
+            WriteShard(folder / policy / f"gravel_e{episode:05d}.npz",
+                       _Shard(size=14, episode=episode, terrain="gravel", policy=policy))
+        WriteSplit(folder, 0.2, seed=0)
+    both = [demos, explore]
+    everything = _Pooled(both, "train", ("command", "episode", "terrain"))
+    assert len(everything["command"]) == 3 * 4 * 14  # 4 of 5 episodes of 3 policies train
+    # episodes stay apart across policies and datasets (the windows never cross them)
+    assert len(np.unique(np.char.add(everything["terrain"], everything["episode"].astype(str)))
+               ) == 12
+    only = _Pooled(both, "train", ("command",), ["random_explorer"])
+    assert len(only["command"]) == 4 * 14
+    with pytest.raises(UserInputError, match="NoBias"):
+        _Pooled(both, "train", ("command",), ["no_bias"])
+    with pytest.raises(UserInputError, match="no such dataset"):
+        _Pooled([tmp_path / "nowhere"], "train")
+    report = TrainEvents("land", both, tmp_path / "land.npz", epochs=1, progress=False)
+    header, _ = ReadEventModel(tmp_path / "land.npz", "land")
+    assert header["data"]["policies"] == ["MaxSpeed", "MinSteering", "RandomExplorer"]
+    assert header["data"]["train_samples"] == 3 * 4 * (14 - 8)  # windows inside episodes
+    assert report["samples"] == header["held_out"]["samples"] > 0

@@ -1,10 +1,14 @@
-"""Training the baselines' models from the same demonstration dataset as the NAUTS predictors.
+"""Training the baselines' models from the collector's datasets (one or more folders, each with
+its `split.json`, pooled).
 
-`TrainTral`: the training episodes of every demonstrator (the dataset's `split.json`) fit TRAL's
+`TrainTral`: the training episodes of every demonstrator (the datasets' splits) fit TRAL's
 speed and steering-gain maps (`nauts_drake.control.tral.FitTral`); the held-out episodes score
 them (RMSE of v and of omega = k * heading error, against the demonstrators' commands, beside
 the constant mean behaviour on the same samples, per terrain too). The model file's header keeps
 the command, the data summary and the scores.
+
+`TrainEvents`: BADGR's or LaND's event predictor on the training episodes of every policy the
+datasets hold (demonstrations and random exploration alike; `policies` narrows it).
 """
 
 from __future__ import annotations
@@ -17,26 +21,65 @@ import numpy as np
 from nauts_drake.blocks import EntryFromTag
 from nauts_drake.control.tral import FitTral, PredictBehaviour, WriteTralModel
 from nauts_drake.data.dataset import LoadPolicySamples
+from nauts_drake.io import UserInputError
 
 BASELINES = ("tral", "badgr", "land")
 
 
-def _Pooled(data: Path, part: str,
-            keys: tuple[str, ...] = ("observation", "command", "goal", "terrain")
-            ) -> dict[str, np.ndarray]:
-    from nauts_drake.jobs.collect import DEMONSTRATORS
+def DatasetPolicies(data: Path) -> list[str]:
+    """The policy tags with shards in a dataset folder (its subfolders holding .npz files)."""
+    return sorted(p.name for p in Path(data).iterdir() if p.is_dir() and any(p.glob("*.npz")))
 
-    policies = [EntryFromTag("controller", name).tag for name in DEMONSTRATORS]
-    loaded = [LoadPolicySamples(data, tag, part) for tag in policies]
+
+def _Pooled(datasets: list[Path], part: str,
+            keys: tuple[str, ...] = ("observation", "command", "goal", "terrain"),
+            policies: list[str] | None = None) -> dict[str, np.ndarray]:
+    """One part ("train"/"validation") of every chosen policy of every dataset, concatenated.
+    `policies`: tags or CLI names; None takes every policy each dataset holds. A named policy
+    that no dataset holds is an error."""
+    wanted = None if policies is None else {EntryFromTag("controller", p).tag for p in policies}
+    loaded, sources = [], []
+    for index, data in enumerate(datasets):
+        if not Path(data).is_dir():
+            raise UserInputError(f"--data {data}: no such dataset folder")
+        for tag in DatasetPolicies(data):
+            if wanted is None or tag in wanted:
+                loaded.append(LoadPolicySamples(Path(data), tag, part))
+                sources.append(f"{index}:{tag}")
+    missing = (wanted or set()) - {source.split(":", 1)[1] for source in sources}
+    if missing or not loaded:
+        raise UserInputError(f"--data {' '.join(map(str, datasets))}: no shards of "
+                             f"{', '.join(sorted(missing)) or 'any policy'}")
     pooled = {k: np.concatenate([d[k] for d in loaded]) for k in keys}
-    if "episode" in keys:  # episodes are numbered per policy: keep them apart
-        pooled["terrain"] = np.concatenate([np.char.add(f"{tag}/", d["terrain"].astype(str))
-                                            for tag, d in zip(policies, loaded, strict=True)])
+    if "episode" in keys:  # episodes are numbered per policy and dataset: keep them apart
+        pooled["terrain"] = np.concatenate([np.char.add(f"{source}/", d["terrain"].astype(str))
+                                            for source, d in zip(sources, loaded, strict=True)])
     return pooled
 
 
-def TrainTral(data: Path, out: Path, penalty: float = 0.01, command: str = "") -> dict:
-    train, held = _Pooled(data, "train"), _Pooled(data, "validation")
+def _Chosen(datasets: list[Path], policies: list[str] | None) -> list[str]:
+    """The policy tags the datasets hold, of `policies` (None: all)."""
+    wanted = None if policies is None else {EntryFromTag("controller", p).tag for p in policies}
+    return sorted({tag for d in datasets for tag in DatasetPolicies(d)
+                   if wanted is None or tag in wanted})
+
+
+def _DataSummary(datasets: list[Path], train: int, held: int, **extra) -> dict:
+    return {"dir": [str(d) for d in datasets], "train_samples": train,
+            "validation_samples": held, **extra}
+
+
+def TrainTral(datasets: list[Path], out: Path, penalty: float = 0.01, command: str = "",
+              policies: list[str] | None = None) -> dict:
+    """TRAL learns from demonstrations: by default every demonstrator the datasets hold."""
+    from nauts_drake.jobs.collect import DEMONSTRATORS
+
+    policies = list(DEMONSTRATORS) if policies is None else policies
+    held_policies = {tag for d in datasets for tag in DatasetPolicies(d)}
+    policies = [p for p in policies
+                if EntryFromTag("controller", p).tag in held_policies] or policies
+    train = _Pooled(datasets, "train", policies=policies)
+    held = _Pooled(datasets, "validation", policies=policies)
     start = time.perf_counter()
     arrays = FitTral(train["observation"], train["command"], train["goal"], penalty)
     seconds = time.perf_counter() - start
@@ -62,9 +105,9 @@ def TrainTral(data: Path, out: Path, penalty: float = 0.01, command: str = "") -
             if np.linalg.norm(arrays["w_speed"][groups == g]) > 0
             or np.linalg.norm(arrays["w_gain"][groups == g]) > 0]
     header = {"command": command, "penalty": penalty, "training_seconds": seconds,
-              "data": {"dir": str(data), "train_samples": len(train["command"]),
-                       "validation_samples": len(v),
-                       "terrains": sorted(map(str, np.unique(train["terrain"])))},
+              "data": _DataSummary(datasets, len(train["command"]), len(v),
+                                   terrains=sorted(map(str, np.unique(train["terrain"]))),
+                                   policies=_Chosen(datasets, policies)),
               "channel_groups_kept": kept, "held_out": scores}
     size = WriteTralModel(out, arrays, header)
     return {"bytes": size, "seconds": round(seconds, 1), **scores}
@@ -74,11 +117,12 @@ EVENT_KEYS = ("observation", "actions", "states", "collision", "stuck", "flipped
               "time", "episode", "terrain")
 
 
-def TrainEvents(kind: str, data: Path, out: Path, epochs: int = 8, command: str = "",
-                progress: bool = True) -> dict:
-    """BADGR's or LaND's event predictor (`nauts_drake.control.badgr`) on every demonstrator's
-    training episodes; scored on the held-out ones (AUC and accuracy of the event, RMSE of the
-    final position and, BADGR, of the bumpiness)."""
+def TrainEvents(kind: str, datasets: list[Path], out: Path, epochs: int = 8, command: str = "",
+                progress: bool = True, policies: list[str] | None = None) -> dict:
+    """BADGR's or LaND's event predictor (`nauts_drake.control.badgr`) on the training episodes
+    of every chosen policy (default: all) of the datasets (demonstrations, exploration); scored
+    on the held-out ones (AUC and accuracy of the event, RMSE of the final position and, BADGR,
+    of the bumpiness)."""
     from nauts_drake.control.badgr import (
         EventTargets,
         HeldOutScores,
@@ -88,8 +132,8 @@ def TrainEvents(kind: str, data: Path, out: Path, epochs: int = 8, command: str 
     from nauts_drake.jobs.progress import ProgressBar
 
     horizon = 8
-    train = EventTargets(_Pooled(data, "train", EVENT_KEYS), kind, horizon)
-    held = EventTargets(_Pooled(data, "validation", EVENT_KEYS), kind, horizon)
+    train = EventTargets(_Pooled(datasets, "train", EVENT_KEYS, policies), kind, horizon)
+    held = EventTargets(_Pooled(datasets, "validation", EVENT_KEYS, policies), kind, horizon)
     bar = ProgressBar(epochs, "epoch", progress, label=kind)
     start = time.perf_counter()
     net, stats = TrainEventNet(kind, train, epochs=epochs,
@@ -99,8 +143,9 @@ def TrainEvents(kind: str, data: Path, out: Path, epochs: int = 8, command: str 
     scores = HeldOutScores(net, held, stats)
     header = {"command": command, "horizon": horizon, "epochs": epochs, "stats": stats,
               "training_seconds": seconds,
-              "data": {"dir": str(data), "train_samples": len(train["commands"]),
-                       "validation_samples": len(held["commands"])},
+              "data": _DataSummary(datasets, len(train["commands"]), len(held["commands"]),
+                                   policies=_Chosen(datasets, policies),
+                                   positive_rate=float(train["events"][:, -1, 0].mean())),
               "held_out": scores}
     size = WriteEventModel(out, net, header)
     return {"bytes": size, "seconds": round(seconds, 1), **scores}

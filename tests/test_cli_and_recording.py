@@ -165,3 +165,24 @@ def test_recording_renders_in_headless_chromium(recorded_run, tmp_path):
     # The scene: many distinct colours (terrain shading, robot), not a blank canvas + text.
     colours = np.unique((image * 31).astype(int).reshape(-1, 3), axis=0)
     assert len(colours) > 50
+
+
+def test_plot_paths_draws_each_run_in_its_own_colour(tmp_path, capsys):
+    """`plot paths` overlays campaign trials, labelled by their controller folder."""
+    t = np.linspace(0.0, 10.0, 50)
+    for k, (controller, offset) in enumerate((("GoToGoal", 0.0), ("Mppi", 3.0))):
+        pose = np.zeros((len(t), 6))
+        pose[:, 0], pose[:, 1] = t, offset * np.sin(t / 10.0 * np.pi)
+        folder = tmp_path / "trials" / "flat_goto" / controller / "seed0"
+        folder.mkdir(parents=True)
+        np.savez(folder / "logs.npz", t=t, true_pose=pose, estimated_state=pose[:, :3] + k)
+    runs = sorted(str(p) for p in tmp_path.glob("trials/*/*/seed0/logs.npz"))
+    out = tmp_path / "paths.png"
+    assert main(["plot", "paths", *runs, "--diagram", str(DIAGRAMS / "flat_goto.yaml"),
+                 "--out", str(out)]) == 0
+    image = imread(out)[..., :3]
+    blue, orange = np.array([0.12, 0.47, 0.71]), np.array([1.0, 0.5, 0.05])  # tab10's first two
+    for colour in (blue, orange):  # each path drawn (more than a legend swatch of it)
+        assert np.sum(np.all(np.abs(image - colour) < 0.05, axis=-1)) > 300
+    assert main(["plot", "weights", *runs, "--out", str(tmp_path / "w.png")]) == 2
+    assert "one LOGS file" in capsys.readouterr().err

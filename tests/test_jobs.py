@@ -88,6 +88,26 @@ def test_fixed_speed_comes_from_the_registry():
     assert [row.fixed_speed for row in rows] == [True, False]
 
 
+def test_paper_table_puts_ours_beside_the_papers_figures():
+    from nauts_drake.evaluation.report import FormatPaperTable, SummarizeTrials
+
+    def trial(controller, goal, time_s=50.0, at=None):
+        return {"diagram": "forest", "controller": controller,
+                "result": {"reached_goal": goal, "failure": None if goal else "stuck",
+                           "time_s": time_s, "distance_m": 30.0, "adaptation_time_s": at}}
+
+    rows = SummarizeTrials([trial("Nauts", True, 20.0, 2.0), trial("Nauts", False),
+                            trial("Badgr", True, 30.0, 1.0), trial("GoToGoal", True, 25.0)])
+    lines = FormatPaperTable(rows, "forest").splitlines()
+    assert lines[0] == "| Metrics | MPPI | TRAL | BADGR | LaND | NAUTS | GoToGoal |"
+    assert lines[2] == ("| FR (/10) | not run (5) | not run (5) | 0 (4) | not run (7) | 5 (2) "
+                        "| 0 |")
+    assert lines[3].endswith("| 30.00 (26.17) | not run (33.98) | 20.00 (24.21) | 25.00 |")
+    # AT: "—" for the fixed-speed BADGR (as the paper prints), the mean for NAUTS
+    assert lines[5] == ("| AT (s) | not run (10.04) | not run (11.93) | — (—) | not run (—) "
+                        "| 2.00 (7.32) | — |")
+
+
 def test_campaign_tabulates_resumes_and_records_errors(tmp_path, monkeypatch):
     import nauts_drake.run as run
     from nauts_drake.jobs.campaign import Campaign
@@ -114,7 +134,9 @@ def test_campaign_tabulates_resumes_and_records_errors(tmp_path, monkeypatch):
     with open(out / "results.csv") as f:
         table = list(csv.DictReader(f))
     assert len(table) == 4 and {r["controller"] for r in table} == {"GoToGoal", "ScriptedTwist"}
-    assert "| flat_goto | GoToGoal | 2 | 0.0 |" in (out / "results.md").read_text()
+    report = (out / "results.md").read_text()
+    assert "| flat_goto | GoToGoal | 2 | 0.0 |" in report
+    assert "paper's layout" not in report  # flat_goto is not a scenario of the paper's tables
 
     # Resume: finished trials are kept as they are; the failed one runs again.
     result = out / "trials" / "flat_goto" / "GoToGoal" / "seed0" / "result.json"

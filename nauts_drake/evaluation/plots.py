@@ -1,5 +1,7 @@
 """Figures from a run's logs (`nauts-drake simulate --logs LOGS.npz`).
 
+- `PlotPaths`: several runs' true paths over one map, one colour per run (campaign folders
+  label a run by its controller).
 - `PlotWeights`: the policy-importance plot of the paper (Fig. 4c / 5c): the negotiated
   `policy_weights` over time as stacked areas, with the terrain type under the robot as a band
   underneath (`terrain_type`, `terrain_type_names`: logged by every run).
@@ -106,3 +108,27 @@ def PlotPath(logs: dict[str, np.ndarray], top_image: np.ndarray,
     fig.tight_layout()
     _Save(fig, out)
     plt.close(fig)
+
+
+def PlotPaths(paths: dict[str, np.ndarray], top_image: np.ndarray,
+              to_pixel: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
+              start: np.ndarray, goal: np.ndarray, out: str | Path, title: str = "") -> None:
+    """Several runs' true paths over one map (the paper's "paths taken by different methods"):
+    `paths` maps a label to its (S, 2+) true planar positions, m, world frame."""
+    plt = _Pyplot()
+    fig, ax = plt.subplots(figsize=(8, 8 * top_image.shape[0] / top_image.shape[1] + 0.6))
+    ax.imshow(top_image)
+    colors = plt.cm.tab10(np.arange(len(paths)) % 10)
+    for color, (label, xy) in zip(colors, paths.items(), strict=True):
+        px, py = to_pixel(xy[:, 0], xy[:, 1])
+        ax.plot(px, py, "-", color=color, lw=2, label=label)
+        ax.plot(px[-1:], py[-1:], "x", color=color, ms=9, mew=2)  # where the run ended
+    for (x, y), color, label in ((start[:2], "white", "start"), (goal, "red", "goal")):
+        gx, gy = to_pixel(np.array([x]), np.array([y]))
+        ax.plot(gx, gy, "o", mfc="none", mec=color, ms=12, mew=2, label=label)
+    ax.set(xticks=[], yticks=[], title=title or "paths over the map")
+    ax.legend(loc="lower right", fontsize=7)
+    fig.tight_layout()
+    _Save(fig, out)
+    plt.close(fig)
+

@@ -6,6 +6,8 @@
 - AT: mean adaptation time (`nauts_drake.evaluation.metrics.AdaptationTime`) over the trials
   where it is defined; "—" for a controller registered as fixed-speed (as the paper reports
   for BADGR and LaND) or when no trial has one.
+
+`FormatPaperTable` puts ours beside the paper's own figures (Tables I and II) in its layout.
 """
 
 from __future__ import annotations
@@ -96,3 +98,55 @@ def FormatCampaignTable(rows: list[CampaignRow]) -> str:
                      f"| {row.errors} | {_MeanStd(row.time_s)} | {_MeanStd(row.distance_m)} "
                      f"| {at} |")
     return "\n".join(lines)
+
+
+# --- The paper's tables ----------------------------------------------------------------------
+
+PAPER_METHODS = (("Mppi", "MPPI"), ("Tral", "TRAL"), ("Badgr", "BADGR"), ("Land", "LaND"),
+                 ("Nauts", "NAUTS"))
+"""The paper's columns: (controller tag, the paper's name)."""
+PAPER_RESULTS = {
+    "tall_grass": {"Mppi": (3, 88.72, 68.58, 14.23), "Tral": (3, 72.99, 56.69, 10.92),
+                   "Badgr": (1, 64.47, 50.29, None), "Land": (5, 90.18, 64.93, None),
+                   "Nauts": (1, 58.79, 36.57, 6.24)},
+    "forest": {"Mppi": (5, 34.28, 24.68, 10.04), "Tral": (5, 33.95, 23.77, 11.93),
+               "Badgr": (4, 26.17, 20.94, None), "Land": (7, 33.98, 26.51, None),
+               "Nauts": (2, 24.21, 16.45, 7.32)},
+}
+"""Siva et al. (IROS 2022) Table I (tall grass) and Table II (forest): FR (/10), TT (s), DT (m),
+AT (s; None where the paper prints "--", the fixed-speed methods), 10 trials per method on
+their robot in the field."""
+
+
+def FormatPaperTable(rows: list[CampaignRow], scenario: str) -> str:
+    """The paper's layout for one scenario: a row per metric, a column per method, each cell
+    "ours (paper)"; controllers the paper does not have (GoToGoal, the demonstrators) follow as
+    reference columns with ours alone. Means over the successful trials, as the paper's."""
+    paper = PAPER_RESULTS.get(scenario, {})
+    ours = {row.controller: row for row in rows if row.scenario == scenario}
+    columns = [(tag, name) for tag, name in PAPER_METHODS if tag in ours or tag in paper]
+    columns += [(tag, tag) for tag in ours if tag not in paper]
+
+    def cell(tag: str, metric: int) -> str:
+        row = ours.get(tag)
+        mine = "not run" if row is None else _PaperMetric(row, metric)
+        if tag not in paper:
+            return mine
+        theirs = paper[tag][metric]
+        return f"{mine} ({'—' if theirs is None else f'{theirs:g}'})"
+
+    lines = ["| Metrics | " + " | ".join(name for _, name in columns) + " |",
+             "|---|" + "---:|" * len(columns)]
+    for metric, label in enumerate(("FR (/10)", "TT (s)", "DT (m)", "AT (s)")):
+        lines.append(f"| {label} | " + " | ".join(cell(tag, metric) for tag, _ in columns) + " |")
+    return "\n".join(lines)
+
+
+def _PaperMetric(row: CampaignRow, metric: int) -> str:
+    if metric == 0:
+        return f"{row.failure_rate:g}"
+    values = (row.time_s, row.distance_m, row.adaptation_s)[metric - 1]
+    if metric == 3 and row.fixed_speed:
+        return "—"
+    return f"{np.mean(values):.2f}" if values else "—"
+

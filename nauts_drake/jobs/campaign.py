@@ -22,7 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.evaluation.report import CampaignRow, FormatCampaignTable, SummarizeTrials
+from nauts_drake.evaluation.report import (
+    PAPER_RESULTS,
+    CampaignRow,
+    FormatCampaignTable,
+    FormatPaperTable,
+    SummarizeTrials,
+)
 from nauts_drake.io import UserInputError, atomic_write_text
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
@@ -165,4 +171,8 @@ def _WriteResults(out: Path, records: list[dict], rows: list[CampaignRow], comma
     atomic_write_text(out / "results.csv", text.getvalue())
     header = [f"Campaign: `{command}`" if command else "Campaign",
               f"({len(records)} trials; this run's wall time {wall:.0f} s)", ""]
-    atomic_write_text(out / "results.md", "\n".join(header) + FormatCampaignTable(rows) + "\n")
+    paper = [f"\n\n{scenario}: the paper's layout, ours (the paper's Table "
+             f"{'I' if scenario == 'tall_grass' else 'II'})\n\n" + FormatPaperTable(rows, scenario)
+             for scenario in PAPER_RESULTS if any(row.scenario == scenario for row in rows)]
+    atomic_write_text(out / "results.md",
+                      "\n".join(header) + FormatCampaignTable(rows) + "".join(paper) + "\n")

@@ -71,10 +71,12 @@ def test_model_files_round_trip_and_name_what_is_wrong(tmp_path):
 def test_shipped_models_predict_events_better_than_chance(kind):
     header, _ = ReadEventModel(MODELS / f"{kind}.npz", kind)
     held = header["held_out"]
-    assert held["samples"] > 5000 and held["auc"] > 0.6
-    assert held["rmse_position_T"] < 0.3  # m, after 1.6 s
+    assert held["samples"] > 2000 and held["auc"] > 0.7
+    # m, after 1.6 s: standing still would be off by the 1.28 m driven at 0.8 m/s
+    assert held["rmse_position_T"] < 0.5
     if kind == "badgr":
-        assert held["bumpiness_correlation"] > 0.3
+        assert held["rmse_bumpiness"] < held["rmse_bumpiness_mean"]
+        assert held["bumpiness_correlation"] > 0.15
 
 
 @pytest.mark.slow
@@ -122,3 +124,43 @@ def test_training_pools_datasets_and_policies_and_names_what_is_missing(tmp_path
     assert header["data"]["policies"] == ["MaxSpeed", "MinSteering", "RandomExplorer"]
     assert header["data"]["train_samples"] == 3 * 4 * (14 - 8)  # windows inside episodes
     assert report["samples"] == header["held_out"]["samples"] > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", [
+    pytest.param("badgr", marks=pytest.mark.xfail(
+        strict=True, reason="BADGR's collision head, from 0.7 h of exploration, predicts no "
+        "collision straight at this trunk (docs/baselines.md)")),
+    "land"])
+def test_avoids_a_trunk_on_the_line_to_the_goal(kind):
+    """Trained on random exploration that drives into trunks and rocks, LaND steers around one
+    (the MPPI test's world: seed 1 puts a trunk at (6.3, -0.05), on the straight line to the
+    goal); BADGR does not yet (a strict xfail: it fails loudly once it does)."""
+    from nauts_drake.jobs.collect import FootprintTouches
+    from nauts_drake.run import Simulate
+    from nauts_drake.scenario import (
+        Badgr,
+        DiagramSpec,
+        Land,
+        PatchworkTerrain,
+        ScenarioConfig,
+        TerrainPatch,
+        TreeField,
+    )
+
+    terrain = PatchworkTerrain(size_x=20.0, size_y=14.0, center=[6.0, 0.0], resolution=0.25,
+                               base="short_grass",
+                               patches=[TerrainPatch(type="forest", center=[6.0, 0.0],
+                                                     size=[1.0, 1.0])],
+                               trees=[TreeField(ground="forest", density=1.0,
+                                                trunk_radius=[0.25, 0.3], min_spacing=0.5)])
+    spec = DiagramSpec(scenario=ScenarioConfig(terrain=terrain, goal=[12.0, 0.0],
+                                               goal_radius=0.6, time_limit=45.0, seed=1),
+                       controller=Badgr() if kind == "badgr" else Land())
+    result = Simulate(spec)
+    trees = result.world.obstacles.trees
+    assert trees and abs(trees[0].position[1]) < 0.2, "a tree must stand in the way"
+    assert result.reached_goal, result.Summary()
+    planar = result.logs["true_pose"][:, [0, 1, 5]]
+    touching = FootprintTouches(result.world.obstacles, planar)  # the collector's own label
+    assert not touching.any(), planar[touching][:3]

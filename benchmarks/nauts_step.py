@@ -9,6 +9,12 @@ discrete updates of the real systems of the sub-diagram (`AddNautsController`): 
 plan follower's update; medians in milliseconds, with each figure's ratio to one predictor
 update measured in the same run (the ratio travels between machines, the milliseconds do not).
 Goal (issue 10): one prediction <= 1 ms, all five <= 5 ms.
+
+    python benchmarks/nauts_step.py --rtf-seconds 20 --rtf-repeats 2
+
+also simulates `tall_grass` for that many seconds with NAUTS and with GoToGoal, interleaved,
+and prints the median real-time factor of each and their ratio (goal, issue 11: NAUTS /
+GoToGoal >= 0.8: the method costs at most a fifth of the simulation).
 """
 
 from __future__ import annotations
@@ -72,6 +78,10 @@ def Update(system, root_context, at: float):
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=200)
+    parser.add_argument("--rtf-seconds", type=float, default=0.0,
+                        help="also compare the simulation RTF of NAUTS and GoToGoal on "
+                        "tall_grass over this many simulated seconds (0: skip)")
+    parser.add_argument("--rtf-repeats", type=int, default=2)
     args = parser.parse_args()
     diagram, nauts, context = Build("hedge")
     predictors = [s for s in nauts.GetSystems() if s.get_name().startswith("nauts.predictor.")]
@@ -105,7 +115,30 @@ def main() -> int:
     follower = nauts.GetSubsystemByName("nauts.plan_follower")
     ms = Median(Update(follower, context, 0.3), args.repeats)
     print(f"| nauts.plan_follower | {ms:.3f} | {ms / reference:.2f} |")
+    if args.rtf_seconds > 0:
+        CompareRtf(args.rtf_seconds, args.rtf_repeats)
     return 0
+
+
+def CompareRtf(seconds: float, repeats: int) -> None:
+    """Median RTF of NAUTS and GoToGoal on tall_grass, runs interleaved in this process."""
+    import logging
+
+    from nauts_drake.run import Simulate
+    from nauts_drake.scenario import LoadDiagramSpec
+
+    logging.getLogger("drake").setLevel(logging.WARNING)
+    rtf: dict[str, list[float]] = {"Nauts": [], "GoToGoal": []}
+    for _ in range(repeats):
+        for tag in rtf:
+            spec = LoadDiagramSpec(REPO / "diagrams" / "tall_grass.yaml",
+                                   [f"controller=!{tag} {{}}"])
+            rtf[tag].append(Simulate(spec, duration=seconds).real_time_factor)
+    nauts, pursuit = (statistics.median(rtf[k]) for k in ("Nauts", "GoToGoal"))
+    print(f"\ntall_grass, {seconds:g} s simulated, median of {repeats} (interleaved):")
+    print("| controller | RTF |\n|---|---:|")
+    print(f"| NAUTS | {nauts:.2f} |\n| GoToGoal | {pursuit:.2f} |")
+    print(f"RTF ratio NAUTS / GoToGoal: {nauts / pursuit:.2f} (goal >= 0.8)")
 
 
 if __name__ == "__main__":

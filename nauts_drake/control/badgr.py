@@ -12,7 +12,8 @@ give
   human: a collision, getting stuck or flipping), and the position (for the goal term).
 
 **Self-supervised labels** (`EventTargets`) come from the collector's episodes: for a sample at
-t, the commands are the next H the demonstrator issued, the position the displacement it then
+t, the commands are the next H its driver issued (the shipped models: `RandomExplorer`, as
+BADGR collects its data), the position the displacement it then
 made (`states`), and an event "by step k" is one flagged in the samples t+1 .. t+k of the same
 episode (the shards' `collision`, `stuck`, `flipped`, `bumpiness`).
 
@@ -23,11 +24,11 @@ the predictor: event_weight x sum_k P(event by k) (the probability with the posi
 weight of training taken back out of the logit, so that it is calibrated), + bump_weight x
 sum_k predicted bumpiness (BADGR), + goal_weight x the angle between the final position and
 the goal direction (/ pi); the nominal updated by the path-integral rule, its first command
-executed. The final position is by
-default the unicycle rollout's (`goal_from: kinematics`): the learned position head came out
-nearly blind to the steering on this data (final dy +0.09 to -0.14 m for omega from -0.8 to
-+0.8 rad/s: the wrong sign; docs/baselines.md), and with it (`goal_from: model`, BADGR's own
-choice) the planner does not steer toward the goal.
+executed. The final position is by default the unicycle rollout's (`goal_from: kinematics`):
+the learned position head came out nearly blind to the steering on the demonstration data
+(final dy +0.09 to -0.14 m for omega from -0.8 to +0.8 rad/s: the wrong sign;
+docs/baselines.md), and with it (`goal_from: model`, BADGR's own choice) the planner did not
+steer toward the goal.
 
 Model files (`WriteEventModel` / `ReadEventModel`): .npz with a JSON header (kind, architecture,
 horizon, training command and held-out scores) and every parameter tensor as an array; no

@@ -167,7 +167,10 @@ def test_interrupt_ends_with_one_line_and_leaves_no_file(signal_name, code, tmp_
     proc = subprocess.Popen(
         [sys.executable, "-m", "nauts_drake.cli", "simulate", str(DIAGRAMS / "tall_grass.yaml"),
          "--duration", "20", "--record", "r.html", "--logs", "r.npz", "--graph", "r.dot"],
-        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        # A suite started in the background (`cmd &`, nohup) inherits SIGINT ignored, and
+        # Python then keeps ignoring it; a terminal's Ctrl-C arrives with the default action.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     # Wait until the simulation runs (its progress line is on stderr), then a second more.
     os.set_blocking(proc.stderr.fileno(), False)
     seen = b""

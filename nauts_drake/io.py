@@ -72,6 +72,52 @@ def NpzBytes(arrays: dict) -> bytes:
     return buffer.getvalue()
 
 
+def ReadModelNpz(path: str | Path, file_format: str, version: int,
+                 required: tuple[str, ...] = (), error: type[ValueError] | None = None
+                 ) -> tuple[dict, dict]:
+    """Reads a self-describing model file: an .npz (no pickle) holding a JSON `header` that
+    names its format and version, and arrays. Checks what every model file needs and raises
+    `error` (default `UserInputError`) naming the file and what is wrong: missing, truncated or
+    not an .npz, no or a corrupt header, another format, another version, `required` arrays
+    missing, unreadable arrays. Returns (header, every array but the header)."""
+    import json
+    import zipfile
+
+    import numpy as np
+
+    error = error or UserInputError
+    name = str(path)
+    unreadable = (zipfile.BadZipFile, ValueError, OSError, EOFError)
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except FileNotFoundError as e:
+        raise error(f"{name}: no such model file") from e
+    except unreadable as e:
+        raise error(f"{name}: not a model file (truncated or not an .npz archive: {e})") from e
+    if not isinstance(archive, np.lib.npyio.NpzFile):  # a bare .npy array
+        raise error(f"{name}: not a model file (not an .npz archive)")
+    with archive:
+        if "header" not in archive.files:
+            raise error(f"{name}: not a {file_format} file (no header)")
+        try:
+            header = json.loads(str(archive["header"]))
+        except unreadable as e:
+            raise error(f"{name}: corrupted model file header ({e})") from e
+        if not isinstance(header, dict) or header.get("format") != file_format:
+            raise error(f"{name}: not a {file_format} file")
+        if header.get("version") != version:
+            raise error(f"{name}: model file version {header.get('version')}, this code "
+                        f"reads version {version}")
+        missing = [key for key in required if key not in archive.files]
+        if missing:
+            raise error(f"{name}: incomplete model file (arrays missing: {', '.join(missing)})")
+        try:
+            arrays = {key: archive[key] for key in archive.files if key != "header"}
+        except unreadable as e:
+            raise error(f"{name}: corrupted model file ({e})") from e
+    return header, arrays
+
+
 class OutputBatch:
     """Files that appear together or not at all (one run's logs, recording and graph).
 

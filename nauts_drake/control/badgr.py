@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import json
 import math
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -48,7 +47,13 @@ from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues
 
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
 from nauts_drake.control.mppi import MppiCore
-from nauts_drake.io import NpzBytes, ResolveModelPath, UserInputError, atomic_write_bytes
+from nauts_drake.io import (
+    NpzBytes,
+    ReadModelNpz,
+    ResolveModelPath,
+    UserInputError,
+    atomic_write_bytes,
+)
 from nauts_drake.scenario import Badgr, Land, Mppi
 
 FORMAT, VERSION = "nauts-drake-event-model", 1
@@ -199,22 +204,9 @@ def WriteEventModel(path: str | Path, net: EventNet, header: dict) -> int:
 
 def ReadEventModel(path: str | Path, kind: str) -> tuple[dict, EventNet]:
     name = str(path)
-    try:
-        with np.load(path, allow_pickle=False) as archive:
-            if "header" not in archive.files:
-                raise UserInputError(f"{name}: not a {FORMAT} file (no header)")
-            header = json.loads(str(archive["header"]))
-            params = {k[len("param/"):]: torch.from_numpy(archive[k].copy())
-                      for k in archive.files if k.startswith("param/")}
-    except FileNotFoundError as e:
-        raise UserInputError(f"{name}: no such model file") from e
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
-        raise UserInputError(f"{name}: not a model file (truncated or not an .npz: {e})") from e
-    if header.get("format") != FORMAT:
-        raise UserInputError(f"{name}: not a {FORMAT} file")
-    if header.get("version") != VERSION:
-        raise UserInputError(f"{name}: model file version {header.get('version')}, this code "
-                             f"reads version {VERSION}")
+    header, stored = ReadModelNpz(path, FORMAT, VERSION)
+    params = {k[len("param/"):]: torch.from_numpy(v)
+              for k, v in stored.items() if k.startswith("param/")}
     if header.get("kind") != kind:
         raise UserInputError(f"{name}: a {header.get('kind')} model, not a {kind} one")
     net = EventNet(kind)

@@ -32,14 +32,19 @@ from __future__ import annotations
 
 import json
 import math
-import zipfile
 from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder
 
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
-from nauts_drake.io import NpzBytes, ResolveModelPath, UserInputError, atomic_write_bytes
+from nauts_drake.io import (
+    NpzBytes,
+    ReadModelNpz,
+    ResolveModelPath,
+    UserInputError,
+    atomic_write_bytes,
+)
 from nauts_drake.scenario import Tral
 from nauts_drake.signals import WrapAngle
 
@@ -127,25 +132,8 @@ def WriteTralModel(path: str | Path, arrays: dict[str, np.ndarray], header: dict
 
 def ReadTralModel(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
     name = str(path)
-    try:
-        with np.load(path, allow_pickle=False) as archive:
-            if "header" not in archive.files:
-                raise UserInputError(f"{name}: not a {FORMAT} file (no header)")
-            header = json.loads(str(archive["header"]))
-            if header.get("format") != FORMAT:
-                raise UserInputError(f"{name}: not a {FORMAT} file")
-            if header.get("version") != VERSION:
-                raise UserInputError(f"{name}: model file version {header.get('version')}, "
-                                     f"this code reads version {VERSION}")
-            missing = [k for k in ARRAYS if k not in archive.files]
-            if missing:
-                raise UserInputError(f"{name}: incomplete model file (arrays missing: "
-                                     f"{', '.join(missing)})")
-            arrays = {k: archive[k] for k in ARRAYS}
-    except FileNotFoundError as e:
-        raise UserInputError(f"{name}: no such model file") from e
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
-        raise UserInputError(f"{name}: not a model file (truncated or not an .npz: {e})") from e
+    header, stored = ReadModelNpz(path, FORMAT, VERSION, ARRAYS)
+    arrays = {k: stored[k] for k in ARRAYS}
     if not all(np.all(np.isfinite(a)) for a in arrays.values()):
         raise UserInputError(f"{name}: model file holds non-finite values")
     return header, arrays

@@ -20,12 +20,11 @@ from __future__ import annotations
 
 import dataclasses as dc
 import json
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.io import NpzBytes, UserInputError, atomic_write_bytes
+from nauts_drake.io import NpzBytes, ReadModelNpz, UserInputError, atomic_write_bytes
 
 FORMAT = "nauts-drake-policy-model"
 VERSION = 1
@@ -58,34 +57,8 @@ def WriteModelFile(path: str | Path, model: ModelFile) -> int:
 
 def ReadModelFile(path: str | Path) -> ModelFile:
     name = str(path)
-    try:
-        archive = np.load(path, allow_pickle=False)
-    except FileNotFoundError as e:
-        raise ModelFileError(f"{name}: no such model file") from e
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
-        raise ModelFileError(f"{name}: not a model file (truncated or not an .npz archive: "
-                             f"{e})") from e
-    with archive:
-        if "header" not in getattr(archive, "files", []):
-            raise ModelFileError(f"{name}: not a {FORMAT} file (no header)")
-        try:
-            header = json.loads(str(archive["header"]))
-        except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
-            raise ModelFileError(f"{name}: corrupted model file header ({e})") from e
-        if not isinstance(header, dict) or header.get("format") != FORMAT:
-            raise ModelFileError(f"{name}: not a {FORMAT} file")
-        if header.get("version") != VERSION:
-            raise ModelFileError(f"{name}: model file version {header.get('version')}, this "
-                                 f"code reads version {VERSION}")
-        missing = [key for key in ARRAYS if key not in archive.files]
-        if missing:
-            raise ModelFileError(f"{name}: incomplete model file (arrays missing: "
-                                 f"{', '.join(missing)})")
-        try:
-            arrays = {key: archive[key] for key in ARRAYS + OPTIONAL_ARRAYS
-                      if key in archive.files}
-        except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
-            raise ModelFileError(f"{name}: corrupted model file ({e})") from e
+    header, stored = ReadModelNpz(path, FORMAT, VERSION, ARRAYS, ModelFileError)
+    arrays = {key: stored[key] for key in ARRAYS + OPTIONAL_ARRAYS if key in stored}
     model = ModelFile(header, arrays)
     _Check(model, name)
     return model

@@ -460,9 +460,43 @@ class Tral:
     """Within this distance of the goal the block commands zero twist, m."""
 
 
+@dc.dataclass
+class LearnedPlanner:
+    """The settings BADGR and LaND share: a learned event predictor costing command sequences
+    sampled at a fixed speed (nauts_drake.control.badgr). Not a block itself."""
+
+    model: str = ""
+    """The model file (absolute, or relative to the working directory or the project)."""
+    period: float = 0.2
+    """Control update period, seconds (one step of the predictor: the nominal shifts by one)."""
+    speed: float = 0.8
+    """The fixed forward speed, m/s (BADGR's and LaND's setting)."""
+    horizon: int = 8
+    """H, steps of the candidate command sequences (the model's horizon)."""
+    step: float = 0.2
+    """Seconds per step (the training data's)."""
+    samples: int = 256
+    """K, candidate sequences per update."""
+    steering_noise: float = 0.6
+    """Sampling std of omega, rad/s."""
+    max_yaw_rate: float = 1.2
+    """|omega| limit, rad/s."""
+    temperature: float = 0.3
+    """lambda of the path-integral weights, in cost units."""
+    event_weight: float = 5.0
+    """Weight of the summed predicted event probability."""
+    goal_weight: float = 2.0
+    """Weight of the final position's angle to the goal (/ pi)."""
+    goal_from: str = "kinematics"
+    """The final position for the goal term: kinematics (the unicycle rollout) or model (the
+    learned position head, BADGR's own choice; it steers poorly here: docs/baselines.md)."""
+    stop_radius: float = 0.3
+    """Within this distance of the goal the block commands zero twist, m."""
+
+
 @RegisterBlock("controller", "nauts_drake.control.badgr:AddBadgrController", fixed_speed=True)
 @dc.dataclass
-class Badgr:
+class Badgr(LearnedPlanner):
     """BADGR: predicted collision and bumpiness per command sequence, fixed speed.
 
     After Kahn et al. 2021 (nauts_drake.control.badgr); the model from `nauts-drake
@@ -470,38 +504,13 @@ class Badgr:
 
     model: str = "models/baselines/badgr.npz"
     """The BADGR model file (absolute, or relative to the working directory or the project)."""
-    period: float = 0.2
-    """Control update period, seconds (one step of the predictor: the nominal shifts by one)."""
-    speed: float = 0.8
-    """The fixed forward speed, m/s (BADGR's and LaND's setting)."""
-    horizon: int = 8
-    """H, steps of the candidate command sequences (the model's horizon)."""
-    step: float = 0.2
-    """Seconds per step (the training data's)."""
-    samples: int = 256
-    """K, candidate sequences per update."""
-    steering_noise: float = 0.6
-    """Sampling std of omega, rad/s."""
-    max_yaw_rate: float = 1.2
-    """|omega| limit, rad/s."""
-    temperature: float = 0.3
-    """lambda of the path-integral weights, in cost units."""
-    event_weight: float = 5.0
-    """Weight of the summed predicted event probability."""
-    goal_weight: float = 2.0
-    """Weight of the final position's angle to the goal (/ pi)."""
-    goal_from: str = "kinematics"
-    """The final position for the goal term: kinematics (the unicycle rollout) or model (the
-    learned position head, BADGR's own choice; it steers poorly here: docs/baselines.md)."""
-    stop_radius: float = 0.3
-    """Within this distance of the goal the block commands zero twist, m."""
     bump_weight: float = 0.2
     """Weight of the summed predicted bumpiness (standardized)."""
 
 
 @RegisterBlock("controller", "nauts_drake.control.badgr:AddLandController", fixed_speed=True)
 @dc.dataclass
-class Land:
+class Land(LearnedPlanner):
     """LaND: predicted disengagement per command sequence, fixed speed.
 
     After Kahn et al. 2021 (nauts_drake.control.badgr); the model from `nauts-drake
@@ -509,31 +518,6 @@ class Land:
 
     model: str = "models/baselines/land.npz"
     """The LaND model file (absolute, or relative to the working directory or the project)."""
-    period: float = 0.2
-    """Control update period, seconds (one step of the predictor: the nominal shifts by one)."""
-    speed: float = 0.8
-    """The fixed forward speed, m/s (BADGR's and LaND's setting)."""
-    horizon: int = 8
-    """H, steps of the candidate command sequences (the model's horizon)."""
-    step: float = 0.2
-    """Seconds per step (the training data's)."""
-    samples: int = 256
-    """K, candidate sequences per update."""
-    steering_noise: float = 0.6
-    """Sampling std of omega, rad/s."""
-    max_yaw_rate: float = 1.2
-    """|omega| limit, rad/s."""
-    temperature: float = 0.3
-    """lambda of the path-integral weights, in cost units."""
-    event_weight: float = 5.0
-    """Weight of the summed predicted event probability."""
-    goal_weight: float = 2.0
-    """Weight of the final position's angle to the goal (/ pi)."""
-    goal_from: str = "kinematics"
-    """The final position for the goal term: kinematics (the unicycle rollout) or model (the
-    learned position head, BADGR's own choice; it steers poorly here: docs/baselines.md)."""
-    stop_radius: float = 0.3
-    """Within this distance of the goal the block commands zero twist, m."""
 
 
 @RegisterBlock("controller", "nauts_drake.control.random_explorer:AddRandomExplorer",
@@ -1188,7 +1172,7 @@ def _ControllerProblems(controller) -> list[tuple[str, str]]:
         need(controller.grid_size / max(controller.grid_resolution, 1e-9) <= 1000, "grid_size",
              f"grid_size / grid_resolution must be <= 1000 cells a side, got "
              f"{controller.grid_size} / {controller.grid_resolution}")
-    if isinstance(controller, Badgr | Land):
+    if isinstance(controller, LearnedPlanner):
         need(controller.goal_from in ("kinematics", "model"), "goal_from",
              f"must be kinematics or model, got {controller.goal_from!r}")
         need(controller.samples >= 2 and controller.horizon >= 1, "samples",

@@ -54,7 +54,7 @@ from nauts_drake.io import (
     UserInputError,
     atomic_write_bytes,
 )
-from nauts_drake.scenario import Badgr, Land, Mppi
+from nauts_drake.scenario import Badgr, Land, LearnedPlanner, Mppi
 
 FORMAT, VERSION = "nauts-drake-event-model", 1
 KINDS = {"badgr": ("collision", "bumpiness"), "land": ("disengagement",)}
@@ -221,7 +221,7 @@ def ReadEventModel(path: str | Path, kind: str) -> tuple[dict, EventNet]:
 class LearnedPlannerController(ControllerBlock):
     """BADGR's or LaND's planner behind the port contract (see the module docstring)."""
 
-    def __init__(self, config: Badgr | Land, setup: ControllerSetup, net: EventNet,
+    def __init__(self, config: LearnedPlanner, setup: ControllerSetup, net: EventNet,
                  stats: dict):
         super().__init__(config.period, setup.observation_size)
         self._config, self._net, self._stats = config, net, stats

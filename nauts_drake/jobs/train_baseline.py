@@ -28,6 +28,8 @@ BASELINES = ("tral", "badgr", "land")
 
 def DatasetPolicies(data: Path) -> list[str]:
     """The policy tags with shards in a dataset folder (its subfolders holding .npz files)."""
+    if not Path(data).is_dir():
+        raise UserInputError(f"--data {data}: no such dataset folder")
     return sorted(p.name for p in Path(data).iterdir() if p.is_dir() and any(p.glob("*.npz")))
 
 
@@ -38,15 +40,14 @@ def _Pooled(datasets: list[Path], part: str,
     `policies`: tags or CLI names; None takes every policy each dataset holds. A named policy
     that no dataset holds is an error."""
     wanted = None if policies is None else {EntryFromTag("controller", p).tag for p in policies}
-    loaded, sources = [], []
+    loaded, sources, found = [], [], set()
     for index, data in enumerate(datasets):
-        if not Path(data).is_dir():
-            raise UserInputError(f"--data {data}: no such dataset folder")
         for tag in DatasetPolicies(data):
             if wanted is None or tag in wanted:
                 loaded.append(LoadPolicySamples(Path(data), tag, part))
                 sources.append(f"{index}:{tag}")
-    missing = (wanted or set()) - {source.split(":", 1)[1] for source in sources}
+                found.add(tag)
+    missing = (wanted or set()) - found
     if missing or not loaded:
         raise UserInputError(f"--data {' '.join(map(str, datasets))}: no shards of "
                              f"{', '.join(sorted(missing)) or 'any policy'}")
@@ -74,10 +75,8 @@ def TrainTral(datasets: list[Path], out: Path, penalty: float = 0.01, command: s
     """TRAL learns from demonstrations: by default every demonstrator the datasets hold."""
     from nauts_drake.jobs.collect import DEMONSTRATORS
 
-    policies = list(DEMONSTRATORS) if policies is None else policies
-    held_policies = {tag for d in datasets for tag in DatasetPolicies(d)}
-    policies = [p for p in policies
-                if EntryFromTag("controller", p).tag in held_policies] or policies
+    wanted = list(DEMONSTRATORS) if policies is None else policies
+    policies = _Chosen(datasets, wanted) or wanted  # none held: _Pooled names them
     train = _Pooled(datasets, "train", policies=policies)
     held = _Pooled(datasets, "validation", policies=policies)
     start = time.perf_counter()

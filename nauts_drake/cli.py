@@ -207,6 +207,10 @@ def BuildParser() -> argparse.ArgumentParser:
                           help="TRAL: group-lasso weight (default 0.01)")
     baseline.add_argument("--epochs", type=int, default=8,
                           help="BADGR, LaND: training epochs (default 8)")
+    baseline.add_argument("--collision-label", choices=("footprint", "front"),
+                          help="BADGR, LaND: the collision event, any contact of the footprint "
+                          "or only contacts at its front (what the camera sees coming); "
+                          "default: front for BADGR, footprint for LaND")
     baseline.add_argument("--quiet", action="store_true", help="no progress bar")
 
     plot = commands.add_parser(
@@ -411,7 +415,8 @@ def _TrainBaseline(args: argparse.Namespace) -> int:
                            policies=args.policies)
     else:
         report = TrainEvents(args.baseline, datasets, out, args.epochs, command=command,
-                             progress=not args.quiet, policies=args.policies)
+                             progress=not args.quiet, policies=args.policies,
+                             collision_label=args.collision_label)
     print(json.dumps(report))
     return 0
 

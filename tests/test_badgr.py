@@ -41,6 +41,42 @@ def test_event_labels_accumulate_within_an_episode():
     np.testing.assert_array_equal(targets["bumpiness"][0], np.arange(1, 9))
 
 
+def test_front_collision_label_keeps_the_contacts_the_camera_sees():
+    from nauts_drake.jobs.collect import FOOTPRINT, FootprintTouches
+    from nauts_drake.world.obstacles import ObstacleLayout, Tree
+
+    trunk = ObstacleLayout(trees=[Tree((2.0, 0.0, 0.0), 0.2, 6.0, "bark_brown")])
+    touching = FOOTPRINT[0] + 0.2 + 0.02  # centre to trunk axis at the bumper, 2 cm apart
+    poses = np.array([
+        [2.0 - touching, 0.0, 0.0],                     # driving into it: front
+        [2.0 + touching, 0.0, np.pi],                   # the same, the other way round
+        [2.0 + touching, 0.0, 0.0],                     # backing into it: rear
+        [2.0, -(FOOTPRINT[1] + 0.22), 0.0],             # beside the flank
+        [2.0, -(FOOTPRINT[1] + 0.22), np.pi / 2],       # turned to face it
+        [2.0 - touching - 0.5, 0.0, 0.0],               # 0.5 m short of it: no contact
+    ])
+    np.testing.assert_array_equal(FootprintTouches(trunk, poses),
+                                  [True, True, True, True, True, False])
+    np.testing.assert_array_equal(FootprintTouches(trunk, poses, front_only=True),
+                                  [True, True, False, False, True, False])
+
+
+@pytest.mark.slow
+def test_collision_labels_recomputed_from_a_shard_match_the_collectors(tmp_path):
+    """The world rebuilt from a shard's spec (no plant) gives the collector's own label back."""
+    from nauts_drake.data.shards import ReadShard
+    from nauts_drake.jobs.collect import Collect, EpisodeCollisions
+
+    Collect(["random_explorer"], ["trunks_train"], samples=40, out=tmp_path, seed=4,
+            progress=False)
+    shards = [ReadShard(p) for p in sorted(tmp_path.glob("RandomExplorer/*.npz"))]
+    assert any(shard.arrays["collision"].any() for shard in shards), "no contact to compare"
+    for shard in shards:
+        again = EpisodeCollisions(shard, front_only=False)
+        np.testing.assert_array_equal(again, shard.arrays["collision"])
+        assert not (EpisodeCollisions(shard, front_only=True) & ~again).any()
+
+
 def test_auc_is_the_rank_statistic():
     metrics = pytest.importorskip("sklearn.metrics")
     rng = np.random.default_rng(0)
@@ -127,15 +163,11 @@ def test_training_pools_datasets_and_policies_and_names_what_is_missing(tmp_path
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("kind", [
-    pytest.param("badgr", marks=pytest.mark.xfail(
-        strict=True, reason="BADGR's collision head, from 0.7 h of exploration, predicts no "
-        "collision straight at this trunk (docs/baselines.md)")),
-    "land"])
+@pytest.mark.parametrize("kind", ["badgr", "land"])
 def test_avoids_a_trunk_on_the_line_to_the_goal(kind):
-    """Trained on random exploration that drives into trunks and rocks, LaND steers around one
+    """Trained on random exploration that drives into trunks and rocks, both steer around one
     (the MPPI test's world: seed 1 puts a trunk at (6.3, -0.05), on the straight line to the
-    goal); BADGR does not yet (a strict xfail: it fails loudly once it does)."""
+    goal) and reach the goal without touching it."""
     from nauts_drake.jobs.collect import FootprintTouches
     from nauts_drake.run import Simulate
     from nauts_drake.scenario import (

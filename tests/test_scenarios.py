@@ -15,11 +15,12 @@ from nauts_drake.run import Simulate
 from nauts_drake.scenario import PatchworkTerrain
 from nauts_drake.world.husky import AddHusky
 from nauts_drake.world.terrain_types import TERRAIN_TYPES
-from nauts_drake.world.world import AddWorld, ConnectWorld
+from nauts_drake.world.world import AddWorld, ConnectWorld, PatchworkObstacles
 from tests.conftest import load
 
 TRAINING = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks", "forest_train")
 TESTS = ("tall_grass", "forest")
+EXPLORATION = ("trunks_train",)
 SEEDS = (0, 1, 2)
 
 
@@ -40,7 +41,7 @@ def _distance(scenario) -> float:
                           scenario.goal[1] - scenario.start[1]))
 
 
-@pytest.mark.parametrize("name", TRAINING + TESTS)
+@pytest.mark.parametrize("name", TRAINING + TESTS + EXPLORATION)
 def test_every_scenario_is_a_patchwork_decided_by_its_seed(name):
     scenario, world = _world(name)
     assert isinstance(scenario.terrain, PatchworkTerrain)
@@ -54,6 +55,19 @@ def test_every_scenario_is_a_patchwork_decided_by_its_seed(name):
     again = _world(name)[1]
     other = _world(name, seed=scenario.seed + 1)[1]
     assert world.Fingerprint() == again.Fingerprint() != other.Fingerprint()
+    # the labels' world, rebuilt without a plant, is the very one simulated
+    assert PatchworkObstacles(scenario) == world.obstacles
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_trunks_exploration_world_is_dense_with_trunks_on_both_grounds(seed):
+    """BADGR's exploration world: random driving meets a trunk every few metres."""
+    scenario, world = _world("trunks_train", seed)
+    t = scenario.terrain
+    trees = world.obstacles.trees
+    assert len(trees) / (t.size_x * t.size_y) > 0.1  # forest_train: 0.04
+    grounds = {str(world.terrain_type_at(*tree.position[:2])) for tree in trees}
+    assert grounds == {"forest", "short_grass"}
 
 
 @pytest.mark.parametrize("name", TRAINING)
@@ -139,7 +153,7 @@ def test_test_forest_is_unseen(seed):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", TRAINING + TESTS)
+@pytest.mark.parametrize("name", TRAINING + TESTS + EXPLORATION)
 def test_every_scenario_drives(name):
     """Each shipped diagram, with its own controller and sensors, runs 3 s: the robot moves
     towards its goal and stays upright."""

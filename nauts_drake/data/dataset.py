@@ -11,11 +11,12 @@ from __future__ import annotations
 import dataclasses as dc
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.data.shards import ReadShard, ReadShardMeta, ShardError, ShardMeta
+from nauts_drake.data.shards import ReadShard, ReadShardMeta, Shard, ShardError, ShardMeta
 from nauts_drake.io import UserInputError, atomic_write_text
 
 
@@ -133,10 +134,12 @@ def WriteSplit(directory: Path, validation: float, seed: int) -> Path:
     return path
 
 
-def LoadPolicySamples(directory: Path, policy: str, part: str = "all"
+def LoadPolicySamples(directory: Path, policy: str, part: str = "all",
+                      derived: Callable[[Shard], dict[str, np.ndarray]] | None = None
                       ) -> dict[str, np.ndarray]:
     """Every array of one policy's shards concatenated (plus `episode` and `terrain` per
-    sample), for `part` "all", "train" or "validation" (by `split.json`)."""
+    sample), for `part` "all", "train" or "validation" (by `split.json`). `derived(shard)`
+    adds per-sample arrays computed from each shard (labels the collector did not write)."""
     directory = Path(directory)
     paths = sorted((directory / policy).glob("*.npz"))
     if not paths:
@@ -154,7 +157,8 @@ def LoadPolicySamples(directory: Path, policy: str, part: str = "all"
         is_validation = f"{shard.meta.terrain}/{shard.meta.episode}" in held
         if (part == "train" and is_validation) or (part == "validation" and not is_validation):
             continue
-        for key, array in shard.arrays.items():
+        arrays = {**shard.arrays, **(derived(shard) if derived else {})}
+        for key, array in arrays.items():
             parts.setdefault(key, []).append(array)
         parts.setdefault("episode", []).append(np.full(shard.size, shard.meta.episode))
         parts.setdefault("terrain", []).append(np.full(shard.size, shard.meta.terrain))

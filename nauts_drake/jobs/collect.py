@@ -59,6 +59,9 @@ COLLIDING_ROCK_HEIGHT = 0.12
 """Rocks at least this tall above the ground (m) count as obstacles for the collision label."""
 FOOTPRINT = (0.495, 0.335)
 """Half length and half width of the Husky's footprint (bumpers, wheels), metres."""
+FRONT_ZONE = 0.1
+"""A front contact (BADGR's `front` collision label) has the obstacle's centre at most this far
+behind the footprint's front edge (m): the bumper and the front wheels' leading half."""
 
 
 @dc.dataclass(frozen=True)
@@ -169,9 +172,12 @@ def EpisodeShard(result, spec, task: dict) -> Shard:
     return Shard(meta, arrays)
 
 
-def FootprintTouches(obstacles, planar: np.ndarray) -> np.ndarray:
+def FootprintTouches(obstacles, planar: np.ndarray, front_only: bool = False) -> np.ndarray:
     """(S,) whether the footprint at each [x, y, yaw] is within COLLISION_CLEARANCE of a tree,
-    a log or a rock taller than COLLIDING_ROCK_HEIGHT (discs in the plane)."""
+    a log or a rock taller than COLLIDING_ROCK_HEIGHT (discs in the plane). `front_only`: only
+    contacts at the front (the obstacle's centre ahead of the footprint's front edge less
+    FRONT_ZONE): what the forward camera sees coming, not a trunk brushed by the flank or a rock
+    under the body."""
     discs = [(t.position[0], t.position[1], t.radius) for t in obstacles.trees]
     for log in obstacles.logs:
         c, s = math.cos(log.yaw), math.sin(log.yaw)
@@ -185,9 +191,26 @@ def FootprintTouches(obstacles, planar: np.ndarray) -> np.ndarray:
     dx = d[None, :, 0] - planar[:, None, 0]
     dy = d[None, :, 1] - planar[:, None, 1]
     c, s = np.cos(planar[:, 2])[:, None], np.sin(planar[:, 2])[:, None]
-    bx, by = np.abs(c * dx + s * dy), np.abs(-s * dx + c * dy)  # disc centre in the body frame
-    gap = np.hypot(np.maximum(bx - FOOTPRINT[0], 0.0), np.maximum(by - FOOTPRINT[1], 0.0))
-    return np.any(gap - d[None, :, 2] <= COLLISION_CLEARANCE, axis=1)
+    ahead, beside = c * dx + s * dy, -s * dx + c * dy  # disc centre in the body frame
+    gap = np.hypot(np.maximum(np.abs(ahead) - FOOTPRINT[0], 0.0),
+                   np.maximum(np.abs(beside) - FOOTPRINT[1], 0.0))
+    touching = gap - d[None, :, 2] <= COLLISION_CLEARANCE
+    if front_only:
+        touching &= ahead >= FOOTPRINT[0] - FRONT_ZONE
+    return np.any(touching, axis=1)
+
+
+def EpisodeCollisions(shard: Shard, front_only: bool) -> np.ndarray:
+    """A recorded episode's collision label recomputed from its spec (the world rebuilt from the
+    shard's `spec_yaml`, without a plant) and its true poses."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    from nauts_drake.scenario import DiagramSpec
+    from nauts_drake.world.world import PatchworkObstacles
+
+    spec = yaml_load_typed(schema=DiagramSpec, data=shard.meta.spec_yaml)
+    planar = shard.arrays["true_pose"][:, [0, 1, 5]].astype(np.float64)
+    return FootprintTouches(PatchworkObstacles(spec.scenario), planar, front_only)
 
 
 # --- The collection --------------------------------------------------------------------------

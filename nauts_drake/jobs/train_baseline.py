@@ -35,16 +35,16 @@ def DatasetPolicies(data: Path) -> list[str]:
 
 def _Pooled(datasets: list[Path], part: str,
             keys: tuple[str, ...] = ("observation", "command", "goal", "terrain"),
-            policies: list[str] | None = None) -> dict[str, np.ndarray]:
+            policies: list[str] | None = None, derived=None) -> dict[str, np.ndarray]:
     """One part ("train"/"validation") of every chosen policy of every dataset, concatenated.
     `policies`: tags or CLI names; None takes every policy each dataset holds. A named policy
-    that no dataset holds is an error."""
+    that no dataset holds is an error. `derived`: see `LoadPolicySamples`."""
     wanted = None if policies is None else {EntryFromTag("controller", p).tag for p in policies}
     loaded, sources, found = [], [], set()
     for index, data in enumerate(datasets):
         for tag in DatasetPolicies(data):
             if wanted is None or tag in wanted:
-                loaded.append(LoadPolicySamples(Path(data), tag, part))
+                loaded.append(LoadPolicySamples(Path(data), tag, part, derived))
                 sources.append(f"{index}:{tag}")
                 found.add(tag)
     missing = (wanted or set()) - found
@@ -114,25 +114,42 @@ def TrainTral(datasets: list[Path], out: Path, penalty: float = 0.01, command: s
 
 EVENT_KEYS = ("observation", "actions", "states", "collision", "stuck", "flipped", "bumpiness",
               "time", "episode", "terrain")
+COLLISION_LABELS = ("footprint", "front")
+"""The collision event: `footprint`, the collector's label (any contact of the footprint);
+`front`, only contacts at the front (`FootprintTouches(front_only=True)`, recomputed from each
+shard's spec): what the camera sees coming."""
+DEFAULT_COLLISION_LABEL = {"badgr": "front", "land": "footprint"}
+"""BADGR's collision head learns from the image what is ahead; LaND's disengagement is whatever
+would have needed a human, a trunk brushed by the flank included."""
 
 
 def TrainEvents(kind: str, datasets: list[Path], out: Path, epochs: int = 8, command: str = "",
-                progress: bool = True, policies: list[str] | None = None) -> dict:
+                progress: bool = True, policies: list[str] | None = None,
+                collision_label: str | None = None) -> dict:
     """BADGR's or LaND's event predictor (`nauts_drake.control.badgr`) on the training episodes
     of every chosen policy (default: all) of the datasets (demonstrations, exploration); scored
     on the held-out ones (AUC and accuracy of the event, RMSE of the final position and, BADGR,
-    of the bumpiness)."""
+    of the bumpiness). `collision_label`: one of COLLISION_LABELS (default per kind:
+    DEFAULT_COLLISION_LABEL)."""
     from nauts_drake.control.badgr import (
         EventTargets,
         HeldOutScores,
         TrainEventNet,
         WriteEventModel,
     )
+    from nauts_drake.jobs.collect import EpisodeCollisions
     from nauts_drake.jobs.progress import ProgressBar
 
+    label = collision_label or DEFAULT_COLLISION_LABEL[kind]
+    if label not in COLLISION_LABELS:
+        raise UserInputError(f"--collision-label {label}: one of {', '.join(COLLISION_LABELS)}")
+    derived = None if label == "footprint" else (
+        lambda shard: {"collision": EpisodeCollisions(shard, front_only=True)})
     horizon = 8
-    train = EventTargets(_Pooled(datasets, "train", EVENT_KEYS, policies), kind, horizon)
-    held = EventTargets(_Pooled(datasets, "validation", EVENT_KEYS, policies), kind, horizon)
+    train = EventTargets(_Pooled(datasets, "train", EVENT_KEYS, policies, derived), kind,
+                         horizon)
+    held = EventTargets(_Pooled(datasets, "validation", EVENT_KEYS, policies, derived), kind,
+                        horizon)
     bar = ProgressBar(epochs, "epoch", progress, label=kind)
     start = time.perf_counter()
     net, stats = TrainEventNet(kind, train, epochs=epochs,
@@ -141,6 +158,7 @@ def TrainEvents(kind: str, datasets: list[Path], out: Path, epochs: int = 8, com
     bar.Close()
     scores = HeldOutScores(net, held, stats)
     header = {"command": command, "horizon": horizon, "epochs": epochs, "stats": stats,
+              "collision_label": label,
               "training_seconds": seconds,
               "data": _DataSummary(datasets, len(train["commands"]), len(held["commands"]),
                                    policies=_Chosen(datasets, policies),

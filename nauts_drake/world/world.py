@@ -102,9 +102,7 @@ def AddPatchworkWorld(builder: DiagramBuilder, plant: MultibodyPlant, scene_grap
     config = scenario.terrain
     seed = scenario.seed
     tmap = MakeTerrainMap(config, seed)
-    sx, sy = scenario.start[:2]
-    gx, gy = scenario.goal[:2]
-    keep_clear = [(sx, sy, config.keep_clear + START_FOOTPRINT), (gx, gy, config.keep_clear)]
+    keep_clear = _KeepClear(scenario)
     obstacles = PlaceObstacles(config, tmap, seed, keep_clear)
     paths = AddTerrainCollision(plant, tmap, cache_dir)
     tiles = TerrainVisualTiles(tmap)
@@ -120,6 +118,23 @@ def AddPatchworkWorld(builder: DiagramBuilder, plant: MultibodyPlant, scene_grap
         layouts.append(layout)
         grass.append(system)
     return World(scenario, tmap, obstacles, layouts, grass, branch_bodies, paths, scene_graph)
+
+
+def PatchworkObstacles(scenario: ScenarioConfig) -> ObstacleLayout:
+    """The obstacles `AddWorld` places for the scenario (none but for a `PatchworkTerrain`),
+    without a plant: for labels computed from a recorded episode's spec."""
+    config = scenario.terrain
+    if not isinstance(config, PatchworkTerrain):
+        return ObstacleLayout()
+    tmap = MakeTerrainMap(config, scenario.seed)
+    return PlaceObstacles(config, tmap, scenario.seed, _KeepClear(scenario))
+
+
+def _KeepClear(scenario: ScenarioConfig) -> list[tuple[float, float, float]]:
+    """Discs (x, y, radius) around the start and the goal that no obstacle centre enters."""
+    keep = scenario.terrain.keep_clear
+    return [(scenario.start[0], scenario.start[1], keep + START_FOOTPRINT),
+            (scenario.goal[0], scenario.goal[1], keep)]
 
 
 def ConnectWorld(builder: DiagramBuilder, world: World, plant: MultibodyPlant,

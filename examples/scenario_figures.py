@@ -26,7 +26,7 @@ from nauts_drake.world.textures import WritePng  # noqa: E402
 from nauts_drake.world.views import WorldViewer  # noqa: E402
 
 SCENARIOS = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks", "forest_train",
-             "tall_grass", "forest")
+             "tall_grass", "forest", "trunks_train")
 TOP = (480, 300)
 FRAME = (320, 240)
 

@@ -15,7 +15,9 @@ give
 t, the commands are the next H its driver issued (the shipped models: `RandomExplorer`, as
 BADGR collects its data), the position the displacement it then
 made (`states`), and an event "by step k" is one flagged in the samples t+1 .. t+k of the same
-episode (the shards' `collision`, `stuck`, `flipped`, `bumpiness`).
+episode (the shards' `collision`, `stuck`, `flipped`, `bumpiness`). BADGR's shipped model
+counts only the footprint's front contacts as collisions (`train-baseline --collision-label
+front`, recomputed from each shard's spec: `nauts_drake.jobs.collect.EpisodeCollisions`).
 
 **The planner** (`LearnedPlannerController`): every `period`, K command sequences around the
 nominal one with the speed fixed (v = `speed`, BADGR's and LaND's fixed-speed setting) and

@@ -160,6 +160,12 @@ def test_training_pools_datasets_and_policies_and_names_what_is_missing(tmp_path
     assert header["data"]["policies"] == ["MaxSpeed", "MinSteering", "RandomExplorer"]
     assert header["data"]["train_samples"] == 3 * 4 * (14 - 8)  # windows inside episodes
     assert report["samples"] == header["held_out"]["samples"] > 0
+    assert header["collision_label"] == "footprint"  # LaND's default: every contact
+    TrainEvents("badgr", both, tmp_path / "badgr.npz", epochs=1, progress=False)
+    header, _ = ReadEventModel(tmp_path / "badgr.npz", "badgr")
+    assert header["collision_label"] == "front"  # BADGR's default: what the camera sees
+    with pytest.raises(UserInputError, match="--collision-label side"):
+        TrainEvents("badgr", both, tmp_path / "x.npz", progress=False, collision_label="side")
 
 
 @pytest.mark.slow

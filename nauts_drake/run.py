@@ -7,7 +7,9 @@ reads the privileged `TruePose` output -- for judging only; no block sees it.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses as dc
+import signal
 import sys
 import time
 from pathlib import Path
@@ -88,7 +90,8 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
     end_time = scenario.time_limit if duration is None else min(duration, scenario.time_limit)
     judge = TrialJudge(np.asarray(scenario.goal), scenario.goal_radius, scenario.time_limit,
                        spec.failure)
-    simulator.set_monitor(_Monitor(built, judge, end_time, progress))
+    monitor = _Monitor(built, judge, end_time, progress)
+    simulator.set_monitor(monitor)
     if built.recorder:
         gx, gy = scenario.goal
         gz = built.heightfield.height(gx, gy)
@@ -96,10 +99,12 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
         built.recorder.SetView(np.asarray(scenario.start), np.array([gx, gy, gz]))
         built.recorder.StartRecording()
 
-    simulator.Initialize()
-    wall_start = time.perf_counter()
-    simulator.AdvanceTo(end_time)
-    wall = time.perf_counter() - wall_start
+    with _InterruptsBetweenSteps() as pending:
+        monitor.pending = pending
+        simulator.Initialize()
+        wall_start = time.perf_counter()
+        simulator.AdvanceTo(end_time)
+        wall = time.perf_counter() - wall_start
     if progress:
         print(file=sys.stderr)
 
@@ -145,8 +150,13 @@ class _Monitor:
         self._progress = progress
         self._next_check = 0.0
         self._last_report = -np.inf
+        self.pending: list = []
+        """Signals caught while the simulator advances (`_InterruptsBetweenSteps`)."""
 
     def __call__(self, root_context) -> EventStatus:
+        if self.pending:  # a Ctrl-C or SIGTERM: its handler raises here, between two steps
+            handler, signum, frame = self.pending.pop(0)
+            handler(signum, frame)
         t = root_context.get_time()
         if t + 1e-9 < self._next_check:
             return EventStatus.DidNothing()
@@ -162,6 +172,34 @@ class _Monitor:
         if verdict is not None:
             return EventStatus.ReachedTermination(None, f"trial ended: {verdict}")
         return EventStatus.DidNothing()
+
+
+@contextlib.contextmanager
+def _InterruptsBetweenSteps():
+    """While the simulator advances, SIGINT and SIGTERM only queue (handler, signum, frame);
+    the monitor calls the handler at its next step. Raised by a handler at an arbitrary point
+    of a step, the exception could land inside pybind11's argument conversion, which swallows
+    it and reports a TypeError instead (a Ctrl-C then ended in a traceback, exit 1). Signals
+    whose handler is not a Python callable, and runs outside the main thread, are left as
+    they are. A signal still queued when the block ends is handled then."""
+    pending: list = []
+    previous = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(signum)
+        if callable(handler):
+            try:
+                previous[signum] = signal.signal(
+                    signum, lambda s, f, h=handler: pending.append((h, s, f)))
+            except ValueError:  # not the main thread
+                break
+    try:
+        yield pending
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    while pending:
+        handler, signum, frame = pending.pop(0)
+        handler(signum, frame)
 
 
 def _AddTerrainAndPolicyLabels(logs: dict[str, np.ndarray], built: BuiltDiagram) -> None:

@@ -158,6 +158,26 @@ def test_logs_over_the_shipped_spec_leave_it_unchanged():
 
 
 @pytest.mark.slow
+def test_ctrl_c_mid_step_is_a_keyboard_interrupt_whenever_it_lands():
+    """A Ctrl-C at any moment of a run ends it with KeyboardInterrupt, never with another
+    error: once it came out of pybind11's argument conversion as a TypeError (exit 1)."""
+    import signal
+    import threading
+
+    from nauts_drake.run import Simulate
+    from tests.conftest import load
+
+    spec = load("flat_goto")
+    for delay in (0.3, 0.47, 0.61, 0.83, 1.09):
+        timer = threading.Timer(delay, os.kill, (os.getpid(), signal.SIGINT))
+        with pytest.raises(KeyboardInterrupt):
+            timer.start()
+            Simulate(spec, duration=20.0)
+        timer.join()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("signal_name, code", [("SIGTERM", 143), ("SIGINT", 130)])
 def test_interrupt_ends_with_one_line_and_leaves_no_file(signal_name, code, tmp_path):
     """Ctrl-C or SIGTERM mid-run: one line, exit 130/143, no output and no temp file."""

@@ -168,13 +168,18 @@ def test_ctrl_c_mid_step_is_a_keyboard_interrupt_whenever_it_lands():
     from tests.conftest import load
 
     spec = load("flat_goto")
-    for delay in (0.3, 0.47, 0.61, 0.83, 1.09):
-        timer = threading.Timer(delay, os.kill, (os.getpid(), signal.SIGINT))
-        with pytest.raises(KeyboardInterrupt):
-            timer.start()
-            Simulate(spec, duration=20.0)
-        timer.join()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    # A suite started in the background inherits SIGINT ignored: give it Python's own handler.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        for delay in (0.3, 0.47, 0.61, 0.83, 1.09):
+            timer = threading.Timer(delay, os.kill, (os.getpid(), signal.SIGINT))
+            with pytest.raises(KeyboardInterrupt):
+                timer.start()
+                Simulate(spec, duration=20.0)
+            timer.join()
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @pytest.mark.slow

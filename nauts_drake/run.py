@@ -155,8 +155,7 @@ class _Monitor:
 
     def __call__(self, root_context) -> EventStatus:
         if self.pending:  # a Ctrl-C or SIGTERM: its handler raises here, between two steps
-            handler, signum, frame = self.pending.pop(0)
-            handler(signum, frame)
+            _HandlePending(self.pending)
         t = root_context.get_time()
         if t + 1e-9 < self._next_check:
             return EventStatus.DidNothing()
@@ -197,6 +196,11 @@ def _InterruptsBetweenSteps():
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
+    _HandlePending(pending)
+
+
+def _HandlePending(pending: list) -> None:
+    """Calls the queued signals' handlers, in order (SIGINT's and SIGTERM's raise)."""
     while pending:
         handler, signum, frame = pending.pop(0)
         handler(signum, frame)

@@ -21,9 +21,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from nauts_drake.blocks import EntryFromTag
 from nauts_drake.jobs.collect import EpisodeTask, RunEpisode
 from nauts_drake.jobs.executors import Executor
+from nauts_drake.spec.registry import EntryFromTag
 
 PAPER_SAMPLES_PER_POLICY = 108_000
 

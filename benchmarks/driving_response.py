@@ -17,15 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import (
-    DiagramSpec,
-    DriverConfig,
-    FlatTerrain,
-    LoadDiagramSpec,
-    ScenarioConfig,
-    ScriptedTwist,
-    TwistSegment,
-)
+from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
+from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+from nauts_drake.spec.run import DriverConfig
+from nauts_drake.spec.world import FlatTerrain, ScenarioConfig
 
 FLAT = ScenarioConfig(terrain=FlatTerrain(size_x=40, size_y=40), goal=[100.0, 0.0],
                       time_limit=100.0)

@@ -29,8 +29,9 @@ import numpy as np
 from nauts_drake.diagram import StartPose, build_diagram
 from nauts_drake.estimation.ekf import EkfCore, EkfEstimator
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import DiagramSpec, Ekf, GroundTruthState, LoadDiagramSpec
 from nauts_drake.sensors.camera import EncodeObservation
+from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+from nauts_drake.spec.estimation import Ekf, GroundTruthState
 
 ROUGH_GOTO = Path(__file__).resolve().parents[1] / "diagrams" / "rough_goto.yaml"
 

@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from nauts_drake.control.mppi import MppiCore  # noqa: E402
-from nauts_drake.scenario import Mppi  # noqa: E402
+from nauts_drake.spec.baselines import Mppi
 
 torch.set_num_threads(1)
 
@@ -106,7 +106,7 @@ def Theirs(config: Mppi, iterations: int, seed: int) -> tuple[float, float]:
 def BlockLatency(repeats: int) -> float:
     from nauts_drake.control.contract import ControllerSetup
     from nauts_drake.control.mppi import MppiController
-    from nauts_drake.scenario import CameraConfig, ObservationConfig
+    from nauts_drake.spec.sensors import CameraConfig, ObservationConfig
 
     layout = ObservationConfig()
     block = MppiController(Mppi(), ControllerSetup(layout.size, camera=CameraConfig(),

@@ -37,7 +37,7 @@ sys.path.insert(0, str(REPO))
 from nauts_drake.control.contract import ControllerSetup  # noqa: E402
 from nauts_drake.control.nauts import AddNautsController  # noqa: E402
 from nauts_drake.negotiation.objectives import OBJECTIVES  # noqa: E402
-from nauts_drake.scenario import Nauts  # noqa: E402
+from nauts_drake.spec.controllers import Nauts  # noqa: E402
 
 SIZE = 4 * 24 * 32
 
@@ -125,7 +125,7 @@ def CompareRtf(seconds: float, repeats: int) -> None:
     import logging
 
     from nauts_drake.run import Simulate
-    from nauts_drake.scenario import LoadDiagramSpec
+    from nauts_drake.spec.diagram import LoadDiagramSpec
 
     logging.getLogger("drake").setLevel(logging.WARNING)
     rtf: dict[str, list[float]] = {"Nauts": [], "GoToGoal": []}

@@ -22,7 +22,8 @@ import time
 from pathlib import Path
 
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import DiagramSpec, GroundTruthState, LoadDiagramSpec
+from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+from nauts_drake.spec.estimation import GroundTruthState
 
 
 @dc.dataclass(frozen=True)

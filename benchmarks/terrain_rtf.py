@@ -65,16 +65,10 @@ sys.path.insert(0, str(REPO))
 
 from nauts_drake.diagram import StartPose  # noqa: E402
 from nauts_drake.run import Simulate  # noqa: E402
-from nauts_drake.scenario import (  # noqa: E402
-    CameraConfig,
-    LoadDiagramSpec,
-    ObservationConfig,
-    PatchworkTerrain,
-    ScenarioConfig,
-    TallGrassField,
-    TerrainPatch,
-)
 from nauts_drake.sensors.camera import AddCamera  # noqa: E402
+from nauts_drake.spec.diagram import LoadDiagramSpec  # noqa: E402
+from nauts_drake.spec.sensors import CameraConfig, ObservationConfig  # noqa: E402
+from nauts_drake.spec.world import PatchworkTerrain, ScenarioConfig, TallGrassField, TerrainPatch  # noqa: E402
 from nauts_drake.world.grass import PlaceGrass  # noqa: E402
 from nauts_drake.world.husky import HUSKY, AddHusky  # noqa: E402
 from nauts_drake.world.patchwork import MakeTerrainMap  # noqa: E402

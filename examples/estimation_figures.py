@@ -33,8 +33,8 @@ from nauts_drake.estimation.consistency import (  # noqa: E402
 )
 from nauts_drake.estimation.course import DROPOUT, LapSpec  # noqa: E402
 from nauts_drake.run import Simulate  # noqa: E402
-from nauts_drake.scenario import LoadDiagramSpec  # noqa: E402
 from nauts_drake.sensors.camera import CHANNEL_NAMES  # noqa: E402
+from nauts_drake.spec.diagram import LoadDiagramSpec
 
 REPO = Path(__file__).resolve().parents[1]
 FIGURES = REPO / "docs" / "figures"

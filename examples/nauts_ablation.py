@@ -31,7 +31,7 @@ sys.path.insert(0, str(REPO))
 
 from nauts_drake.evaluation.report import SummarizeTrials  # noqa: E402
 from nauts_drake.jobs.campaign import Campaign  # noqa: E402
-from nauts_drake.scenario import SHIPPED_POLICY_MODELS  # noqa: E402
+from nauts_drake.spec.controllers import SHIPPED_POLICY_MODELS  # noqa: E402
 
 OBJECTIVES = ("paper", "paper_normalize", "hedge", "simplex_qp")
 REGRETS = ("paper", "progress")

@@ -20,8 +20,9 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from nauts_drake.scenario import CameraConfig, LoadDiagramSpec  # noqa: E402
 from nauts_drake.sensors.camera import CameraPose  # noqa: E402
+from nauts_drake.spec.diagram import LoadDiagramSpec  # noqa: E402
+from nauts_drake.spec.sensors import CameraConfig  # noqa: E402
 from nauts_drake.world.textures import WritePng  # noqa: E402
 from nauts_drake.world.views import WorldViewer  # noqa: E402
 

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import LoadDiagramSpec
+from nauts_drake.spec.diagram import LoadDiagramSpec
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -14,7 +14,8 @@ import json
 from pathlib import Path
 
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import LoadDiagramSpec, ScriptedTwist, TwistSegment
+from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
+from nauts_drake.spec.diagram import LoadDiagramSpec
 
 REPO = Path(__file__).resolve().parents[1]
 

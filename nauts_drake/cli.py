@@ -22,11 +22,11 @@ import signal
 import sys
 from pathlib import Path
 
-from nauts_drake.blocks import KIND_FIELDS, KINDS, Entries, UnknownBlockError
 from nauts_drake.control.contract import PortContractError
 from nauts_drake.io import CheckDistinctPaths, CheckOutputPath, UserInputError
-from nauts_drake.scenario import DiagramSpec, LoadDiagramSpec
-from nauts_drake.schema_check import SpecError
+from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+from nauts_drake.spec.registry import KIND_FIELDS, KINDS, Entries, UnknownBlockError
+from nauts_drake.spec.yaml_document import SpecError
 
 GRAPH_SUFFIXES = (".svg", ".png", ".dot")
 
@@ -293,7 +293,7 @@ def _LoadSpec(args: argparse.Namespace) -> DiagramSpec:
     # The swapped-in block first, so that `--set controller.x=...` refines it.
     overrides: list[str | tuple[str, str]] = []
     if args.controller:
-        from nauts_drake.blocks import EntryFromTag, UnknownBlockError
+        from nauts_drake.spec.registry import EntryFromTag, UnknownBlockError
 
         try:
             tag = EntryFromTag("controller", args.controller).tag

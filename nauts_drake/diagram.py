@@ -27,7 +27,6 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from nauts_drake.blocks import EntryFor
 from nauts_drake.control.contract import (
     ESTIMATED_STATE,
     GOAL,
@@ -41,9 +40,11 @@ from nauts_drake.control.contract import (
 from nauts_drake.control.skid_steer_driver import WHEEL_DESIRED_STATE, AddSkidSteerDriver
 from nauts_drake.estimation.estimators import EstimatorBlock, EstimatorInputs
 from nauts_drake.recording import MeshcatRecorder
-from nauts_drake.scenario import DiagramSpec, RecordingConfig
 from nauts_drake.sensors.gps import GPS, GPS_VALID
 from nauts_drake.sensors.suite import AddSensors, Sensors
+from nauts_drake.spec.diagram import DiagramSpec
+from nauts_drake.spec.registry import EntryFor
+from nauts_drake.spec.run import RecordingConfig
 from nauts_drake.world.ground_truth import TruePose
 from nauts_drake.world.husky import HUSKY, AddHusky
 from nauts_drake.world.terrain import Heightfield

@@ -30,7 +30,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from nauts_drake.io import OutputBatch, atomic_write_bytes
-from nauts_drake.scenario import RecordingConfig
+from nauts_drake.spec.run import RecordingConfig
 
 
 class MeshcatRecorder:

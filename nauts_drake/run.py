@@ -18,13 +18,13 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, EventStatus
 
-from nauts_drake.blocks import EntryFor
 from nauts_drake.control.contract import POLICY_WEIGHTS
 from nauts_drake.diagram import BuiltDiagram, build_diagram
 from nauts_drake.evaluation.metrics import TrialJudge
 from nauts_drake.io import NpzBytes, OutputBatch
 from nauts_drake.recording import MakeDiagramGraph
-from nauts_drake.scenario import DiagramSpec
+from nauts_drake.spec.diagram import DiagramSpec
+from nauts_drake.spec.registry import EntryFor
 from nauts_drake.world.world import World
 
 JUDGE_PERIOD = 0.05

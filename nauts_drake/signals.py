@@ -6,7 +6,7 @@ The estimator publishes `estimated_state`, the camera encoder `observation`, the
 
 - `estimated_state` (5): [x, y, yaw, v, omega] -- planar pose in the world frame (m, m, rad),
   forward speed along the body x axis (m/s), yaw rate about world z (rad/s).
-- `observation` (C*H*W): the flattened camera tensor (`nauts_drake.scenario.ObservationConfig`).
+- `observation` (C*H*W): the flattened camera tensor (`nauts_drake.spec.sensors.ObservationConfig`).
 - `goal` (2): [x_goal, y_goal] in the world frame, metres.
 - `twist_command` (2): [v, omega] (m/s, rad/s).
 """

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from nauts_drake.scenario import DiagramSpec, FlatTerrain, LoadDiagramSpec, ScenarioConfig
+from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+from nauts_drake.spec.world import FlatTerrain, ScenarioConfig
 
 REPO = Path(__file__).resolve().parents[1]
 DIAGRAMS = REPO / "diagrams"

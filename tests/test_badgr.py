@@ -176,15 +176,9 @@ def test_avoids_a_trunk_on_the_line_to_the_goal(kind):
     goal) and reach the goal without touching it."""
     from nauts_drake.jobs.collect import FootprintTouches
     from nauts_drake.run import Simulate
-    from nauts_drake.scenario import (
-        Badgr,
-        DiagramSpec,
-        Land,
-        PatchworkTerrain,
-        ScenarioConfig,
-        TerrainPatch,
-        TreeField,
-    )
+    from nauts_drake.spec.baselines import Badgr, Land
+    from nauts_drake.spec.diagram import DiagramSpec
+    from nauts_drake.spec.world import PatchworkTerrain, ScenarioConfig, TerrainPatch, TreeField
 
     terrain = PatchworkTerrain(size_x=20.0, size_y=14.0, center=[6.0, 0.0], resolution=0.25,
                                base="short_grass",

@@ -19,7 +19,7 @@ import nauts_drake.io as io_module
 from nauts_drake.cli import main
 from nauts_drake.recording import MeshcatRecorder
 from nauts_drake.run import SUMMARY_KEYS
-from nauts_drake.scenario import RecordingConfig
+from nauts_drake.spec.run import RecordingConfig
 from tests.conftest import DIAGRAMS, REPO
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import LoadDiagramSpec
+from nauts_drake.spec.diagram import LoadDiagramSpec
 from tests.conftest import DIAGRAMS
 
 

@@ -14,12 +14,9 @@ import numpy as np
 import pytest
 
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import (
-    DiagramSpec,
-    ScenarioConfig,
-    ScriptedTwist,
-    TwistSegment,
-)
+from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
+from nauts_drake.spec.diagram import DiagramSpec
+from nauts_drake.spec.world import ScenarioConfig
 from tests.conftest import flat_scenario, load
 
 FLAT = flat_scenario(30)

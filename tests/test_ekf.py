@@ -40,8 +40,9 @@ from nauts_drake.estimation.ekf import (
     FilterState,
     GateThreshold,
 )
-from nauts_drake.scenario import Ekf, GpsDropout, GpsOutlier
 from nauts_drake.signals import WrapAngle
+from nauts_drake.spec.estimation import Ekf
+from nauts_drake.spec.sensors import GpsDropout, GpsOutlier
 
 CONFIG = Ekf()
 

@@ -16,7 +16,7 @@ from nauts_drake.estimation.consistency import PositionErrors, PositionNees, Sum
 from nauts_drake.estimation.course import DROPOUT, JUMP, LapSpec
 from nauts_drake.estimation.ekf import DIAGNOSTIC_NAMES
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import Ekf
+from nauts_drake.spec.estimation import Ekf
 from tests.conftest import load
 
 pytestmark = pytest.mark.slow

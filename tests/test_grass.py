@@ -17,20 +17,18 @@ from pydrake.systems.analysis import Simulator
 
 from nauts_drake.diagram import build_diagram
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import (
-    CameraConfig,
-    DiagramSpec,
-    GroundTruthState,
+from nauts_drake.sensors.camera import CameraPose
+from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
+from nauts_drake.spec.diagram import DiagramSpec
+from nauts_drake.spec.estimation import GroundTruthState
+from nauts_drake.spec.sensors import CameraConfig, SensorsConfig
+from nauts_drake.spec.world import (
     PatchworkTerrain,
     RockField,
     ScenarioConfig,
-    ScriptedTwist,
-    SensorsConfig,
     TallGrassField,
     TerrainPatch,
-    TwistSegment,
 )
-from nauts_drake.sensors.camera import CameraPose
 from nauts_drake.world.grass import (
     HULL,
     BendingMoment,

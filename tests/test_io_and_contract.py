@@ -14,7 +14,7 @@ from nauts_drake.control.contract import (
     PortContractError,
 )
 from nauts_drake.io import atomic_write_text, atomic_writer
-from nauts_drake.scenario import DiagramSpec
+from nauts_drake.spec.diagram import DiagramSpec
 
 
 def test_failed_write_leaves_nothing(tmp_path):
@@ -54,8 +54,8 @@ def test_contract_accepts_every_registered_controller_block():
     """Each registered controller, built by its registry entry, has exactly the contract."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from nauts_drake.blocks import Entries
     from nauts_drake.diagram import build_diagram
+    from nauts_drake.spec.registry import Entries
     from tests.conftest import flat_scenario
 
     assert CheckControllerPorts(_Good(0.1, 12), observation_size=12) is None

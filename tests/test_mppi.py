@@ -9,18 +9,17 @@ import numpy as np
 import pytest
 
 from nauts_drake.control.mppi import MppiCore
-from nauts_drake.scenario import (
-    CameraConfig,
-    DiagramSpec,
-    Mppi,
-    ObservationConfig,
+from nauts_drake.sensors.camera import DepthPoints
+from nauts_drake.spec.baselines import Mppi
+from nauts_drake.spec.diagram import DiagramSpec
+from nauts_drake.spec.sensors import CameraConfig, ObservationConfig
+from nauts_drake.spec.world import (
     PatchworkTerrain,
     ScenarioConfig,
     TallGrassField,
     TerrainPatch,
     TreeField,
 )
-from nauts_drake.sensors.camera import DepthPoints
 
 from .conftest import DIAGRAMS
 

@@ -16,7 +16,7 @@ from nauts_drake.control.nauts import AddNautsController, PlanFollower
 from nauts_drake.negotiation.negotiator import Negotiator
 from nauts_drake.negotiation.objectives import ObjectiveConfig
 from nauts_drake.negotiation.regret import RegretConfig
-from nauts_drake.scenario import SHIPPED_POLICY_MODELS, Nauts
+from nauts_drake.spec.controllers import SHIPPED_POLICY_MODELS, Nauts
 
 REPO = Path(__file__).resolve().parents[1]
 T = 9

@@ -7,7 +7,7 @@ import types
 import numpy as np
 
 from nauts_drake.policies.privileged_map import PrivilegedMap
-from nauts_drake.scenario import Avoidance
+from nauts_drake.spec.demonstrators import Avoidance
 from nauts_drake.world.obstacles import ObstacleLayout, Tree
 
 
@@ -72,7 +72,7 @@ def test_no_bias_noise_does_not_accumulate_in_the_yaw_rate():
     integrate it: driving a unicycle with the commands toward a goal dead ahead, the yaw rate
     stays small and the robot arrives."""
     from nauts_drake.policies.demonstrators import NoBiasPolicy
-    from nauts_drake.scenario import NoBias
+    from nauts_drake.spec.demonstrators import NoBias
 
     config = NoBias(segment_duration=[20.0, 40.0])
     for seed in range(6):

@@ -6,7 +6,7 @@ import numpy as np
 
 from nauts_drake.control.contract import ControllerSetup
 from nauts_drake.control.random_explorer import RandomExplorerController
-from nauts_drake.scenario import RandomExplorer
+from nauts_drake.spec.controllers import RandomExplorer
 
 
 def _Commands(seed: int, steps: int = 200) -> np.ndarray:

@@ -12,7 +12,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import PatchworkTerrain
+from nauts_drake.spec.world import PatchworkTerrain
 from nauts_drake.world.husky import AddHusky
 from nauts_drake.world.terrain_types import TERRAIN_TYPES
 from nauts_drake.world.world import AddWorld, ConnectWorld, PatchworkObstacles

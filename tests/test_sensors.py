@@ -16,21 +16,6 @@ from nauts_drake.control.contract import ESTIMATED_STATE, OBSERVATION
 from nauts_drake.diagram import build_diagram
 from nauts_drake.estimation.ekf import EkfEstimator
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import (
-    CameraConfig,
-    DiagramSpec,
-    Ekf,
-    GpsConfig,
-    GpsDropout,
-    GpsOutlier,
-    GroundTruthState,
-    ImuConfig,
-    ObservationConfig,
-    ScriptedTwist,
-    SensorsConfig,
-    TwistSegment,
-    WheelOdometryConfig,
-)
 from nauts_drake.sensors.camera import (
     CHANNEL_NAMES,
     CameraPose,
@@ -43,6 +28,19 @@ from nauts_drake.sensors.gps import GpsSensor
 from nauts_drake.sensors.imu import ImuSensor
 from nauts_drake.sensors.noise import BLOCK, NoiseStream
 from nauts_drake.sensors.wheel_odometry import WheelOdometry
+from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
+from nauts_drake.spec.diagram import DiagramSpec
+from nauts_drake.spec.estimation import Ekf, GroundTruthState
+from nauts_drake.spec.sensors import (
+    CameraConfig,
+    GpsConfig,
+    GpsDropout,
+    GpsOutlier,
+    ImuConfig,
+    ObservationConfig,
+    SensorsConfig,
+    WheelOdometryConfig,
+)
 from nauts_drake.world.husky import HUSKY
 from tests.conftest import DIAGRAMS, flat_scenario, load
 
@@ -331,15 +329,15 @@ def test_camera_can_be_switched_off():
 
 @pytest.mark.parametrize("path", sorted(DIAGRAMS.glob("*.yaml")), ids=lambda p: p.name)
 def test_every_shipped_diagram_uses_the_ekf(path):
-    from nauts_drake.scenario import LoadDiagramSpec
+    from nauts_drake.spec.diagram import LoadDiagramSpec
 
     assert isinstance(LoadDiagramSpec(path).estimator, Ekf)
     assert isinstance(DiagramSpec().estimator, Ekf)  # also the default
 
 
 def test_sensor_and_estimator_yaml(tmp_path):
-    from nauts_drake.scenario import LoadDiagramSpec
-    from nauts_drake.schema_check import SpecError
+    from nauts_drake.spec.diagram import LoadDiagramSpec
+    from nauts_drake.spec.yaml_document import SpecError
 
     path = tmp_path / "spec.yaml"
     path.write_text("estimator: !Ekf {gps_std: 0.3}\nsensors:\n  gps:\n    dropouts:\n"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nauts_drake.scenario import FlatTerrain, RoughTerrain
+from nauts_drake.spec.world import FlatTerrain, RoughTerrain
 from nauts_drake.world.terrain import MakeHeightfield, WriteHeightfieldObj
 
 SMALL = RoughTerrain(size_x=6.0, size_y=4.0, center=[0.0, 0.0], resolution=0.25,

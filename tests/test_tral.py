@@ -67,7 +67,7 @@ def test_shipped_model_beats_the_mean_speed_and_is_slower_on_large_rocks():
 def test_tral_slows_on_large_rocks_in_closed_loop_and_reaches_the_goal(capsys):
     from nauts_drake.cli import main
     from nauts_drake.run import Simulate
-    from nauts_drake.scenario import LoadDiagramSpec
+    from nauts_drake.spec.diagram import LoadDiagramSpec
 
     speeds = {}
     for terrain in ("concrete", "large_rocks"):

@@ -10,16 +10,11 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.systems.analysis import Simulator
 
 from nauts_drake.diagram import build_diagram
-from nauts_drake.scenario import (
-    CameraConfig,
-    DiagramSpec,
-    GroundTruthState,
-    PatchworkTerrain,
-    ScenarioConfig,
-    ScriptedTwist,
-    SensorsConfig,
-    TwistSegment,
-)
+from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
+from nauts_drake.spec.diagram import DiagramSpec
+from nauts_drake.spec.estimation import GroundTruthState
+from nauts_drake.spec.sensors import CameraConfig, SensorsConfig
+from nauts_drake.spec.world import PatchworkTerrain, ScenarioConfig
 from nauts_drake.world.husky import HUSKY, WHEEL_SIDE
 from nauts_drake.world.terrain_types import TERRAIN_TYPES
 

@@ -12,7 +12,7 @@ from pydrake.geometry import Role
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
-from nauts_drake.scenario import (
+from nauts_drake.spec.world import (
     PatchworkTerrain,
     RockField,
     ScenarioConfig,

@@ -56,7 +56,7 @@ from nauts_drake.io import (
     UserInputError,
     atomic_write_bytes,
 )
-from nauts_drake.scenario import Badgr, Land, LearnedPlanner, Mppi
+from nauts_drake.spec.baselines import Badgr, Land, LearnedPlanner, Mppi
 
 FORMAT, VERSION = "nauts-drake-event-model", 1
 KINDS = {"badgr": ("collision", "bumpiness"), "land": ("disengagement",)}

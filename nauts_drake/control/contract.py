@@ -5,7 +5,7 @@ Inputs
   speed along the body x axis (m/s) and yaw rate about world z (rad/s). From the estimator,
   never from the plant directly.
 - `observation`: the terrain observation, a flattened C x H x W tensor (size set by the
-  diagram's `observation` config; see `nauts_drake.scenario.ObservationConfig`).
+  diagram's `observation` config; see `nauts_drake.spec.sensors.ObservationConfig`).
 - `goal`: [x_goal, y_goal] in the world frame, metres.
 
 Outputs
@@ -27,7 +27,6 @@ import dataclasses as dc
 import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem, System
 
-from nauts_drake.scenario import CameraConfig, ObservationConfig
 from nauts_drake.signals import (
     ESTIMATED_STATE,
     ESTIMATED_STATE_SIZE,
@@ -37,6 +36,7 @@ from nauts_drake.signals import (
     TWIST_COMMAND,
     TWIST_SIZE,
 )
+from nauts_drake.spec.sensors import CameraConfig, ObservationConfig
 from nauts_drake.world.husky import HUSKY_LIMITS
 from nauts_drake.world.world import World
 

@@ -11,8 +11,8 @@ import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder
 
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
-from nauts_drake.scenario import GoToGoal
 from nauts_drake.signals import WrapAngle
+from nauts_drake.spec.controllers import GoToGoal
 
 
 class GoToGoalController(ControllerBlock):

@@ -37,8 +37,8 @@ import scipy.sparse.csgraph
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues
 
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
-from nauts_drake.scenario import Mppi
 from nauts_drake.sensors.camera import DepthPoints
+from nauts_drake.spec.baselines import Mppi
 
 
 @dc.dataclass

@@ -50,7 +50,7 @@ from nauts_drake.negotiation.objectives import ObjectiveConfig
 from nauts_drake.negotiation.regret import RegretConfig
 from nauts_drake.prediction.model_file import ReadModelFile
 from nauts_drake.prediction.predictor import GpPredictor
-from nauts_drake.scenario import Nauts
+from nauts_drake.spec.controllers import Nauts
 
 
 class RelativeGoal(LeafSystem):

@@ -20,8 +20,8 @@ import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues
 
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
-from nauts_drake.scenario import RandomExplorer
 from nauts_drake.signals import WrapAngle
+from nauts_drake.spec.controllers import RandomExplorer
 
 
 class RandomExplorerController(ControllerBlock):

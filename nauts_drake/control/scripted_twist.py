@@ -10,7 +10,7 @@ import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder
 
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
-from nauts_drake.scenario import ScriptedTwist
+from nauts_drake.spec.controllers import ScriptedTwist
 
 
 class ScriptedTwistController(ControllerBlock):

@@ -33,7 +33,7 @@ from nauts_drake.control.contract import (
     TWIST_SIZE,
     ClipTwist,
 )
-from nauts_drake.scenario import DriverConfig
+from nauts_drake.spec.run import DriverConfig
 from nauts_drake.world.husky import HUSKY, HUSKY_LIMITS, WHEEL_SIDE
 
 WHEEL_DESIRED_STATE = "wheel_desired_state"

@@ -45,8 +45,8 @@ from nauts_drake.io import (
     UserInputError,
     atomic_write_bytes,
 )
-from nauts_drake.scenario import Tral
 from nauts_drake.signals import WrapAngle
+from nauts_drake.spec.baselines import Tral
 
 FORMAT, VERSION = "nauts-drake-tral-model", 1
 BANDS = 4

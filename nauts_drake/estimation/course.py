@@ -13,14 +13,9 @@ import dataclasses as dc
 import math
 from pathlib import Path
 
-from nauts_drake.scenario import (
-    DiagramSpec,
-    GpsDropout,
-    GpsOutlier,
-    LoadDiagramSpec,
-    ScriptedTwist,
-    TwistSegment,
-)
+from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
+from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+from nauts_drake.spec.sensors import GpsDropout, GpsOutlier
 
 ROUGH_GOTO = Path(__file__).resolve().parents[2] / "diagrams" / "rough_goto.yaml"
 LAP_SPEED = 1.0

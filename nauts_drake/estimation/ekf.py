@@ -51,11 +51,11 @@ from statistics import NormalDist
 import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 
-from nauts_drake.scenario import Ekf
 from nauts_drake.sensors.gps import GPS, GPS_POSITION, GPS_SIZE, GPS_STAMP, GPS_VALID_INDEX
 from nauts_drake.sensors.imu import IMU, IMU_GYRO_Z, IMU_SIZE, IMU_STAMP
 from nauts_drake.sensors.wheel_odometry import ODOMETRY_SIZE, ODOMETRY_STAMP, WHEEL_ODOMETRY
 from nauts_drake.signals import ESTIMATED_STATE, ESTIMATED_STATE_SIZE, WrapAngle
+from nauts_drake.spec.estimation import Ekf
 
 STATE_NAMES = ("x", "y", "yaw", "v", "omega", "gyro_bias")
 STATE_SIZE = 6

@@ -23,9 +23,10 @@ from nauts_drake.estimation.ekf import (
     STATE_SIZE,
     AddEkfEstimator,
 )
-from nauts_drake.scenario import DiagramSpec, Ekf, GroundTruthState
 from nauts_drake.sensors.gps import GPS
 from nauts_drake.sensors.suite import Sensors
+from nauts_drake.spec.diagram import DiagramSpec
+from nauts_drake.spec.estimation import Ekf, GroundTruthState
 from nauts_drake.world.ground_truth import GroundTruthState as GroundTruthStateSystem
 
 EKF_LOG_SIZES = {"ekf_covariance_diagonal": STATE_SIZE, "ekf_covariance": STATE_SIZE * STATE_SIZE,

@@ -21,7 +21,7 @@ import dataclasses as dc
 
 import numpy as np
 
-from nauts_drake.scenario import FailureConfig
+from nauts_drake.spec.run import FailureConfig
 
 FAILURES = ("flipped", "stuck", "timeout")
 

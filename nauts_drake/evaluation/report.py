@@ -70,7 +70,7 @@ def SummarizeTrials(records: list[dict]) -> list[CampaignRow]:
 def _IsFixedSpeed(tag: str) -> bool:
     """Whether the controller is registered as a fixed-speed one (a tag no longer registered
     counts as not)."""
-    from nauts_drake.blocks import EntryFromTag, UnknownBlockError
+    from nauts_drake.spec.registry import EntryFromTag, UnknownBlockError
 
     try:
         return EntryFromTag("controller", tag).fixed_speed

@@ -57,7 +57,7 @@ class TrialPlan:
 
 def PlanTrials(diagrams: list[str], controllers: list[str | None], trials: int,
                overrides: list[str]) -> list[TrialPlan]:
-    from nauts_drake.scenario import LoadDiagramSpec
+    from nauts_drake.spec.diagram import LoadDiagramSpec
 
     plans = []
     for diagram in diagrams:
@@ -73,7 +73,7 @@ def TrialOverrides(plan: TrialPlan) -> list[str]:
     campaign's overrides, then the trial's seed."""
     swap = []
     if plan.controller:
-        from nauts_drake.blocks import EntryFromTag
+        from nauts_drake.spec.registry import EntryFromTag
 
         swap.append(f"controller=!{EntryFromTag('controller', plan.controller).tag} {{}}")
     return [*swap, *plan.overrides, f"scenario.seed={plan.seed}"]
@@ -83,10 +83,10 @@ def RunTrial(task: dict) -> dict:
     """Worker: one trial, its logs and result.json in task["folder"]; returns the result."""
     from pydrake.common.yaml import yaml_load_typed
 
-    from nauts_drake.blocks import EntryFor
     from nauts_drake.evaluation.metrics import TRAINING_TERRAIN_TYPES, AdaptationTime
     from nauts_drake.run import Simulate
-    from nauts_drake.scenario import DiagramSpec
+    from nauts_drake.spec.diagram import DiagramSpec
+    from nauts_drake.spec.registry import EntryFor
 
     folder = Path(task["folder"])
     spec = yaml_load_typed(schema=DiagramSpec, data=task["spec_yaml"])
@@ -110,8 +110,8 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
     """Runs the campaign (see the module docstring); returns the metrics table's rows."""
     from pydrake.common.yaml import yaml_dump_typed
 
-    from nauts_drake.blocks import EntryFor
-    from nauts_drake.scenario import DiagramSpec, LoadDiagramSpec
+    from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+    from nauts_drake.spec.registry import EntryFor
 
     if trials < 1:
         raise CampaignError(f"--trials {trials}: must be >= 1")

@@ -31,12 +31,12 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.blocks import EntryFromTag
 from nauts_drake.data.samples import MakeSamples, PlanarTruth, SampleRows
 from nauts_drake.data.shards import ReadShardMeta, Shard, ShardError, ShardMeta, WriteShard
 from nauts_drake.io import UserInputError, atomic_write_text
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
+from nauts_drake.spec.registry import EntryFromTag
 
 REPO = Path(__file__).resolve().parents[2]
 DIAGRAMS = REPO / "diagrams"
@@ -83,7 +83,7 @@ class EpisodePlan:
 def PlanEpisode(policy: str, terrains: tuple[str, ...], episode: int, seed: int
                 ) -> EpisodePlan:
     """The episode's terrain, world seed, start and goal (see the module docstring)."""
-    from nauts_drake.scenario import LoadDiagramSpec
+    from nauts_drake.spec.diagram import LoadDiagramSpec
 
     terrain = terrains[episode % len(terrains)]
     rng = np.random.default_rng([seed, zlib.crc32(terrain.encode()), episode])
@@ -106,7 +106,7 @@ def EpisodeSpecYaml(plan: EpisodePlan, dt: float) -> str:
     """The episode's whole diagram spec, as YAML (what a worker receives)."""
     from pydrake.common.yaml import yaml_dump_typed
 
-    from nauts_drake.scenario import DiagramSpec, LoadDiagramSpec
+    from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
 
     spec = LoadDiagramSpec(DIAGRAMS / f"{plan.terrain}.yaml", [
         f"controller=!{plan.policy} {{}}", f"scenario.seed={plan.world_seed}",
@@ -122,7 +122,7 @@ def RunEpisode(task: dict) -> dict:
     from pydrake.common.yaml import yaml_load_typed
 
     from nauts_drake.run import Simulate
-    from nauts_drake.scenario import DiagramSpec
+    from nauts_drake.spec.diagram import DiagramSpec
 
     spec = yaml_load_typed(schema=DiagramSpec, data=task["spec_yaml"])
     start = time.perf_counter()
@@ -205,7 +205,7 @@ def EpisodeCollisions(shard: Shard, front_only: bool) -> np.ndarray:
     shard's `spec_yaml`, without a plant) and its true poses."""
     from pydrake.common.yaml import yaml_load_typed
 
-    from nauts_drake.scenario import DiagramSpec
+    from nauts_drake.spec.diagram import DiagramSpec
     from nauts_drake.world.world import PatchworkObstacles
 
     spec = yaml_load_typed(schema=DiagramSpec, data=shard.meta.spec_yaml)

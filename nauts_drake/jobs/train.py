@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.blocks import EntryFromTag
 from nauts_drake.data.dataset import LoadPolicySamples
 from nauts_drake.io import atomic_write_text
 from nauts_drake.jobs.progress import ProgressBar
@@ -24,6 +23,7 @@ from nauts_drake.prediction.evaluate import HeldOutMetrics, OutputNoise
 from nauts_drake.prediction.model_file import ModelFile, ReadModelFile, WriteModelFile
 from nauts_drake.prediction.predictor import PredictorCore
 from nauts_drake.prediction.train import ToModelFile, Train, TrainConfig
+from nauts_drake.spec.registry import EntryFromTag
 
 
 def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, steps: int,

@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.blocks import EntryFromTag
 from nauts_drake.control.tral import FitTral, PredictBehaviour, WriteTralModel
 from nauts_drake.data.dataset import LoadPolicySamples
 from nauts_drake.io import UserInputError
+from nauts_drake.spec.registry import EntryFromTag
 
 BASELINES = ("tral", "badgr", "land")
 

@@ -30,15 +30,15 @@ from pydrake.systems.framework import Context, DiagramBuilder
 
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
 from nauts_drake.policies.privileged_map import PrivilegedMap
-from nauts_drake.scenario import (
+from nauts_drake.sensors.noise import NoiseStream
+from nauts_drake.signals import WrapAngle
+from nauts_drake.spec.demonstrators import (
     AdaptiveManeuvers,
     MaxSpeed,
     MinSteering,
     NoBias,
     ObstacleAvoidance,
 )
-from nauts_drake.sensors.noise import NoiseStream
-from nauts_drake.signals import WrapAngle
 from nauts_drake.world.world import World
 
 

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from scipy.ndimage import binary_dilation
 
-from nauts_drake.scenario import Avoidance
+from nauts_drake.spec.demonstrators import Avoidance
 from nauts_drake.world.world import World
 
 _NEIGHBOURS = [(di, dj, math.hypot(di, dj)) for di in (-1, 0, 1) for dj in (-1, 0, 1)

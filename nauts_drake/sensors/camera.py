@@ -45,8 +45,8 @@ from pydrake.multibody.tree import ModelInstanceIndex, RigidBody
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F, ImageRgba8U, RgbdSensor
 
-from nauts_drake.scenario import CameraConfig, ObservationConfig
 from nauts_drake.signals import OBSERVATION
+from nauts_drake.spec.sensors import CameraConfig, ObservationConfig
 
 RENDERER_NAME = "nauts_drake_vtk"
 CHANNEL_NAMES: dict[int, tuple[str, ...]] = {

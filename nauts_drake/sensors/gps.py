@@ -25,8 +25,8 @@ from pydrake.multibody.tree import ModelInstanceIndex, RigidBody
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 from pydrake.systems.primitives import MatrixGain
 
-from nauts_drake.scenario import GpsConfig
 from nauts_drake.sensors.noise import NoiseStream
+from nauts_drake.spec.sensors import GpsConfig
 
 GPS = "gps"
 GPS_VALID = "gps_valid"

@@ -26,8 +26,8 @@ from pydrake.multibody.tree import RigidBody
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
-from nauts_drake.scenario import ImuConfig
 from nauts_drake.sensors.noise import NoiseStream
+from nauts_drake.spec.sensors import ImuConfig
 
 IMU = "imu"
 IMU_SIZE = 7

@@ -18,11 +18,11 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
-from nauts_drake.scenario import ObservationConfig, SensorsConfig
 from nauts_drake.sensors.camera import AddCamera, ObservationEncoder
 from nauts_drake.sensors.gps import AddGps, GpsSensor
 from nauts_drake.sensors.imu import AddImu, ImuSensor
 from nauts_drake.sensors.wheel_odometry import AddWheelOdometry, WheelOdometry
+from nauts_drake.spec.sensors import ObservationConfig, SensorsConfig
 
 
 @dc.dataclass

@@ -27,8 +27,8 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 from pydrake.systems.primitives import MatrixGain
 
-from nauts_drake.scenario import WheelOdometryConfig
 from nauts_drake.sensors.noise import NoiseStream
+from nauts_drake.spec.sensors import WheelOdometryConfig
 from nauts_drake.world.husky import HUSKY, WHEEL_NAMES, WHEEL_SIDE
 
 WHEEL_ODOMETRY = "wheel_odometry"

@@ -48,7 +48,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
 
-from nauts_drake.scenario import BranchField, LogField, PatchworkTerrain, RockField, TreeField
+from nauts_drake.spec.world import BranchField, LogField, PatchworkTerrain, RockField, TreeField
 from nauts_drake.world.meshes import (
     BoxMesh,
     CylinderMesh,

@@ -45,7 +45,7 @@ from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from scipy import ndimage
 
 from nauts_drake.io import atomic_write_text
-from nauts_drake.scenario import FlatTerrain, PatchworkTerrain, RoughTerrain, TerrainPatch
+from nauts_drake.spec.world import FlatTerrain, PatchworkTerrain, RoughTerrain, TerrainPatch
 from nauts_drake.world.meshes import ObjBuilder, WorldCacheDir, WriteObj
 from nauts_drake.world.terrain import Heightfield, MakeHeightfield
 from nauts_drake.world.terrain_types import GetTerrainType

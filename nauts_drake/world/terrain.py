@@ -28,7 +28,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 
 from nauts_drake.io import atomic_write_text
-from nauts_drake.scenario import FlatTerrain, PatchworkTerrain, RoughTerrain, TerrainConfig
+from nauts_drake.spec.world import FlatTerrain, PatchworkTerrain, RoughTerrain, TerrainConfig
 
 
 class Heightfield:

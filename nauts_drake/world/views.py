@@ -28,7 +28,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
-from nauts_drake.scenario import ScenarioConfig
+from nauts_drake.spec.world import ScenarioConfig
 from nauts_drake.world.husky import HUSKY, AddHusky
 from nauts_drake.world.world import AddWorld, ConnectWorld
 

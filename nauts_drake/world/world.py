@@ -28,8 +28,8 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Mu
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
-from nauts_drake.blocks import EntryFor
-from nauts_drake.scenario import PatchworkTerrain, ScenarioConfig
+from nauts_drake.spec.registry import EntryFor
+from nauts_drake.spec.world import PatchworkTerrain, ScenarioConfig
 from nauts_drake.world.grass import GrassLayout, PlaceGrass, TallGrass
 from nauts_drake.world.obstacles import AddObstacles, ObstacleLayout, PlaceObstacles
 from nauts_drake.world.patchwork import (
@@ -82,7 +82,7 @@ def AddWorld(builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneG
              scenario: ScenarioConfig, cache_dir: Path | None = None) -> World:
     """Registers the scenario's world on `plant` (not yet finalized) and adds its systems to
     `builder`; call `ConnectWorld` once the Husky is in and the plant finalized. The terrain
-    block's builder comes from the block registry (`nauts_drake.blocks`)."""
+    block's builder comes from the block registry (`nauts_drake.spec.registry`)."""
     add = EntryFor(scenario.terrain).Builder()
     return add(builder, plant, scene_graph, scenario, cache_dir)
 

@@ -117,8 +117,17 @@ def test_bad_configs_name_the_field():
         ObjectiveConfig(discount=1.5)
 
 
-def test_the_yaml_schema_names_the_same_objectives_and_regrets():
+def test_the_yaml_check_takes_its_names_from_the_registries():
+    """The `!Nauts` config accepts exactly the registered objectives and regret variants (one
+    list each: the config derives its allowed values from them)."""
     from nauts_drake.negotiation.regret import VARIANTS
-    from nauts_drake.scenario import NAUTS_OBJECTIVES, NAUTS_REGRETS
+    from nauts_drake.spec.controllers import Nauts
 
-    assert NAUTS_OBJECTIVES == OBJECTIVES and NAUTS_REGRETS == VARIANTS
+    for name in OBJECTIVES:
+        assert not [f for f, _ in Nauts(objective=name).Problems() if f == "objective"]
+    for name in VARIANTS:
+        assert not [f for f, _ in Nauts(regret=name).Problems() if f == "regret"]
+    (field, message), = [p for p in Nauts(objective="best", regret="worst").Problems()
+                         if p[0] == "objective"]
+    assert all(name in message for name in OBJECTIVES)
+    assert [f for f, _ in Nauts(regret="worst").Problems()] == ["regret"]

@@ -12,7 +12,7 @@ import pytest
 from nauts_drake.prediction.model_file import ReadModelFile
 from nauts_drake.prediction.predictor import GpPredictor
 from nauts_drake.run import Simulate
-from nauts_drake.scenario import LoadDiagramSpec
+from nauts_drake.spec.diagram import LoadDiagramSpec
 
 REPO = Path(__file__).resolve().parents[2]
 MODELS = REPO / "models" / "policies"

@@ -3,13 +3,17 @@
 A swappable block (a controller, an estimator, a terrain) is one `BlockEntry`: its *kind*, its
 config dataclass (whose class name is the block's YAML tag, `!GoToGoal`), the `AddXxx` builder
 that adds it to a `DiagramBuilder`, and whether it reads privileged ground truth. The YAML union
-of a kind (`ControllerConfig` in `nauts_drake.scenario`), `--controller TAG`, the CLI's
+of a kind (`ControllerConfig` in `nauts_drake.spec.diagram`), `--controller TAG`, the CLI's
 `nauts-drake blocks` list and the diagram builder's dispatch are all read from here, so adding a
-block is its config class with a `@RegisterBlock(...)` line above it plus its module.
+block is its config class with a `@RegisterBlock(...)` line above it plus its builder.
+
+The registry is passive: a config registers when its module is imported, and this module imports
+none of them. `nauts_drake.spec.diagram` imports the family spec modules (that is where the
+unions are composed), so every entry exists once a `DiagramSpec` can be loaded.
 
 The builder is named as `"module:function"` and imported only when a diagram is built: the
-config classes live on floor 1 (`nauts_drake.scenario`) and most builders on higher floors
-(`nauts_drake.control`, `nauts_drake.policies`), which floor 1 must not import.
+config classes live on the spec floor and the builders on higher floors (`nauts_drake.control`,
+`nauts_drake.baselines`, `nauts_drake.policies`), which the spec floor must not import.
 
 Builder signature by kind (each returns the system it added; any `System`, a Diagram too):
 - controller: `AddXxx(builder, config, setup: ControllerSetup) -> System` with the contract
@@ -93,21 +97,24 @@ def RegisterBlock(kind: str, builder: str, privileged: bool = False,
 
 def Entries(kind: str) -> list[BlockEntry]:
     """The registered blocks of `kind`, in registration order."""
-    _LoadConfigs()
     return list(_ENTRIES[kind].values())
 
 
-def ConfigUnion(kind: str) -> typing.Any:
-    """`A | B | ...` of the kind's config classes (the first is what an untagged YAML reads)."""
+def ConfigUnion(kind: str, first: type | None = None) -> typing.Any:
+    """`A | B | ...` of the kind's config classes registered so far; `first` (what an untagged
+    YAML reads) leads, the others follow in registration order."""
     configs = tuple(entry.config for entry in Entries(kind))
     if not configs:
         raise ValueError(f"no {kind} block is registered")
+    if first is not None:
+        if first not in configs:
+            raise ValueError(f"{first.__name__} is not a registered {kind} block")
+        configs = (first, *(c for c in configs if c is not first))
     return functools.reduce(lambda a, b: a | b, configs)
 
 
 def EntryFor(config: object) -> BlockEntry:
     """The registry entry of a config instance (any kind)."""
-    _LoadConfigs()
     for entries in _ENTRIES.values():
         entry = entries.get(type(config).__name__)
         if entry is not None and entry.config is type(config):
@@ -124,12 +131,6 @@ def EntryFromTag(kind: str, tag: str) -> BlockEntry:
             return entry
     known = ", ".join(entry.tag for entry in Entries(kind))
     raise UnknownBlockError(f"unknown {kind} block {tag!r}; known blocks: {known}")
-
-
-def _LoadConfigs() -> None:
-    """The configs register themselves when `nauts_drake.scenario` is imported (a no-op once
-    it is, and while it is being imported)."""
-    importlib.import_module("nauts_drake.scenario")
 
 
 @functools.cache

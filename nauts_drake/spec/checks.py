@@ -1,0 +1,87 @@
+"""Value-range checks: each config says what is wrong with its own fields; one walk collects them.
+
+Types are the schema check's job (`nauts_drake.spec.yaml_document`); what a type cannot say
+(a positive period, a list of three values, a name from a registry) is said by the config that
+owns the field. A config dataclass opts in with a method
+
+    def Problems(self) -> list[Problem]: ...
+
+that returns `(field, message)` pairs, the field relative to the config itself (`"seed"`,
+`"camera.width"`). `SpecProblems` walks a whole spec, children before their parent (a parent's
+cross-field check may assume its children's own fields are sound), prefixes every field with
+its dotted path, and adds one rule that holds for every block: a field named `period`,
+`*_period` or `publish_rate` must be positive.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from collections.abc import Callable
+from typing import Any
+
+Problem = tuple[str, str]
+"""(dotted field, what is wrong with its value)."""
+
+
+class Problems(list):
+    """A list of `Problem`s with the helpers the configs' `Problems()` methods use."""
+
+    def need(self, ok: bool, field: str, message: str) -> None:
+        """Records `message` for `field` unless `ok`."""
+        if not ok:
+            self.append((field, message))
+
+    def positive(self, config: Any, *names: str) -> None:
+        for name in names:
+            value = getattr(config, name)
+            self.need(value > 0, name, f"must be positive, got {value}")
+
+    def one_of(self, config: Any, name: str, allowed: tuple[str, ...] | list[str]) -> None:
+        value = getattr(config, name)
+        self.need(value in allowed, name,
+                  f"must be one of {', '.join(allowed)}, got {value!r}")
+
+    def inside(self, prefix: str, problems: list[Problem]) -> None:
+        """Adds a child's problems under `prefix` (`"avoid"` -> `"avoid.margin"`)."""
+        self.extend((_Join(prefix, field), message) for field, message in problems)
+
+
+def SpecProblems(spec: Any, extra: Callable[[Any], list[Problem]] | None = None
+                 ) -> list[Problem]:
+    """Every `(dotted field, message)` of `spec`, children before parents, fields in
+    declaration order; `extra(spec)` (checks of types this project does not own, such as Drake's
+    config structs) last."""
+    found: list[Problem] = []
+
+    def walk(value: Any, path: str) -> None:
+        if dc.is_dataclass(value) and not isinstance(value, type):
+            for f in dc.fields(value):
+                child = getattr(value, f.name)
+                child_path = _Join(path, f.name)
+                if (_IsPeriod(f.name) and isinstance(child, int | float)
+                        and not isinstance(child, bool) and not child > 0):
+                    found.append((child_path, f"must be positive, got {child}"))
+                walk(child, child_path)
+            own = getattr(value, "Problems", None)
+            if callable(own):
+                found.extend((_Join(path, field), message) for field, message in own())
+        elif isinstance(value, list):
+            for k, item in enumerate(value):
+                walk(item, f"{path}[{k}]")
+
+    walk(spec, "")
+    if extra is not None:
+        found.extend(extra(spec))
+    return found
+
+
+def _IsPeriod(name: str) -> bool:
+    return name == "period" or name.endswith("_period") or name == "publish_rate"
+
+
+def _Join(prefix: str, field: str) -> str:
+    if not prefix:
+        return field
+    if not field:
+        return prefix
+    return f"{prefix}{field}" if field.startswith("[") else f"{prefix}.{field}"

@@ -1,0 +1,148 @@
+"""The demonstrators' configs (`nauts_drake.policies`): PRIVILEGED controller blocks.
+
+They play the paper's human expert: they read the scenario's world (terrain types, obstacles,
+tall grass) to drive, and their runs say `"privileged": true`. They exist to collect training
+data and to bracket results as reference rows, never as a result.
+"""
+
+import dataclasses as dc
+
+from nauts_drake.spec.registry import RegisterBlock
+
+
+@dc.dataclass
+class Avoidance:
+    """What a demonstrator steers around, from the world's true obstacle list (privileged)."""
+
+    trees: bool = True
+    logs: bool = True
+    rocks: bool = True
+    """Whether rocks at least `rock_min_diameter` wide *and* `rock_min_height` tall count as
+    obstacles."""
+    rock_min_diameter: float = 0.0
+    """Metres (a rock's largest horizontal extent)."""
+    rock_min_height: float = 0.12
+    """Metres above the ground: taller rocks catch the chassis (the Husky's wheels roll over
+    lower ones), so every demonstrator steers around them, as a driver would."""
+    terrain_types: list[str] = dc.field(default_factory=list)
+    """Ground of these types counts as an obstacle (e.g. tall_grass)."""
+    margin: float = 0.25
+    """Clearance kept beyond the robot's half-width (0.34 m), metres."""
+    cell: float = 0.2
+    """Planning grid cell, metres."""
+    lookahead: float = 1.5
+    """The robot steers at the point this far along its planned path, metres."""
+
+
+@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
+               privileged=True)
+@dc.dataclass
+class MaxSpeed:
+    """Demonstrator (privileged): top speed toward the goal, steering only to hold the heading."""
+
+    period: float = 0.1
+    speed: float = 1.0
+    """Forward speed, m/s (the Husky's top speed)."""
+    heading_gain: float = 2.0
+    """Yaw rate per rad of heading error to the path's look-ahead point, 1/s."""
+    max_yaw_rate: float = 1.0
+    turn_in_place_angle: float = 1.2
+    """Above this heading error (rad) it turns in place."""
+    slow_radius: float = 1.0
+    """Speed ramps down inside this distance to the goal, metres."""
+    avoid: Avoidance = dc.field(default_factory=lambda: Avoidance(margin=0.2))
+
+
+@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
+               privileged=True)
+@dc.dataclass
+class ObstacleAvoidance:
+    """Demonstrator (privileged): plans around trees, logs, large rocks and tall grass at a
+    moderate speed."""
+
+    period: float = 0.1
+    speed: float = 0.6
+    """Forward speed on a straight path, m/s (it slows in turns: v = speed * cos(error))."""
+    heading_gain: float = 1.5
+    max_yaw_rate: float = 1.0
+    turn_in_place_angle: float = 1.0
+    slow_radius: float = 1.5
+    avoid: Avoidance = dc.field(default_factory=lambda: Avoidance(
+        rock_min_diameter=0.2, rock_min_height=0.0, terrain_types=["tall_grass"], margin=0.45,
+        lookahead=1.2))
+
+
+@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
+               privileged=True, fixed_speed=True)
+@dc.dataclass
+class MinSteering:
+    """Demonstrator (privileged): fixed 0.75 m/s, turning early and smoothly in long arcs."""
+
+    period: float = 0.1
+    speed: float = 0.75
+    """Fixed forward speed, m/s (also while turning)."""
+    heading_gain: float = 0.6
+    """Low gain: turns start early and stay gentle, 1/s."""
+    max_yaw_rate: float = 0.35
+    """rad/s: the tightest arc has a radius of speed / max_yaw_rate (2.1 m)."""
+    max_yaw_acceleration: float = 0.5
+    """The yaw rate changes by at most this much per second, rad/s^2 (smooth turns)."""
+    avoid: Avoidance = dc.field(default_factory=lambda: Avoidance(margin=0.35, lookahead=3.0))
+
+
+@dc.dataclass
+class TerrainSpeed:
+    """The speed `adaptive_maneuvers` drives on one terrain type."""
+
+    type: str = "concrete"
+    speed: float = 1.0
+    """m/s."""
+
+
+def _DefaultTerrainSpeeds() -> list[TerrainSpeed]:
+    return [TerrainSpeed(name, v) for name, v in (
+        ("concrete", 1.0), ("short_grass", 0.9), ("gravel", 0.6), ("medium_rocks", 0.55),
+        ("large_rocks", 0.3), ("forest", 0.4), ("leaf_litter", 0.4), ("wood_chips", 0.4),
+        ("tall_grass", 0.35))]
+
+
+@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
+               privileged=True)
+@dc.dataclass
+class AdaptiveManeuvers:
+    """Demonstrator (privileged): speed by the terrain ahead (fast on concrete and short grass,
+    slower on gravel and medium rocks, slowest on large rocks and forest floor)."""
+
+    period: float = 0.1
+    speeds: list[TerrainSpeed] = dc.field(default_factory=_DefaultTerrainSpeeds)
+    default_speed: float = 0.5
+    """Speed on a type not in `speeds`, m/s."""
+    preview: list[float] = dc.field(default_factory=lambda: [0.3, 1.0, 2.0])
+    """Distances ahead (m, along the heading) whose terrain types set the speed: the slowest."""
+    heading_gain: float = 1.5
+    max_yaw_rate: float = 1.0
+    turn_in_place_angle: float = 1.2
+    slow_radius: float = 1.5
+    avoid: Avoidance = dc.field(default_factory=Avoidance)
+
+
+@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
+               privileged=True)
+@dc.dataclass
+class NoBias:
+    """Demonstrator (privileged): the other four styles, switched at random and mixed with
+    noise ("multiple experts without particular bias")."""
+
+    period: float = 0.1
+    segment_duration: list[float] = dc.field(default_factory=lambda: [3.0, 8.0])
+    """[min, max] seconds a style is kept before the next (uniform; drawn from the seed)."""
+    speed_noise: float = 0.1
+    """Std of the noise added to v, m/s."""
+    yaw_rate_noise: float = 0.15
+    """Std of the noise added to omega, rad/s."""
+    noise_period: float = 0.5
+    """The noise is held for this long (piecewise constant, then smoothed by the driver), s."""
+    max_speed: MaxSpeed = dc.field(default_factory=MaxSpeed)
+    obstacle_avoidance: ObstacleAvoidance = dc.field(default_factory=ObstacleAvoidance)
+    min_steering: MinSteering = dc.field(default_factory=MinSteering)
+    adaptive_maneuvers: AdaptiveManeuvers = dc.field(default_factory=AdaptiveManeuvers)

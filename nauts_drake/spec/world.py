@@ -1,0 +1,334 @@
+"""The world's configuration: terrain blocks, the objects scattered over them, the scenario.
+
+`terrain: !FlatTerrain {}`, `!RoughTerrain {...}` or `!PatchworkTerrain {...}` in a diagram
+YAML (`nauts_drake.world` builds them); `ScenarioConfig` says where the robot starts, where it
+must go and which seed decides the random world. Units: SI throughout (metres, seconds,
+radians); world frame W with z up. Each config checks its own ranges (`Problems`).
+"""
+
+import dataclasses as dc
+import math
+
+from nauts_drake.spec.checks import Problem, Problems
+from nauts_drake.spec.registry import ConfigUnion, RegisterBlock
+
+MAX_TERRAIN_TRIANGLES = 1_000_000
+"""Most ground-mesh triangles a spec may ask for (40 m x 40 m at 0.08 m). Writing the mesh alone
+takes about 0.43 kB per triangle (measured), Drake's hydroelastic copy more, and the contact
+query slows with it."""
+MESH_BYTES_PER_TRIANGLE = 430
+SEED_MAX = 2**32 - 1
+
+
+class _GroundExtent:
+    """The checks every terrain block shares: a positive extent, a centre, a mesh that fits."""
+
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.positive(self, "size_x", "size_y")
+        resolution = getattr(self, "resolution", None)
+        if resolution is not None:
+            problems.positive(self, "resolution")
+        if problems:
+            return problems
+        if len(self.center) != 2:
+            return [("center", f"must be [x, y], got {len(self.center)} values")]
+        if resolution is not None:
+            triangles = (2 * math.ceil(self.size_x / resolution)
+                         * math.ceil(self.size_y / resolution))
+            gigabytes = triangles * MESH_BYTES_PER_TRIANGLE / 1e9
+            problems.need(triangles <= MAX_TERRAIN_TRIANGLES, "resolution",
+                          f"{resolution} m over {self.size_x} m x {self.size_y} m makes a mesh "
+                          f"of about {triangles:,} triangles (about {gigabytes:.1f} GB to "
+                          f"build); the limit is {MAX_TERRAIN_TRIANGLES:,} (a coarser "
+                          f"resolution or a smaller terrain)")
+        return problems
+
+    def Contains(self, point: list[float]) -> bool:
+        """Whether the planar `point` [x, y] lies on the terrain (edges included)."""
+        (x_low, x_high), (y_low, y_high) = self.Extent()
+        return x_low <= point[0] <= x_high and y_low <= point[1] <= y_high
+
+    def Extent(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """((x_min, x_max), (y_min, y_max)) in the world frame, metres."""
+        return ((self.center[0] - self.size_x / 2, self.center[0] + self.size_x / 2),
+                (self.center[1] - self.size_y / 2, self.center[1] + self.size_y / 2))
+
+
+@RegisterBlock("terrain", "nauts_drake.world.world:AddUniformWorld")
+@dc.dataclass
+class FlatTerrain(_GroundExtent):
+    """A flat square of ground at z = 0 (still a rigid-hydroelastic mesh)."""
+
+    size_x: float = 40.0
+    """Extent along world x, metres (centred on `center`)."""
+    size_y: float = 40.0
+    """Extent along world y, metres."""
+    center: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    """Centre of the patch in the world frame [x, y], metres."""
+    friction: float = 0.8
+    """Coulomb friction coefficient (static = dynamic) of the ground."""
+    color: list[float] = dc.field(default_factory=lambda: [0.55, 0.55, 0.52, 1.0])
+    """Diffuse RGBA of the ground."""
+    terrain_type: str = "concrete"
+    """What `terrain_type_at` reports everywhere (a label: friction and colour come from here)."""
+
+
+@RegisterBlock("terrain", "nauts_drake.world.world:AddUniformWorld")
+@dc.dataclass
+class RoughTerrain(_GroundExtent):
+    """A seeded random heightfield: a sum of sinusoidal bumps over a band of wavelengths.
+
+    The field is scaled so that its largest |height| over the patch equals `bump_amplitude`.
+    Heights ramp to zero within `flat_radius_start` of `flat_center` so the robot starts level.
+    """
+
+    size_x: float = 30.0
+    size_y: float = 20.0
+    center: list[float] = dc.field(default_factory=lambda: [7.5, 0.0])
+    resolution: float = 0.2
+    """Grid spacing of the mesh, metres (triangle count = 2 * (size_x/res) * (size_y/res))."""
+    bump_amplitude: float = 0.12
+    """Largest |height| of the bumps, metres."""
+    wavelengths: list[float] = dc.field(default_factory=lambda: [1.5, 3.0, 6.0])
+    """Wavelengths of the bump components, metres; shorter ones get proportionally less height."""
+    components_per_wavelength: int = 6
+    """Random directions (and phases) summed per wavelength."""
+    flat_center: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    flat_radius: float = 1.0
+    """Heights fade to zero inside this radius around `flat_center` (the start pose), metres."""
+    friction: float = 0.8
+    color: list[float] = dc.field(default_factory=lambda: [0.42, 0.36, 0.26, 1.0])
+    terrain_type: str = "medium_rocks"
+    """What `terrain_type_at` reports everywhere (a label: friction and colour come from here)."""
+
+
+@dc.dataclass
+class TerrainPatch:
+    """A region of one terrain type in a `PatchworkTerrain`: a rectangle or an ellipse.
+
+    Every draw is seeded by the scenario seed: the centre, extents and yaw get uniform jitter, and
+    the border gets a smooth random wobble, so one seed gives one layout. With `count` > 1 the
+    patch is drawn that many times, each copy with its own jitter (a scatter of patches: use a
+    large `center_jitter`). Later patches cover earlier ones.
+    """
+
+    type: str = "short_grass"
+    """Terrain type name (`nauts_drake.world.terrain_types.TERRAIN_TYPES`)."""
+    shape: str = "rectangle"
+    """"rectangle" or "ellipse"."""
+    center: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    """Nominal centre [x, y] in the world frame, metres."""
+    size: list[float] = dc.field(default_factory=lambda: [4.0, 4.0])
+    """Nominal full extents [along the patch's x, along its y], metres (before `yaw`)."""
+    yaw: float = 0.0
+    """Rotation of the patch about world z, radians."""
+    center_jitter: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    """The centre moves by a uniform draw in [-j, j] along world x and y, metres."""
+    size_jitter: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    """Each extent changes by a uniform draw in [-j, j], metres."""
+    yaw_jitter: float = 0.0
+    """The yaw changes by a uniform draw in [-j, j], radians."""
+    edge_noise: float = 0.0
+    """Amplitude of the smooth random wobble of the border (about 2 m long waves), metres."""
+    count: int = 1
+    """Number of copies drawn (each with its own jitter)."""
+
+
+@dc.dataclass
+class RockField:
+    """Rigid rocks scattered over the ground of one terrain type.
+
+    Each rock is an ellipsoid welded to the world (rigid hydroelastic, so the compliant wheels and
+    chassis touch it; it does not touch the terrain), partly buried. "Diameter" is the rock's
+    largest horizontal extent; its height is 0.6-0.9 of that.
+    """
+
+    ground: str = "medium_rocks"
+    """Terrain type whose ground the rocks are scattered over (YAML reads a key `on` as true,
+    hence the name)."""
+    density: float = 0.5
+    """Rocks per square metre of that ground (the count is rounded from density x area)."""
+    diameter: list[float] = dc.field(default_factory=lambda: [0.10, 0.20])
+    """[min, max] diameter, metres (uniform)."""
+    buried: float = 0.35
+    """Fraction of each rock's height below the ground."""
+    inset: float = 0.0
+    """Rocks keep at least this far inside the area of `ground` (e.g. deep inside tall grass), m."""
+    min_spacing: float = 0.3
+    """Smallest centre-to-centre distance between rocks of this field, metres."""
+
+
+@dc.dataclass
+class TreeField:
+    """Static trees (world-welded trunks; the canopy is drawn for illustration only)."""
+
+    ground: str = "forest"
+    density: float = 0.04
+    """Trees per square metre of the `ground` type."""
+    trunk_radius: list[float] = dc.field(default_factory=lambda: [0.10, 0.25])
+    """[min, max] trunk radius, metres."""
+    height: list[float] = dc.field(default_factory=lambda: [5.0, 9.0])
+    """[min, max] tree height, metres."""
+    min_spacing: float = 2.2
+    """Smallest distance between trunk centres (keeps gaps the 0.67 m wide robot fits), m."""
+    look: str = "bark_brown"
+    """Bark texture: "bark_brown" (training forest) or "bark_birch" (unseen forest)."""
+
+
+@dc.dataclass
+class LogField:
+    """Fallen logs: horizontal cylinders welded to the world, partly sunk into the ground."""
+
+    ground: str = "forest"
+    density: float = 0.01
+    """Logs per square metre of the `ground` type."""
+    length: list[float] = dc.field(default_factory=lambda: [1.5, 3.0])
+    radius: list[float] = dc.field(default_factory=lambda: [0.08, 0.15])
+    buried: float = 0.3
+    """Fraction of the diameter below the ground."""
+    look: str = "log_brown"
+    """Texture: "log_brown" or "log_mossy"."""
+
+
+@dc.dataclass
+class BranchField:
+    """Light fallen branches: soft (compliant hydroelastic) boxes welded to the world that a
+    wheel presses flat as it rolls over, or, with `free: true`, free bodies the robot can push
+    (each costs about as much contact work as a wheel: see `nauts_drake.world.obstacles`)."""
+
+    ground: str = "leaf_litter"
+    density: float = 0.05
+    """Branches per square metre of the `ground` type."""
+    length: list[float] = dc.field(default_factory=lambda: [0.6, 1.4])
+    thickness: list[float] = dc.field(default_factory=lambda: [0.025, 0.05])
+    """[min, max] side of the square cross-section, metres."""
+    wood_density: float = 500.0
+    """kg/m^3 (a 1 m x 4 cm branch weighs 0.8 kg); used by free branches."""
+    free: bool = False
+
+
+@dc.dataclass
+class TallGrassField:
+    """Deformable tall grass over the ground of one terrain type (see `nauts_drake.world.grass`).
+
+    The grass is made of tufts (clumps of blades around one base). Each tuft bends as a
+    spring-damped rod when the robot's hull pushes it and springs back after; it pushes back on
+    the robot. Tufts are drawn for the camera and for recordings; they have no collision
+    geometry (the contact with the hull is computed by the grass system).
+    """
+
+    ground: str = "tall_grass"
+    density: float = 2.5
+    """Tufts per square metre."""
+    blades_per_tuft: int = 24
+    height: list[float] = dc.field(default_factory=lambda: [0.6, 1.2])
+    """[min, max] tuft height, metres."""
+    tuft_radius: float = 0.25
+    """Blades stand within this radius of the tuft's base, metres."""
+    blade_width: float = 0.055
+    """Width of a blade at its foot, metres (blades taper to 40% of it at the top)."""
+    stiffness: float = 48.0
+    """Bending stiffness of one tuft about its base, N*m/rad (up to `yield_angle`); at the
+    default heights a band resists a robot pushing through with about 0.36 x stiffness x
+    density newtons on average (about 43 N with the defaults)."""
+    yield_angle: float = 0.5
+    """Past this bend (rad) the blades buckle: the moment falls linearly to 20% of its peak at
+    twice this angle and stays there."""
+    natural_frequency: float = 4.0
+    """Spring-back natural frequency of a free tuft, rad/s."""
+    damping_ratio: float = 0.7
+    """Spring-back damping ratio."""
+    update_period: float = 0.02
+    """Period of the grass system's update (bending, forces, drawn poses), seconds."""
+    cell_size: float = 3.0
+    """Resting grass is drawn as one merged mesh per cell of this size, metres."""
+    wake_margin: float = 0.5
+    """A cell is drawn tuft by tuft while one of its tufts is bent, still moving, or within this
+    distance ahead of or beside the hull, metres."""
+    max_awake_tufts: int = 80
+    """Size of the pool of individually drawn tufts. Every drawn grass object costs about 4 us
+    per plant step once a camera renders the scene (measured), so this bounds the cost."""
+
+
+@RegisterBlock("terrain", "nauts_drake.world.world:AddPatchworkWorld")
+@dc.dataclass
+class PatchworkTerrain(_GroundExtent):
+    """Ground composed of typed patches, plus the objects scattered over them.
+
+    The ground is one heightfield (an open triangle mesh, as for `RoughTerrain`): the `base` type
+    everywhere, covered by `patches` in order. Each triangle takes the type at its centroid; the
+    triangles of one type form one rigid-hydroelastic collision mesh with that type's friction,
+    and `terrain_type_at(x, y)` answers from the same triangles. Heights blend the bump spectra
+    of the types (borders smoothed over about `blend` metres) plus a gentle `relief`, and fade to
+    level inside `flat_radius` of `flat_center`. No object is placed within `keep_clear` of the
+    scenario's start or goal. Everything random is drawn from the scenario seed alone.
+    """
+
+    size_x: float = 30.0
+    size_y: float = 20.0
+    center: list[float] = dc.field(default_factory=lambda: [10.0, 0.0])
+    resolution: float = 0.2
+    """Grid spacing of the ground mesh, metres."""
+    base: str = "short_grass"
+    """Terrain type wherever no patch lies."""
+    patches: list[TerrainPatch] = dc.field(default_factory=list)
+    blend: float = 0.4
+    """Width over which the bump spectra of neighbouring types blend, metres."""
+    relief: float = 0.0
+    """Largest |height| of the gentle large-scale undulation, metres."""
+    relief_wavelength: float = 15.0
+    """Typical wavelength of that undulation, metres."""
+    flat_center: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    flat_radius: float = 1.0
+    keep_clear: float = 1.5
+    """No object centre within this distance of the start or the goal (or of the robot's
+    footprint at the start), metres."""
+    rocks: list[RockField] = dc.field(default_factory=list)
+    trees: list[TreeField] = dc.field(default_factory=list)
+    logs: list[LogField] = dc.field(default_factory=list)
+    branches: list[BranchField] = dc.field(default_factory=list)
+    grass: list[TallGrassField] = dc.field(default_factory=list)
+
+
+TerrainConfig = ConfigUnion("terrain")
+"""Tagged variant in the diagram YAML: `terrain: !FlatTerrain {}`, `!RoughTerrain {...}` or
+`!PatchworkTerrain {...}` (the scenarios in diagrams/ use the last)."""
+
+
+
+@dc.dataclass
+class ScenarioConfig:
+    """Where the robot starts, where it must go, and what decides the random world."""
+
+    terrain: TerrainConfig = dc.field(default_factory=RoughTerrain)
+    start: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Start pose [x, y, yaw] in the world frame (m, m, rad); z comes from the terrain."""
+    goal: list[float] = dc.field(default_factory=lambda: [15.0, 0.0])
+    """Goal [x, y] in the world frame, metres."""
+    goal_radius: float = 1.0
+    """The goal counts as reached within this planar distance, metres."""
+    time_limit: float = 60.0
+    """A trial that has not reached the goal by then fails with "timeout", seconds."""
+    seed: int = 0
+    """The one seed that decides the random world (terrain, later grass, rocks and noise)."""
+
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.need(0 <= self.seed <= SEED_MAX, "seed",
+                      f"must be an integer in [0, {SEED_MAX}], got {self.seed}")
+        problems.need(len(self.start) == 3, "start",
+                      f"must be [x, y, yaw] (3 values), got {len(self.start)} values")
+        problems.need(len(self.goal) == 2, "goal",
+                      f"must be [x, y] (2 values), got {len(self.goal)} values")
+        problems.positive(self, "goal_radius", "time_limit")
+        t = self.terrain
+        if t.Problems():  # judged on its own; the extent below needs it sound
+            return problems
+        x_range, y_range = t.Extent()
+        for field, point in (("start", self.start[:2]), ("goal", self.goal[:2])):
+            if len(point) == 2 and not t.Contains(point):
+                problems.append((field, f"({point[0]}, {point[1]}) lies outside the terrain (x "
+                                 f"in [{x_range[0]}, {x_range[1]}], y in [{y_range[0]}, "
+                                 f"{y_range[1]}])"))
+        return problems

@@ -27,7 +27,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from nauts_drake.control.mppi import MppiCore  # noqa: E402
+from nauts_drake.baselines.mppi.sampler import MppiCore
 from nauts_drake.spec.baselines import Mppi
 
 torch.set_num_threads(1)
@@ -104,8 +104,8 @@ def Theirs(config: Mppi, iterations: int, seed: int) -> tuple[float, float]:
 
 
 def BlockLatency(repeats: int) -> float:
+    from nauts_drake.baselines.mppi.controller import MppiController
     from nauts_drake.control.contract import ControllerSetup
-    from nauts_drake.control.mppi import MppiController
     from nauts_drake.spec.sensors import CameraConfig, ObservationConfig
 
     layout = ObservationConfig()

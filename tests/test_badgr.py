@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from nauts_drake.control.badgr import Auc, EventNet, EventTargets, ReadEventModel, WriteEventModel
+from nauts_drake.baselines.events.model import EventNet, ReadEventModel, WriteEventModel
+from nauts_drake.baselines.events.training import Auc, EventTargets
 from nauts_drake.io import UserInputError
 
 from .conftest import DIAGRAMS, REPO
@@ -42,7 +43,7 @@ def test_event_labels_accumulate_within_an_episode():
 
 
 def test_front_collision_label_keeps_the_contacts_the_camera_sees():
-    from nauts_drake.jobs.collect import FOOTPRINT, FootprintTouches
+    from nauts_drake.data.labels import FOOTPRINT, FootprintTouches
     from nauts_drake.world.obstacles import ObstacleLayout, Tree
 
     trunk = ObstacleLayout(trees=[Tree((2.0, 0.0, 0.0), 0.2, 6.0, "bark_brown")])
@@ -64,8 +65,9 @@ def test_front_collision_label_keeps_the_contacts_the_camera_sees():
 @pytest.mark.slow
 def test_collision_labels_recomputed_from_a_shard_match_the_collectors(tmp_path):
     """The world rebuilt from a shard's spec (no plant) gives the collector's own label back."""
+    from nauts_drake.data.labels import EpisodeCollisions
     from nauts_drake.data.shards import ReadShard
-    from nauts_drake.jobs.collect import Collect, EpisodeCollisions
+    from nauts_drake.jobs.collect import Collect
 
     Collect(["random_explorer"], ["trunks_train"], samples=40, out=tmp_path, seed=4,
             progress=False)
@@ -174,7 +176,7 @@ def test_avoids_a_trunk_on_the_line_to_the_goal(kind):
     """Trained on random exploration that drives into trunks and rocks, both steer around one
     (the MPPI test's world: seed 1 puts a trunk at (6.3, -0.05), on the straight line to the
     goal) and reach the goal without touching it."""
-    from nauts_drake.jobs.collect import FootprintTouches
+    from nauts_drake.data.labels import FootprintTouches
     from nauts_drake.run import Simulate
     from nauts_drake.spec.baselines import Badgr, Land
     from nauts_drake.spec.diagram import DiagramSpec

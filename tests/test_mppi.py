@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from nauts_drake.control.mppi import MppiCore
+from nauts_drake.baselines.mppi.sampler import MppiCore
 from nauts_drake.sensors.camera import DepthPoints
 from nauts_drake.spec.baselines import Mppi
 from nauts_drake.spec.diagram import DiagramSpec

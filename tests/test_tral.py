@@ -8,13 +8,13 @@ import json
 import numpy as np
 import pytest
 
-from nauts_drake.control.tral import (
-    FitGroupLasso,
+from nauts_drake.baselines.tral.model import (
     PredictBehaviour,
     ReadTralModel,
     TerrainFeatures,
     WriteTralModel,
 )
+from nauts_drake.baselines.tral.training import FitGroupLasso
 from nauts_drake.io import UserInputError
 
 from .conftest import DIAGRAMS, REPO

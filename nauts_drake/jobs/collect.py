@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nauts_drake.data.labels import FootprintTouches
 from nauts_drake.data.samples import MakeSamples, PlanarTruth, SampleRows
 from nauts_drake.data.shards import ReadShardMeta, Shard, ShardError, ShardMeta, WriteShard
 from nauts_drake.io import UserInputError, atomic_write_text
@@ -53,15 +54,6 @@ explorer's yaw rate is at most 1 rad/s at about 0.6 m/s (a circle of at least 0.
 so in 4 s its chord is at least 2 * 0.6 * sin(2) = 1.1 m: only a robot held in place is stuck."""
 LOG_PERIOD = 0.05
 """Logging period of collection runs (s); dt must be a multiple of it."""
-COLLISION_CLEARANCE = 0.05
-"""A footprint within this distance (m) of an obstacle counts as a collision."""
-COLLIDING_ROCK_HEIGHT = 0.12
-"""Rocks at least this tall above the ground (m) count as obstacles for the collision label."""
-FOOTPRINT = (0.495, 0.335)
-"""Half length and half width of the Husky's footprint (bumpers, wheels), metres."""
-FRONT_ZONE = 0.1
-"""A front contact (BADGR's `front` collision label) has the obstacle's centre at most this far
-behind the footprint's front edge (m): the bumper and the front wheels' leading half."""
 
 
 @dc.dataclass(frozen=True)
@@ -170,47 +162,6 @@ def EpisodeShard(result, spec, task: dict) -> Shard:
                      sim_time=result.sim_time_s, project_version=__version__,
                      spec_yaml=task["spec_yaml"])
     return Shard(meta, arrays)
-
-
-def FootprintTouches(obstacles, planar: np.ndarray, front_only: bool = False) -> np.ndarray:
-    """(S,) whether the footprint at each [x, y, yaw] is within COLLISION_CLEARANCE of a tree,
-    a log or a rock taller than COLLIDING_ROCK_HEIGHT (discs in the plane). `front_only`: only
-    contacts at the front (the obstacle's centre ahead of the footprint's front edge less
-    FRONT_ZONE): what the forward camera sees coming, not a trunk brushed by the flank or a rock
-    under the body."""
-    discs = [(t.position[0], t.position[1], t.radius) for t in obstacles.trees]
-    for log in obstacles.logs:
-        c, s = math.cos(log.yaw), math.sin(log.yaw)
-        for u in np.linspace(-log.length / 2, log.length / 2, max(2, int(log.length / 0.1))):
-            discs.append((log.center[0] + c * u, log.center[1] + s * u, log.radius))
-    discs += [(r.center[0], r.center[1], max(r.semi_axes[0], r.semi_axes[1]))
-              for r in obstacles.rocks if r.height_above_ground >= COLLIDING_ROCK_HEIGHT]
-    if not discs or len(planar) == 0:
-        return np.zeros(len(planar), bool)
-    d = np.asarray(discs)  # (D, 3)
-    dx = d[None, :, 0] - planar[:, None, 0]
-    dy = d[None, :, 1] - planar[:, None, 1]
-    c, s = np.cos(planar[:, 2])[:, None], np.sin(planar[:, 2])[:, None]
-    ahead, beside = c * dx + s * dy, -s * dx + c * dy  # disc centre in the body frame
-    gap = np.hypot(np.maximum(np.abs(ahead) - FOOTPRINT[0], 0.0),
-                   np.maximum(np.abs(beside) - FOOTPRINT[1], 0.0))
-    touching = gap - d[None, :, 2] <= COLLISION_CLEARANCE
-    if front_only:
-        touching &= ahead >= FOOTPRINT[0] - FRONT_ZONE
-    return np.any(touching, axis=1)
-
-
-def EpisodeCollisions(shard: Shard, front_only: bool) -> np.ndarray:
-    """A recorded episode's collision label recomputed from its spec (the world rebuilt from the
-    shard's `spec_yaml`, without a plant) and its true poses."""
-    from pydrake.common.yaml import yaml_load_typed
-
-    from nauts_drake.spec.diagram import DiagramSpec
-    from nauts_drake.world.world import PatchworkObstacles
-
-    spec = yaml_load_typed(schema=DiagramSpec, data=shard.meta.spec_yaml)
-    planar = shard.arrays["true_pose"][:, [0, 1, 5]].astype(np.float64)
-    return FootprintTouches(PatchworkObstacles(spec.scenario), planar, front_only)
 
 
 # --- The collection --------------------------------------------------------------------------

@@ -2,7 +2,8 @@
 its `split.json`, pooled).
 
 `TrainTral`: the training episodes of every demonstrator (the datasets' splits) fit TRAL's
-speed and steering-gain maps (`nauts_drake.control.tral.FitTral`); the held-out episodes score
+speed and steering-gain maps (`nauts_drake.baselines.tral.training.FitTral`); the held-out
+episodes score
 them (RMSE of v and of omega = k * heading error, against the demonstrators' commands, beside
 the constant mean behaviour on the same samples, per terrain too). The model file's header keeps
 the command, the data summary and the scores.
@@ -18,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.control.tral import FitTral, PredictBehaviour, WriteTralModel
+from nauts_drake.baselines.tral.model import PredictBehaviour, WriteTralModel
+from nauts_drake.baselines.tral.training import FitTral
 from nauts_drake.data.dataset import LoadPolicySamples
 from nauts_drake.io import UserInputError
 from nauts_drake.spec.registry import EntryFromTag
@@ -126,18 +128,14 @@ would have needed a human, a trunk brushed by the flank included."""
 def TrainEvents(kind: str, datasets: list[Path], out: Path, epochs: int = 8, command: str = "",
                 progress: bool = True, policies: list[str] | None = None,
                 collision_label: str | None = None) -> dict:
-    """BADGR's or LaND's event predictor (`nauts_drake.control.badgr`) on the training episodes
+    """BADGR's or LaND's event predictor (`nauts_drake.baselines.events`) on the training episodes
     of every chosen policy (default: all) of the datasets (demonstrations, exploration); scored
     on the held-out ones (AUC and accuracy of the event, RMSE of the final position and, BADGR,
     of the bumpiness). `collision_label`: one of COLLISION_LABELS (default per kind:
     DEFAULT_COLLISION_LABEL)."""
-    from nauts_drake.control.badgr import (
-        EventTargets,
-        HeldOutScores,
-        TrainEventNet,
-        WriteEventModel,
-    )
-    from nauts_drake.jobs.collect import EpisodeCollisions
+    from nauts_drake.baselines.events.model import WriteEventModel
+    from nauts_drake.baselines.events.training import EventTargets, HeldOutScores, TrainEventNet
+    from nauts_drake.data.labels import EpisodeCollisions
     from nauts_drake.jobs.progress import ProgressBar
 
     label = collision_label or DEFAULT_COLLISION_LABEL[kind]

@@ -10,12 +10,12 @@ from nauts_drake.spec.checks import Problem, Problems
 from nauts_drake.spec.registry import RegisterBlock
 
 
-@RegisterBlock("controller", "nauts_drake.control.mppi:AddMppiController")
+@RegisterBlock("controller", "nauts_drake.baselines.mppi.controller:AddMppiController")
 @dc.dataclass
 class Mppi:
     """MPPI: sampled command sequences, unicycle rollouts, a depth-built obstacle map.
 
-    Williams et al. 2016 (nauts_drake.control.mppi). Sample count and temperature after Nav2's
+    Williams et al. 2016 (nauts_drake.baselines.mppi). Sample count and temperature after Nav2's
     MPPI defaults (about 1000-2000 samples); the horizon is 2.5 s in 0.1 s steps, one per
     control period."""
 
@@ -91,12 +91,12 @@ class Mppi:
         return problems
 
 
-@RegisterBlock("controller", "nauts_drake.control.tral:AddTralController")
+@RegisterBlock("controller", "nauts_drake.baselines.tral.controller:AddTralController")
 @dc.dataclass
 class Tral:
     """TRAL: terrain features -> learned speed and steering gain, heading for the goal.
 
-    After Siva et al. 2019, simplified (nauts_drake.control.tral); the model from
+    After Siva et al. 2019, simplified (nauts_drake.baselines.tral); the model from
     `nauts-drake train-baseline tral`."""
 
     model: str = "models/baselines/tral.npz"
@@ -118,7 +118,7 @@ class Tral:
 @dc.dataclass
 class LearnedPlanner:
     """The settings BADGR and LaND share: a learned event predictor costing command sequences
-    sampled at a fixed speed (nauts_drake.control.badgr). Not a block itself."""
+    sampled at a fixed speed (nauts_drake.baselines.events). Not a block itself."""
 
     model: str = ""
     """The model file (absolute, or relative to the working directory or the project)."""
@@ -158,12 +158,13 @@ class LearnedPlanner:
         return problems
 
 
-@RegisterBlock("controller", "nauts_drake.control.badgr:AddBadgrController", fixed_speed=True)
+@RegisterBlock("controller", "nauts_drake.baselines.badgr.controller:AddBadgrController",
+               fixed_speed=True)
 @dc.dataclass
 class Badgr(LearnedPlanner):
     """BADGR: predicted collision and bumpiness per command sequence, fixed speed.
 
-    After Kahn et al. 2021 (nauts_drake.control.badgr); the model from `nauts-drake
+    After Kahn et al. 2021 (nauts_drake.baselines.badgr); the model from `nauts-drake
     train-baseline badgr`."""
 
     model: str = "models/baselines/badgr.npz"
@@ -172,12 +173,13 @@ class Badgr(LearnedPlanner):
     """Weight of the summed predicted bumpiness (standardized)."""
 
 
-@RegisterBlock("controller", "nauts_drake.control.badgr:AddLandController", fixed_speed=True)
+@RegisterBlock("controller", "nauts_drake.baselines.land.controller:AddLandController",
+               fixed_speed=True)
 @dc.dataclass
 class Land(LearnedPlanner):
     """LaND: predicted disengagement per command sequence, fixed speed.
 
-    After Kahn et al. 2021 (nauts_drake.control.badgr); the model from `nauts-drake
+    After Kahn et al. 2021 (nauts_drake.baselines.land); the model from `nauts-drake
     train-baseline land`."""
 
     model: str = "models/baselines/land.npz"

@@ -1,0 +1,2 @@
+"""MPPI (Williams et al. 2016): `sampler` (numerics), `controller` (the block).
+"""

@@ -1,0 +1,2 @@
+"""TRAL (Siva et al. 2019): `model`, `training`, `controller`.
+"""

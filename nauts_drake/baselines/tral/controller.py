@@ -1,0 +1,85 @@
+"""TRAL (Siva et al., RSS 2019: terrain representation and apprenticeship learning), simplified.
+
+TRAL learns from demonstrations how a robot's behaviour should follow the terrain it sees: a
+terrain representation from the robot's sensors, then a structured-sparse linear map from the
+representation to behaviour controls, learned by apprenticeship. Here:
+
+- **Terrain features** (`TerrainFeatures`, 60 per observation): for each of the observation's
+  four channels (R, G, B, depth) the mean and standard deviation over the whole image and over
+  each of four horizontal bands (top to bottom: far to near ground), and the texture: the mean
+  absolute horizontal and vertical differences of neighbouring cells, over the whole image and
+  over the near half. Groups: one per channel (15 features each), the structure of the sparsity.
+- **Behaviour**: the forward speed v and the steering gain k of the heading law
+  omega = k * heading error (the error toward the goal). Each is w . phi(o) + b on the
+  standardized features.
+- **Apprenticeship** (`FitTral`): least squares to the demonstrators' commands with a group-lasso
+  penalty, lambda sum_g |w_g|_2 over the channel groups (structured sparsity: a channel that
+  does not explain the behaviour drops out as a whole), by proximal gradient (ISTA) with the
+  step from the largest eigenvalue. The speed is fit to the command's v; the gain through
+  omega ~ (w . phi + b) * heading error, where the heading error is the hindsight goal's
+  bearing (the demonstrator's actual heading change over the horizon).
+
+Simplified from the paper: no learned multi-modal representation (hand-made colour, depth and
+texture statistics instead of the paper's learned features), no online representation update,
+and the behaviour space is two controls (speed and steering gain) rather than the paper's set.
+
+The block (`TralController`, `!Tral`) reads its model file (`WriteTralModel` / `ReadTralModel`,
+versioned .npz, no pickle), computes the features of each observation and drives toward the goal
+with the learned speed (clipped to [min_speed, max_speed]) and gain.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import Context, DiagramBuilder
+
+from nauts_drake.baselines.tral.model import PredictBehaviour, ReadTralModel
+from nauts_drake.control.contract import ControllerBlock, ControllerSetup
+from nauts_drake.io import (
+    ResolveModelPath,
+)
+from nauts_drake.signals import WrapAngle
+from nauts_drake.spec.baselines import Tral
+
+
+class TralController(ControllerBlock):
+    """Goal-directed heading with the learned terrain-dependent speed and steering gain."""
+
+    def __init__(self, config: Tral, setup: ControllerSetup, arrays: dict[str, np.ndarray]):
+        super().__init__(config.period, setup.observation_size)
+        self._config, self._arrays = config, arrays
+        layout = setup.observation
+        self._shape = (layout.channels, layout.height, layout.width) if layout else None
+
+    def Behaviour(self, observation: np.ndarray) -> tuple[float, float]:
+        """(speed, gain) from one observation (the prior means when it is blank or NaN)."""
+        c = self._config
+        if observation is None or not np.all(np.isfinite(observation)) or not np.any(
+                observation):
+            speed, gain = float(self._arrays["b_speed"]), float(self._arrays["b_gain"])
+        else:
+            s, g = PredictBehaviour(self._arrays, np.asarray(observation).reshape(
+                (1,) + self._shape))
+            speed, gain = float(s[0]), float(g[0])
+        return (float(np.clip(speed, c.min_speed, c.max_speed)),
+                float(np.clip(gain, c.min_gain, c.max_gain)))
+
+    def ComputeTwist(self, context: Context, estimated_state: np.ndarray,
+                     observation: np.ndarray | None, goal: np.ndarray) -> np.ndarray:
+        c = self._config
+        x, y, yaw = estimated_state[:3]
+        distance = math.hypot(goal[0] - x, goal[1] - y)
+        if distance < c.stop_radius:
+            return np.zeros(2)
+        error = WrapAngle(math.atan2(goal[1] - y, goal[0] - x) - yaw)
+        speed, gain = self.Behaviour(observation)
+        if abs(error) > c.turn_in_place_angle:
+            speed = 0.0
+        return np.array([speed, gain * error])
+
+def AddTralController(builder: DiagramBuilder, config: Tral, setup: ControllerSetup
+                      ) -> TralController:
+    _, arrays = ReadTralModel(ResolveModelPath(config.model))
+    return builder.AddNamedSystem("tral", TralController(config, setup, arrays))

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.diagram import StartPose, build_diagram
+from nauts_drake.diagram import BuildDiagram, StartPose
 from nauts_drake.estimation.ekf import EkfCore, EkfEstimator
 from nauts_drake.run import Simulate
 from nauts_drake.sensors.camera import EncodeObservation
@@ -125,7 +125,7 @@ def _TimeEkf(spec: DiagramSpec, ticks: int) -> tuple[float, float, float]:
 
 
 def _TimeCamera(spec: DiagramSpec, frames: int) -> tuple[float, float, float, float]:
-    built = build_diagram(_Camera(spec, enabled=True))
+    built = BuildDiagram(_Camera(spec, enabled=True))
     context = built.diagram.CreateDefaultContext()
     plant_context = built.plant.GetMyMutableContextFromRoot(context)
     base = built.plant.GetBodyByName("base_link", built.husky)

@@ -6,10 +6,10 @@ Run:  /work/venv/bin/python benchmarks/negotiation.py            (about 1 minute
 For N = 5 policies, horizon T = 9 and observation sizes q = 16 ... 4096 it times, on one
 deterministic drifting sequence of problems (each call a new (o, r), as when negotiating along
 a drive):
-  * cold: ``solve(o, r, None, config)``, a fresh start every call (OSQP: a new workspace, setup
+  * cold: ``Solve(o, r, None, config)``, a fresh start every call (OSQP: a new workspace, setup
     included);
-  * warm: ``Negotiator(config).solve(o, r)``, warm-started from the previous V and (OSQP) the
-    kept, updated workspace;
+  * warm: ``WarmStartedNegotiation(config).Solve(o, r)``, warm-started from the previous V and
+    (OSQP) the kept, updated workspace;
 the windowed Alg. 1 (``NegotiationConfig(window=8)``, warm), and the regret (Eq. 2) for the
 same N and T. Reports medians (microseconds) and the median
 iteration counts (reweighting iterations; OSQP's ADMM iterations in brackets).
@@ -22,11 +22,11 @@ import time
 import numpy as np
 
 from nauts_drake.negotiation import (
+    ComputeRegret,
     NegotiationConfig,
-    Negotiator,
     RegretConfig,
-    compute_regret,
-    solve,
+    Solve,
+    WarmStartedNegotiation,
 )
 
 N_POLICIES = 5
@@ -89,7 +89,7 @@ def _drifting_problems(q: int, count: int, seed: int) -> list[tuple[np.ndarray, 
         k = np.arange(1, HORIZON + 1)[None, :, None] * 0.2
         direction = np.stack([np.cos(heading + drift), np.sin(heading + drift)], axis=-1)
         displacements = k * direction[:, None, :]
-        r = compute_regret(actions, displacements, goal)
+        r = ComputeRegret(actions, displacements, goal)
         problems.append((o0 + drift * do, r))
     return problems
 
@@ -98,7 +98,7 @@ def _time_cold(problems: list, config: NegotiationConfig) -> tuple[float, float,
     times, iters, inner = [], [], []
     for o, r in problems[1:]:
         start = time.perf_counter_ns()
-        result = solve(o, r, None, config)
+        result = Solve(o, r, None, config)
         times.append(time.perf_counter_ns() - start)
         iters.append(result.iterations)
         inner.append(result.inner_iterations)
@@ -106,12 +106,12 @@ def _time_cold(problems: list, config: NegotiationConfig) -> tuple[float, float,
 
 
 def _time_warm(problems: list, config: NegotiationConfig) -> tuple[float, float, float]:
-    negotiator = Negotiator(config)
-    negotiator.solve(*problems[0])  # the first call of a drive is a cold start; not timed
+    negotiator = WarmStartedNegotiation(config)
+    negotiator.Solve(*problems[0])  # the first call of a drive is a cold start; not timed
     times, iters, inner = [], [], []
     for o, r in problems[1:]:
         start = time.perf_counter_ns()
-        result = negotiator.solve(o, r)
+        result = negotiator.Solve(o, r)
         times.append(time.perf_counter_ns() - start)
         iters.append(result.iterations)
         inner.append(result.inner_iterations)
@@ -127,7 +127,7 @@ def _time_regret(calls: int, seed: int) -> float:
     times = []
     for _ in range(calls):
         start = time.perf_counter_ns()
-        compute_regret(actions, displacements, goal, config)
+        ComputeRegret(actions, displacements, goal, config)
         times.append(time.perf_counter_ns() - start)
     return statistics.median(times) / 1e3
 

@@ -37,11 +37,11 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from nauts_drake.data.dataset import LoadPolicySamples  # noqa: E402
-from nauts_drake.io import atomic_write_text  # noqa: E402
+from nauts_drake.io import AtomicWriteText  # noqa: E402
 from nauts_drake.prediction.anchors import AnchorConfig, TrainCnnRegressor, TrainRbfSvgp  # noqa: E402
 from nauts_drake.prediction.evaluate import HeldOutMetrics, Score  # noqa: E402
 from nauts_drake.prediction.model_file import ReadModelFile  # noqa: E402
-from nauts_drake.prediction.predictor import PredictorCore  # noqa: E402
+from nauts_drake.prediction.predictor import PredictorCore
 from nauts_drake.prediction.train import MakeModel, ToModelFile, Train, TrainConfig  # noqa: E402
 
 torch.set_num_threads(1)
@@ -97,7 +97,7 @@ def Cached(out: Path, name: str, compute) -> dict:
         return json.loads(path.read_text())
     print(f"running {name} ...", flush=True)
     result = compute()
-    atomic_write_text(path, json.dumps(result) + "\n")
+    AtomicWriteText(path, json.dumps(result) + "\n")
     print(f"  {name}: {Brief(result)}", flush=True)
     return result
 

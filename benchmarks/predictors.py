@@ -26,7 +26,7 @@ import torch  # noqa: E402
 
 from nauts_drake.prediction.convnet_gp import ConvNetGpConfig, ConvNetGpKernel  # noqa: E402
 from nauts_drake.prediction.model_file import ModelFile  # noqa: E402
-from nauts_drake.prediction.predictor import PredictorCore  # noqa: E402
+from nauts_drake.prediction.predictor import PredictorCore
 
 torch.set_num_threads(1)
 

@@ -24,7 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nauts_drake.diagram import StartPose, build_diagram  # noqa: E402
+from nauts_drake.diagram import BuildDiagram, StartPose  # noqa: E402
 from nauts_drake.estimation.consistency import (  # noqa: E402
     Chi2Band,
     PositionErrors,
@@ -61,7 +61,7 @@ def CameraFigure(diagram: Path, pose: list[float], path: Path) -> None:
     spec = LoadDiagramSpec(diagram)
     spec = dc.replace(spec, sensors=dc.replace(spec.sensors, camera=dc.replace(
         spec.sensors.camera, enabled=True)))
-    built = build_diagram(spec)
+    built = BuildDiagram(spec)
     context = built.diagram.CreateDefaultContext()
     x, y, yaw = pose
     built.plant.SetFreeBodyPose(built.plant.GetMyMutableContextFromRoot(context),

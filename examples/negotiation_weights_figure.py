@@ -20,7 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nauts_drake.negotiation import NegotiationConfig, Negotiator, solve  # noqa: E402
+from nauts_drake.negotiation import NegotiationConfig, Solve, WarmStartedNegotiation  # noqa: E402
 
 N = 5
 T = 9
@@ -60,7 +60,7 @@ def _proportional_panel(ax: plt.Axes) -> None:
         best, other = [], []
         for c in factors:
             r = np.vstack([base] + [c * base] * (N - 1))
-            w = solve(o, r, None, cfg).weights
+            w = Solve(o, r, None, cfg).weights
             best.append(w[0])
             other.append(w[1])
         ax.plot(factors, best, style, color="C0", label=f"best policy: {label}")
@@ -94,9 +94,9 @@ def _drive_panels(ax_r: plt.Axes, ax_w: plt.Axes) -> None:
     ax_r.set_title("synthetic drive: regrets (top) and weights (bottom)", fontsize=10)
     ax_r.legend(fontsize=7, ncol=5, loc="upper center")
     for (_label, cfg), style in zip(CONFIGS.items(), STYLES, strict=True):
-        negotiator = Negotiator(cfg)
+        negotiator = WarmStartedNegotiation(cfg)
         weights = np.array([
-            negotiator.solve(o_seq[t], level[t][:, None] * profile[None, :]).weights
+            negotiator.Solve(o_seq[t], level[t][:, None] * profile[None, :]).weights
             for t in steps
         ])
         for i in range(N):

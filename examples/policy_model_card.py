@@ -15,7 +15,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from nauts_drake.io import atomic_write_text  # noqa: E402
+from nauts_drake.io import AtomicWriteText  # noqa: E402
 from nauts_drake.prediction.model_file import ReadModelFile  # noqa: E402
 
 ORDER = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")
@@ -88,7 +88,7 @@ def Card(folder: Path) -> str:
 
 def main() -> int:
     folder = Path(sys.argv[1]) if len(sys.argv) > 1 else REPO / "models" / "policies"
-    atomic_write_text(folder / "README.md", Card(folder))
+    AtomicWriteText(folder / "README.md", Card(folder))
     print(folder / "README.md")
     return 0
 

@@ -343,10 +343,10 @@ def _Simulate(spec: DiagramSpec, args: argparse.Namespace, outputs: dict[str, Pa
 
 
 def _ExportGraph(spec: DiagramSpec, args: argparse.Namespace) -> int:
-    from nauts_drake.diagram import build_diagram
+    from nauts_drake.diagram import BuildDiagram
     from nauts_drake.recording import WriteDiagramGraph
 
-    written = WriteDiagramGraph(build_diagram(spec).diagram, args.graph)
+    written = WriteDiagramGraph(BuildDiagram(spec).diagram, args.graph)
     _ReportGraph(list(written.files), written.note)
     return 0
 
@@ -359,10 +359,11 @@ def _ReportGraph(files: list[Path], note: str | None) -> None:
 
 
 def _Collect(args: argparse.Namespace) -> int:
-    from nauts_drake.jobs.collect import DEMONSTRATORS, TRAINING_TERRAINS, Collect
+    from nauts_drake.jobs.collect import DEMONSTRATORS, Collect
+    from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
 
     policies = list(DEMONSTRATORS) if args.policy == ["all"] else args.policy
-    report = Collect(policies, args.terrain or list(TRAINING_TERRAINS), args.samples, args.out,
+    report = Collect(policies, args.terrain or list(TRAINING_SCENARIOS), args.samples, args.out,
                      seed=args.seed, workers=args.workers, executor=args.executor,
                      address=args.address, resume=args.resume, dt=args.dt,
                      horizon=args.horizon, progress=not args.quiet,

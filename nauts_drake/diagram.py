@@ -27,21 +27,21 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from nauts_drake.control.contract import (
+from nauts_drake.control.contract import CheckControllerPorts, ControllerSetup
+from nauts_drake.control.skid_steer_driver import WHEEL_DESIRED_STATE, AddSkidSteerDriver
+from nauts_drake.estimation.estimators import EstimatorBlock, EstimatorInputs
+from nauts_drake.recording import MeshcatRecorder
+from nauts_drake.sensors.suite import AddSensors, Sensors
+from nauts_drake.signals import (
     ESTIMATED_STATE,
     GOAL,
+    GPS,
+    GPS_VALID,
     LOCAL_PLAN,
     OBSERVATION,
     POLICY_WEIGHTS,
     TWIST_COMMAND,
-    CheckControllerPorts,
-    ControllerSetup,
 )
-from nauts_drake.control.skid_steer_driver import WHEEL_DESIRED_STATE, AddSkidSteerDriver
-from nauts_drake.estimation.estimators import EstimatorBlock, EstimatorInputs
-from nauts_drake.recording import MeshcatRecorder
-from nauts_drake.sensors.gps import GPS, GPS_VALID
-from nauts_drake.sensors.suite import AddSensors, Sensors
 from nauts_drake.spec.diagram import DiagramSpec
 from nauts_drake.spec.registry import EntryFor
 from nauts_drake.spec.run import RecordingConfig
@@ -109,7 +109,7 @@ class BuiltDiagram:
         return {k: v[:size] for k, v in logs.items()}
 
 
-def build_diagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -> BuiltDiagram:
+def BuildDiagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -> BuiltDiagram:
     """Builds the diagram that `spec` describes; with `recording`, adds a Meshcat recorder."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(spec.plant, builder)

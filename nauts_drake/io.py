@@ -33,7 +33,7 @@ def _TempBeside(path: Path) -> tuple[int, str]:
 
 
 @contextlib.contextmanager
-def atomic_writer(path: str | Path, mode: str = "w") -> Iterator[IO]:
+def AtomicWriter(path: str | Path, mode: str = "w") -> Iterator[IO]:
     """Yields a file object; on a clean exit the data lands at `path`, on an error nowhere."""
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_writer mode must be 'w' or 'wb', got {mode!r}")
@@ -51,13 +51,13 @@ def atomic_writer(path: str | Path, mode: str = "w") -> Iterator[IO]:
         raise
 
 
-def atomic_write_text(path: str | Path, text: str) -> None:
-    with atomic_writer(path, "w") as f:
+def AtomicWriteText(path: str | Path, text: str) -> None:
+    with AtomicWriter(path, "w") as f:
         f.write(text)
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    with atomic_writer(path, "wb") as f:
+def AtomicWriteBytes(path: str | Path, data: bytes) -> None:
+    with AtomicWriter(path, "wb") as f:
         f.write(data)
 
 

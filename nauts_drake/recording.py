@@ -29,7 +29,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from nauts_drake.io import OutputBatch, atomic_write_bytes
+from nauts_drake.io import AtomicWriteBytes, OutputBatch
 from nauts_drake.spec.run import RecordingConfig
 
 
@@ -85,7 +85,7 @@ class MeshcatRecorder:
     def ExportHtml(self, path: str | Path) -> int:
         """`Html()` written atomically to `path`; returns its size in bytes."""
         data = self.Html()
-        atomic_write_bytes(path, data)
+        AtomicWriteBytes(path, data)
         return len(data)
 
 

@@ -18,11 +18,11 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, EventStatus
 
-from nauts_drake.control.contract import POLICY_WEIGHTS
-from nauts_drake.diagram import BuiltDiagram, build_diagram
+from nauts_drake.diagram import BuildDiagram, BuiltDiagram
 from nauts_drake.evaluation.metrics import TrialJudge
 from nauts_drake.io import NpzBytes, OutputBatch
 from nauts_drake.recording import MakeDiagramGraph
+from nauts_drake.signals import POLICY_WEIGHTS
 from nauts_drake.spec.diagram import DiagramSpec
 from nauts_drake.spec.registry import EntryFor
 from nauts_drake.world.world import World
@@ -81,7 +81,7 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
     file in the summary."""
     if duration is not None and not duration > 0:
         raise ValueError(f"duration must be a positive number of seconds, got {duration}")
-    built = build_diagram(spec, recording=spec.recording if record else None)
+    built = BuildDiagram(spec, recording=spec.recording if record else None)
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(spec.simulator, simulator)
     context = simulator.get_mutable_context()

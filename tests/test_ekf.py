@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 from pydrake.systems.analysis import Simulator
 from scipy.stats import chi2
 
-from nauts_drake.diagram import build_diagram
+from nauts_drake.diagram import BuildDiagram
 from nauts_drake.estimation.consistency import Chi2Band
 from nauts_drake.estimation.course import LapSpec
 from nauts_drake.estimation.ekf import (
@@ -88,7 +88,7 @@ def recorded():
     gps = dc.replace(spec.sensors.gps, dropouts=[GpsDropout(start=5.0, duration=4.0)],
                      outliers=[GpsOutlier(start=14.0, duration=1.0, offset=[20.0, 0.0])])
     spec = dc.replace(spec, sensors=dc.replace(spec.sensors, gps=gps))
-    built = build_diagram(spec)
+    built = BuildDiagram(spec)
     ekf: EkfEstimator = built.estimator
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()

@@ -15,7 +15,7 @@ import pytest
 from pydrake.geometry import FramePoseVector, SceneGraph
 from pydrake.systems.analysis import Simulator
 
-from nauts_drake.diagram import build_diagram
+from nauts_drake.diagram import BuildDiagram
 from nauts_drake.run import Simulate
 from nauts_drake.sensors.camera import CameraPose
 from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
@@ -146,7 +146,7 @@ def test_hull_bends_tufts_ahead_and_under_it_only():
 @pytest.mark.slow
 def test_husky_pushes_through_a_grass_band_and_the_grass_springs_back():
     spec = _spec(BAND, [0.0, 0.0, 0.0], [TwistSegment(16.0, 0.8, 0.0)])
-    built = build_diagram(spec)
+    built = BuildDiagram(spec)
     grass = built.world.grass[0]
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()

@@ -13,13 +13,13 @@ from nauts_drake.control.contract import (
     ControllerSetup,
     PortContractError,
 )
-from nauts_drake.io import atomic_write_text, atomic_writer
+from nauts_drake.io import AtomicWriter, AtomicWriteText
 from nauts_drake.spec.diagram import DiagramSpec
 
 
 def test_failed_write_leaves_nothing(tmp_path):
     target = tmp_path / "out" / "file.txt"
-    with pytest.raises(RuntimeError), atomic_writer(target) as f:
+    with pytest.raises(RuntimeError), AtomicWriter(target) as f:
         f.write("half of it")
         raise RuntimeError("disk on fire")
     assert not target.exists()
@@ -28,8 +28,8 @@ def test_failed_write_leaves_nothing(tmp_path):
 
 def test_failed_write_keeps_the_previous_file(tmp_path):
     target = tmp_path / "file.txt"
-    atomic_write_text(target, "old")
-    with pytest.raises(ValueError), atomic_writer(target) as f:
+    AtomicWriteText(target, "old")
+    with pytest.raises(ValueError), AtomicWriter(target) as f:
         f.write("new")
         raise ValueError
     assert target.read_text() == "old"
@@ -54,7 +54,7 @@ def test_contract_accepts_every_registered_controller_block():
     """Each registered controller, built by its registry entry, has exactly the contract."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from nauts_drake.diagram import build_diagram
+    from nauts_drake.diagram import BuildDiagram
     from nauts_drake.spec.registry import Entries
     from tests.conftest import flat_scenario
 
@@ -65,7 +65,7 @@ def test_contract_accepts_every_registered_controller_block():
             with pytest.raises(ValueError, match="reads the world"):
                 entry.Builder()(DiagramBuilder(), entry.config(), ControllerSetup(size))
             spec = DiagramSpec(scenario=flat_scenario(20.0), controller=entry.config())
-            block = build_diagram(spec).controller
+            block = BuildDiagram(spec).controller
         else:
             block = entry.Builder()(DiagramBuilder(), entry.config(), ControllerSetup(size))
         CheckControllerPorts(block, observation_size=size)

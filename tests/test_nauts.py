@@ -13,7 +13,7 @@ from pydrake.systems.framework import DiagramBuilder
 from nauts_drake.cli import main
 from nauts_drake.control.contract import CheckControllerPorts, ControllerSetup
 from nauts_drake.control.nauts import AddNautsController, PlanFollower
-from nauts_drake.negotiation.negotiator import Negotiator
+from nauts_drake.control.negotiator import Negotiator
 from nauts_drake.negotiation.objectives import ObjectiveConfig
 from nauts_drake.negotiation.regret import RegretConfig
 from nauts_drake.spec.controllers import SHIPPED_POLICY_MODELS, Nauts

@@ -12,8 +12,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from nauts_drake.control.contract import ESTIMATED_STATE, OBSERVATION
-from nauts_drake.diagram import build_diagram
+from nauts_drake.diagram import BuildDiagram
 from nauts_drake.estimation.ekf import EkfEstimator
 from nauts_drake.run import Simulate
 from nauts_drake.sensors.camera import (
@@ -28,6 +27,7 @@ from nauts_drake.sensors.gps import GpsSensor
 from nauts_drake.sensors.imu import ImuSensor
 from nauts_drake.sensors.noise import BLOCK, NoiseStream
 from nauts_drake.sensors.wheel_odometry import WheelOdometry
+from nauts_drake.signals import ESTIMATED_STATE, OBSERVATION
 from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
 from nauts_drake.spec.diagram import DiagramSpec
 from nauts_drake.spec.estimation import Ekf, GroundTruthState
@@ -163,7 +163,7 @@ def test_odometry_kinematics():
 
 
 def test_wheel_rate_selector_picks_the_wheels_in_order():
-    built = build_diagram(DiagramSpec(scenario=FLAT, sensors=SensorsConfig(
+    built = BuildDiagram(DiagramSpec(scenario=FLAT, sensors=SensorsConfig(
         camera=CameraConfig(enabled=False))))
     context = built.diagram.CreateDefaultContext()
     plant_context = built.plant.GetMyMutableContextFromRoot(context)
@@ -185,7 +185,7 @@ def test_odometry_is_fooled_by_skid():
     odometry = dc.replace(spec.sensors.odometry, wheel_separation_multiplier=1.0)
     spec = dc.replace(spec, sensors=dc.replace(spec.sensors, odometry=odometry,
                                                camera=CameraConfig(enabled=False)))
-    built = build_diagram(spec)
+    built = BuildDiagram(spec)
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()
     built.SetInitialState(context)
@@ -251,7 +251,7 @@ def test_camera_looks_forward_and_down():
 @pytest.fixture(scope="module")
 def rough_camera_frame():
     """rough_goto's diagram with its camera, after the first frame (t = 0)."""
-    built = build_diagram(load("rough_goto"))
+    built = BuildDiagram(load("rough_goto"))
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()
     built.SetInitialState(context)
@@ -295,7 +295,7 @@ def test_observation_and_estimate_reach_the_controller_only_through_sensors(roug
 
 
 def _frame(camera: CameraConfig) -> np.ndarray:
-    built = build_diagram(DiagramSpec(scenario=FLAT, sensors=SensorsConfig(camera=camera)))
+    built = BuildDiagram(DiagramSpec(scenario=FLAT, sensors=SensorsConfig(camera=camera)))
     context = built.diagram.CreateDefaultContext()
     built.SetInitialState(context)
     sensor = built.diagram.GetSubsystemByName("camera")
@@ -314,7 +314,7 @@ def test_the_robot_is_out_of_its_cameras_view_so_leaving_it_unrendered_changes_n
 
 def test_camera_can_be_switched_off():
     spec = DiagramSpec(scenario=FLAT, sensors=SensorsConfig(camera=CameraConfig(enabled=False)))
-    built = build_diagram(spec)
+    built = BuildDiagram(spec)
     assert built.sensors.camera is None
     names = {s.get_name() for s in built.diagram.GetSystems()}
     assert "observation_off (camera disabled)" in names and "camera" not in names
@@ -373,7 +373,7 @@ def test_ground_truth_stays_available_as_a_named_debug_option():
     spec = DiagramSpec(scenario=FLAT, estimator=GroundTruthState(),
                        controller=ScriptedTwist(segments=[TwistSegment(2.0, 0.5, 0.0)]),
                        sensors=SensorsConfig(camera=CameraConfig(enabled=False)))
-    built = build_diagram(spec)
+    built = BuildDiagram(spec)
     assert "debug" in built.estimator.get_name()
     logs = Simulate(spec, duration=2.0).logs
     assert not logs["ekf_covariance_diagonal"].any()

@@ -9,7 +9,7 @@ import pytest
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.systems.analysis import Simulator
 
-from nauts_drake.diagram import build_diagram
+from nauts_drake.diagram import BuildDiagram
 from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
 from nauts_drake.spec.diagram import DiagramSpec
 from nauts_drake.spec.estimation import GroundTruthState
@@ -30,7 +30,7 @@ def _drive(ground: str) -> dict[str, np.ndarray]:
     spec = DiagramSpec(scenario=ScenarioConfig(terrain=terrain, goal=[100.0, 0.0]),
                        controller=ScriptedTwist(segments=COMMAND), estimator=GroundTruthState(),
                        sensors=SensorsConfig(camera=CameraConfig(enabled=False)))
-    built = build_diagram(spec)
+    built = BuildDiagram(spec)
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()
     built.SetInitialState(context)

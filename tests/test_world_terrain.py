@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,9 +23,16 @@ from nauts_drake.spec.world import (
 )
 from nauts_drake.world.husky import AddHusky
 from nauts_drake.world.patchwork import MakeTerrainMap, TypeCollisionObj
-from nauts_drake.world.terrain_types import CATEGORIES, TERRAIN_TYPES, EffectiveFriction
+from nauts_drake.world.terrain_types import (
+    CATEGORIES,
+    TERRAIN_TYPES,
+    TRAINING_SCENARIOS,
+    EffectiveFriction,
+)
 from nauts_drake.world.textures import LOOKS, MakeTexture
 from nauts_drake.world.world import AddWorld, ConnectWorld
+
+REPO = Path(__file__).resolve().parents[1]
 
 MIXED = PatchworkTerrain(
     size_x=16.0, size_y=10.0, center=[6.0, 0.0], resolution=0.25, base="short_grass",
@@ -72,7 +80,10 @@ def test_the_seven_paper_types_are_all_there():
         assert t.look in LOOKS
         assert 0 < t.friction <= 1.0 and t.rolling_resistance >= 0
     unseen = {t.name for t in TERRAIN_TYPES.values() if not t.in_training}
-    assert unseen == {"leaf_litter", "wood_chips"}
+    assert unseen == {"tall_grass", "leaf_litter", "wood_chips"}
+    assert TRAINING_SCENARIOS == ("concrete", "short_grass", "gravel", "medium_rocks",
+                                  "large_rocks", "forest_train")
+    assert all((REPO / "diagrams" / f"{name}.yaml").exists() for name in TRAINING_SCENARIOS)
     # Slippery and grippy grounds as the docs say (effective = combined with the tyre).
     assert EffectiveFriction(TERRAIN_TYPES["leaf_litter"].friction) < 0.4
     assert EffectiveFriction(TERRAIN_TYPES["concrete"].friction) > 0.85

@@ -40,12 +40,9 @@ from nauts_drake.spec.sensors import CameraConfig, ObservationConfig
 from nauts_drake.world.husky import HUSKY_LIMITS
 from nauts_drake.world.world import World
 
-__all__ = ["ESTIMATED_STATE", "ESTIMATED_STATE_SIZE", "GOAL", "GOAL_SIZE", "OBSERVATION",
-           "TWIST_COMMAND", "TWIST_SIZE", "LOCAL_PLAN", "POLICY_WEIGHTS", "PortContractError",
-           "CheckControllerPorts", "ClipTwist", "ControllerBlock", "ControllerSetup"]
+__all__ = ["PortContractError", "CheckControllerPorts", "ClipTwist", "ControllerBlock",
+           "ControllerSetup"]
 
-LOCAL_PLAN = "local_plan"
-POLICY_WEIGHTS = "policy_weights"
 
 
 @dc.dataclass

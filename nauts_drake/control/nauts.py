@@ -16,7 +16,7 @@ DiagramBuilder, the contract's inputs exported with `ExportInput` (`estimated_st
   `goal` (world frame). Not clipped: each predictor clips it to its policy's reach, the
   negotiator to the horizon's.
 - `GpPredictor` (nauts_drake.prediction.predictor): one per model file, every `dt`.
-- `Negotiator` (nauts_drake.negotiation.negotiator): regrets, weights, the blended plan.
+- `Negotiator` (nauts_drake.control.negotiator): regrets, weights, the blended plan.
 - `PlanFollower`: every `period`, the blended plan's command for the current time (step
   floor((t - t_p) / dt) + 1 of the plan made from forecasts at t_p), clipped to the Husky limits;
   zero before the first plan, for a non-finite plan, or for a plan older than the horizon. It is
@@ -26,30 +26,34 @@ DiagramBuilder, the contract's inputs exported with `ExportInput` (`estimated_st
 
 from __future__ import annotations
 
+import dataclasses as dc
 import math
 
 import numpy as np
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, DiscreteValues, LeafSystem
 
-from nauts_drake.control.contract import (
-    ESTIMATED_STATE,
-    ESTIMATED_STATE_SIZE,
-    GOAL,
-    GOAL_SIZE,
-    LOCAL_PLAN,
-    OBSERVATION,
-    POLICY_WEIGHTS,
-    TWIST_COMMAND,
-    TWIST_SIZE,
-    ClipTwist,
-    ControllerSetup,
-)
+from nauts_drake.control.contract import ClipTwist, ControllerSetup
+from nauts_drake.control.negotiator import Negotiator
 from nauts_drake.io import ResolveModelPath, UserInputError
-from nauts_drake.negotiation.negotiator import PLAN_TIME, REGRETS, RELATIVE_GOAL, Negotiator
 from nauts_drake.negotiation.objectives import ObjectiveConfig
 from nauts_drake.negotiation.regret import RegretConfig
 from nauts_drake.prediction.model_file import ReadModelFile
 from nauts_drake.prediction.predictor import GpPredictor
+from nauts_drake.signals import (
+    ESTIMATED_STATE,
+    ESTIMATED_STATE_SIZE,
+    FORECAST_PORTS,
+    GOAL,
+    GOAL_SIZE,
+    LOCAL_PLAN,
+    OBSERVATION,
+    PLAN_TIME,
+    POLICY_WEIGHTS,
+    REGRETS,
+    RELATIVE_GOAL,
+    TWIST_COMMAND,
+    TWIST_SIZE,
+)
 from nauts_drake.spec.controllers import Nauts
 
 
@@ -97,6 +101,14 @@ class PlanFollower(LeafSystem):
         state.set_value(self._twist, ClipTwist(plan[max(step, 0)]))
 
 
+def _SameNamedFields(settings: type, config: Nauts, **fixed):
+    """`settings` (a negotiation objective's or the regret's config) with every field that the
+    `!Nauts` config has by the same name: a new parameter of an objective is its field there and
+    one field of `!Nauts`, no copy to write here."""
+    shared = {f.name for f in dc.fields(settings)} & {f.name for f in dc.fields(config)}
+    return settings(**fixed, **{name: getattr(config, name) for name in shared - set(fixed)})
+
+
 def SnakeCase(name: str) -> str:
     return "".join(f"_{c.lower()}" if c.isupper() and i else c.lower()
                    for i, c in enumerate(name))
@@ -119,13 +131,8 @@ def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: Controller
 
     inner = DiagramBuilder()
     relative_goal = inner.AddNamedSystem("nauts.relative_goal", RelativeGoal())
-    objective = ObjectiveConfig(
-        name=config.objective, discount=config.discount, temperature=config.temperature,
-        uniform_mix=config.uniform_mix, mu=config.mu, w_min=config.w_min,
-        learning_rate=config.learning_rate, lambda3=config.lambda3, lambda4=config.lambda4)
-    regret = RegretConfig(variant=config.regret, angle_cap=config.angle_cap,
-                          progress_weight=config.progress_weight,
-                          uncertainty_weight=config.uncertainty_weight)
+    objective = _SameNamedFields(ObjectiveConfig, config, name=config.objective)
+    regret = _SameNamedFields(RegretConfig, config, variant=config.regret)
     reach = max(float(m.header["goal_reach"]) for m in models)
     negotiator = inner.AddNamedSystem("nauts.negotiator", Negotiator(
         names, config.horizon, setup.observation_size, config.dt, config.negotiation_period,
@@ -148,8 +155,7 @@ def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: Controller
         inner.ConnectInput(observation, predictor.GetInputPort(OBSERVATION))
         inner.Connect(relative_goal.GetOutputPort(RELATIVE_GOAL),
                       predictor.GetInputPort(RELATIVE_GOAL))
-        for port in ("predicted_actions", "predicted_states", "predicted_variance",
-                     "prediction_time"):
+        for port in FORECAST_PORTS:
             inner.Connect(predictor.GetOutputPort(port), negotiator.ForecastInput(name, port))
     inner.Connect(negotiator.GetOutputPort(LOCAL_PLAN), follower.GetInputPort(LOCAL_PLAN))
     inner.Connect(negotiator.GetOutputPort(PLAN_TIME), follower.GetInputPort(PLAN_TIME))

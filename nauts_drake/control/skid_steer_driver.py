@@ -26,13 +26,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 
-from nauts_drake.control.contract import (
-    ESTIMATED_STATE,
-    ESTIMATED_STATE_SIZE,
-    TWIST_COMMAND,
-    TWIST_SIZE,
-    ClipTwist,
-)
+from nauts_drake.control.contract import ClipTwist
+from nauts_drake.signals import ESTIMATED_STATE, ESTIMATED_STATE_SIZE, TWIST_COMMAND, TWIST_SIZE
 from nauts_drake.spec.run import DriverConfig
 from nauts_drake.world.husky import HUSKY, HUSKY_LIMITS, WHEEL_SIDE
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from nauts_drake.data.shards import ReadShard, ReadShardMeta, Shard, ShardError, ShardMeta
-from nauts_drake.io import UserInputError, atomic_write_text
+from nauts_drake.io import AtomicWriteText, UserInputError
 
 
 class DatasetError(UserInputError):
@@ -129,7 +129,7 @@ def WriteSplit(directory: Path, validation: float, seed: int) -> Path:
     metas = [ReadShardMeta(p) for p in ShardPaths(directory)]
     held = SplitEpisodes(metas, validation, seed)
     path = Path(directory) / "split.json"
-    atomic_write_text(path, json.dumps({"validation_fraction": validation, "seed": seed,
+    AtomicWriteText(path, json.dumps({"validation_fraction": validation, "seed": seed,
                                         "validation": held}, indent=2) + "\n")
     return path
 

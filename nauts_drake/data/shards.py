@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.io import NpzBytes, UserInputError, atomic_write_bytes
+from nauts_drake.io import AtomicWriteBytes, NpzBytes, UserInputError
 
 FORMAT = "nauts-drake-shard"
 VERSION = 1
@@ -111,7 +111,7 @@ def WriteShard(path: str | Path, shard: Shard) -> int:
     _CheckArrays(shard.arrays, shard.meta.horizon, str(path))
     data = NpzBytes({"meta": np.array(json.dumps(dc.asdict(shard.meta))),
                      **{k: shard.arrays[k].astype(ARRAYS[k][1], copy=False) for k in ARRAYS}})
-    atomic_write_bytes(path, data)
+    AtomicWriteBytes(path, data)
     return len(data)
 
 

@@ -51,19 +51,32 @@ from statistics import NormalDist
 import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 
-from nauts_drake.sensors.gps import GPS, GPS_POSITION, GPS_SIZE, GPS_STAMP, GPS_VALID_INDEX
-from nauts_drake.sensors.imu import IMU, IMU_GYRO_Z, IMU_SIZE, IMU_STAMP
-from nauts_drake.sensors.wheel_odometry import ODOMETRY_SIZE, ODOMETRY_STAMP, WHEEL_ODOMETRY
-from nauts_drake.signals import ESTIMATED_STATE, ESTIMATED_STATE_SIZE, WrapAngle
+from nauts_drake.signals import (
+    COVARIANCE,
+    COVARIANCE_DIAGONAL,
+    DIAGNOSTICS,
+    ESTIMATED_STATE,
+    ESTIMATED_STATE_SIZE,
+    GPS,
+    GPS_POSITION,
+    GPS_SIZE,
+    GPS_STAMP,
+    GPS_VALID_INDEX,
+    IMU,
+    IMU_GYRO_Z,
+    IMU_SIZE,
+    IMU_STAMP,
+    ODOMETRY_SIZE,
+    ODOMETRY_STAMP,
+    WHEEL_ODOMETRY,
+    WrapAngle,
+)
 from nauts_drake.spec.estimation import Ekf
 
 STATE_NAMES = ("x", "y", "yaw", "v", "omega", "gyro_bias")
 STATE_SIZE = 6
 X, Y, YAW, V, OMEGA, BIAS = range(STATE_SIZE)
 
-COVARIANCE = "covariance"
-COVARIANCE_DIAGONAL = "covariance_diagonal"
-DIAGNOSTICS = "diagnostics"
 
 DIAGNOSTIC_NAMES = ("gps_nis", "gps_status", "gps_accepted", "gps_rejected",
                     "odometry_rejected", "gyro_rejected", "nonfinite_skipped", "reacquired")

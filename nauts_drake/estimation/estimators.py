@@ -15,16 +15,9 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder, OutputPort, System
 from pydrake.systems.primitives import ConstantVectorSource
 
-from nauts_drake.estimation.ekf import (
-    COVARIANCE,
-    COVARIANCE_DIAGONAL,
-    DIAGNOSTIC_NAMES,
-    DIAGNOSTICS,
-    STATE_SIZE,
-    AddEkfEstimator,
-)
-from nauts_drake.sensors.gps import GPS
+from nauts_drake.estimation.ekf import DIAGNOSTIC_NAMES, STATE_SIZE, AddEkfEstimator
 from nauts_drake.sensors.suite import Sensors
+from nauts_drake.signals import COVARIANCE, COVARIANCE_DIAGONAL, DIAGNOSTICS, GPS
 from nauts_drake.spec.diagram import DiagramSpec
 from nauts_drake.spec.estimation import Ekf, GroundTruthState
 from nauts_drake.world.ground_truth import GroundTruthState as GroundTruthStateSystem

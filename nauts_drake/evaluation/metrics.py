@@ -121,10 +121,6 @@ def EvaluateTrial(t: np.ndarray, true_pose: np.ndarray, goal: np.ndarray, goal_r
 
 # --- AT: adaptation time ---------------------------------------------------------------------
 
-TRAINING_TERRAIN_TYPES = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks",
-                          "forest")
-"""The ground types of the six training terrains; every other type is *unseen* (tall_grass,
-leaf_litter, wood_chips)."""
 AT_REFERENCE_WINDOW = 3.0
 """Seconds before the entry over which the reference speed is averaged."""
 AT_SMOOTHING = 1.0

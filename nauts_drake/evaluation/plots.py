@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.io import UserInputError, atomic_write_bytes
+from nauts_drake.io import AtomicWriteBytes, UserInputError
 
 
 def LoadLogs(path: str | Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
@@ -47,7 +47,7 @@ def _Pyplot():
 def _Save(fig, out: str | Path) -> None:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)
-    atomic_write_bytes(out, buffer.getvalue())
+    AtomicWriteBytes(out, buffer.getvalue())
 
 
 def _PolicyNames(logs: dict[str, np.ndarray]) -> list[str]:

@@ -29,7 +29,7 @@ from nauts_drake.evaluation.report import (
     FormatPaperTable,
     SummarizeTrials,
 )
-from nauts_drake.io import UserInputError, atomic_write_text
+from nauts_drake.io import AtomicWriteText, UserInputError
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
 
@@ -83,23 +83,24 @@ def RunTrial(task: dict) -> dict:
     """Worker: one trial, its logs and result.json in task["folder"]; returns the result."""
     from pydrake.common.yaml import yaml_load_typed
 
-    from nauts_drake.evaluation.metrics import TRAINING_TERRAIN_TYPES, AdaptationTime
+    from nauts_drake.evaluation.metrics import AdaptationTime
     from nauts_drake.run import Simulate
     from nauts_drake.spec.diagram import DiagramSpec
     from nauts_drake.spec.registry import EntryFor
+    from nauts_drake.world.terrain_types import TRAINING_TYPES
 
     folder = Path(task["folder"])
     spec = yaml_load_typed(schema=DiagramSpec, data=task["spec_yaml"])
     result = Simulate(spec, logs=folder / "logs.npz", diagram=task["diagram"])
     logs = result.logs
     types = result.world.terrain_type_at(logs["true_pose"][:, 0], logs["true_pose"][:, 1])
-    unseen = ~np.isin(np.asarray(types, dtype=str), TRAINING_TERRAIN_TYPES)
+    unseen = ~np.isin(np.asarray(types, dtype=str), TRAINING_TYPES)
     command_v = logs["twist_command"][:, 0]
     summary = result.Summary()
     summary["adaptation_time_s"] = AdaptationTime(logs["t"], logs["true_pose"], command_v,
                                                   unseen)
     summary["fixed_speed"] = EntryFor(spec.controller).fixed_speed
-    atomic_write_text(folder / "result.json", json.dumps(summary, indent=2) + "\n")
+    AtomicWriteText(folder / "result.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 
@@ -142,7 +143,7 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
             if "error" in result:
                 folder = record["folder"]
                 folder.mkdir(parents=True, exist_ok=True)
-                atomic_write_text(folder / "error.txt", result["traceback"])
+                AtomicWriteText(folder / "error.txt", result["traceback"])
                 record["error"] = result["error"]
             else:
                 record["result"] = result
@@ -168,11 +169,11 @@ def _WriteResults(out: Path, records: list[dict], rows: list[CampaignRow], comma
                          "seed": record["seed"], "error": record.get("error", ""),
                          **{k: result.get(k) for k in CSV_FIELDS
                             if k not in ("diagram", "controller", "seed", "error")}})
-    atomic_write_text(out / "results.csv", text.getvalue())
+    AtomicWriteText(out / "results.csv", text.getvalue())
     header = [f"Campaign: `{command}`" if command else "Campaign",
               f"({len(records)} trials; this run's wall time {wall:.0f} s)", ""]
     paper = [f"\n\n{scenario}: the paper's layout, ours (the paper's Table "
              f"{'I' if scenario == 'tall_grass' else 'II'})\n\n" + FormatPaperTable(rows, scenario)
              for scenario in PAPER_RESULTS if any(row.scenario == scenario for row in rows)]
-    atomic_write_text(out / "results.md",
+    AtomicWriteText(out / "results.md",
                       "\n".join(header) + FormatCampaignTable(rows) + "".join(paper) + "\n")

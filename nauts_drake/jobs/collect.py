@@ -34,15 +34,14 @@ import numpy as np
 from nauts_drake.data.labels import FootprintTouches
 from nauts_drake.data.samples import MakeSamples, PlanarTruth, SampleRows
 from nauts_drake.data.shards import ReadShardMeta, Shard, ShardError, ShardMeta, WriteShard
-from nauts_drake.io import UserInputError, atomic_write_text
+from nauts_drake.io import AtomicWriteText, UserInputError
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.spec.registry import EntryFromTag
+from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
 
 REPO = Path(__file__).resolve().parents[2]
 DIAGRAMS = REPO / "diagrams"
-TRAINING_TERRAINS = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks",
-                     "forest_train")
 DEMONSTRATORS = ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_maneuvers",
                  "no_bias")
 EXPLORERS = ("RandomExplorer",)
@@ -193,7 +192,7 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     for terrain in terrains:
         if not (DIAGRAMS / f"{terrain}.yaml").exists():
             raise CollectionError(f"--terrain {terrain}: no diagrams/{terrain}.yaml (training "
-                                  f"terrains: {', '.join(TRAINING_TERRAINS)})")
+                                  f"terrains: {', '.join(TRAINING_SCENARIOS)})")
     if samples < 1 or horizon < 1 or not dt > 0:
         raise CollectionError("samples and horizon must be >= 1 and dt > 0")
     if abs(dt / LOG_PERIOD - round(dt / LOG_PERIOD)) > 1e-9:
@@ -265,7 +264,7 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
                 path.unlink()
     report = CollectReport(samples={t: prefix(t)[1] for t in tags}, episodes=episodes,
                            wall_s=time.perf_counter() - start, sim_s=sim_total, failed=failed)
-    atomic_write_text(out / "collection.json", json.dumps({
+    AtomicWriteText(out / "collection.json", json.dumps({
         "policies": tags, "terrains": list(terrains), "samples_per_policy": samples,
         "seed": seed, "dt": dt, "horizon": horizon, "command": command,
         "samples": report.samples, "episodes": report.episodes}, indent=2) + "\n")

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from nauts_drake.data.dataset import LoadPolicySamples
-from nauts_drake.io import atomic_write_text
+from nauts_drake.io import AtomicWriteText
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.prediction.evaluate import HeldOutMetrics, OutputNoise
 from nauts_drake.prediction.model_file import ModelFile, ReadModelFile, WriteModelFile
@@ -56,7 +56,7 @@ def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, st
                      "terrains": sorted(map(str, np.unique(train["terrain"])))}})
         model_file = Calibrated(model_file, train, held)
         size = WriteModelFile(out / f"{tag}.npz", model_file)
-        atomic_write_text(out / f"{tag}.log.json", json.dumps(dc.asdict(log)) + "\n")
+        AtomicWriteText(out / f"{tag}.log.json", json.dumps(dc.asdict(log)) + "\n")
         report[tag] = {"bytes": size, "seconds": round(seconds, 1),
                        **model_file.header["held_out"]}
     return report

@@ -1,12 +1,12 @@
 """Negotiation objectives: from the policies' regrets to their weights, each selectable by name.
 
-The negotiator (`nauts_drake.negotiation.negotiator`) calls `NegotiationStep` once per
+The negotiator (`nauts_drake.control.negotiator`) calls `NegotiationStep` once per
 negotiation with the state it keeps in its Context -- the previous weights w_prev (N,) and the
 paper's V (N, q) -- the observation o (q,) and the regrets r (N, T) of the current forecasts
 (Eq. 2 or a variant, `nauts_drake.negotiation.regret`). Objectives (`ObjectiveConfig.name`):
 
 - `paper`: Eq. 4 by Alg. 1 as printed with the constraint sum w = 1 restored (`lagrange`),
-  warm-started from V (`nauts_drake.negotiation.solver.solve`). Faithful; what it does is in
+  warm-started from V (`nauts_drake.negotiation.solver.Solve`). Faithful; what it does is in
   docs/negotiation.md (the lowest-regret policy can get weight 0).
 - `paper_normalize`: the printed closed form, V rescaled so that the weights sum to one.
 - `hedge`: exponential weights over the discounted excess regret
@@ -31,12 +31,41 @@ leaves the state and the weights as they were (the caller keeps its plan finite)
 from __future__ import annotations
 
 import dataclasses as dc
+from collections.abc import Callable
 
 import numpy as np
 
-from nauts_drake.negotiation.solver import NegotiationConfig, solve
+from nauts_drake.negotiation.solver import NegotiationConfig, Solve
 
-OBJECTIVES = ("paper", "paper_normalize", "hedge", "simplex_qp", "terrain_softmax")
+StepResult = tuple[np.ndarray, np.ndarray, bool]
+"""(weights (N,), V (N, q), ok)."""
+
+
+@dc.dataclass(frozen=True)
+class Objective:
+    """One registered negotiation objective: `step(config, w_prev, V, o, r) -> StepResult`,
+    called with finite inputs and N >= 2 policies."""
+
+    name: str
+    step: Callable[..., StepResult]
+    uses_v: bool
+    """Whether it keeps the paper's V in the negotiator's state (else V stays as it was)."""
+
+
+OBJECTIVES: dict[str, Objective] = {}
+"""The negotiation objectives by name, in registration order: the one list every other place
+(the `!Nauts` config's check, the benchmarks) reads."""
+
+
+def RegisterObjective(name: str, uses_v: bool = False
+                      ) -> Callable[[Callable[..., StepResult]], Callable[..., StepResult]]:
+    """Function decorator: registers a negotiation step under `name`."""
+    def register(step: Callable[..., StepResult]) -> Callable[..., StepResult]:
+        if name in OBJECTIVES:
+            raise ValueError(f"negotiation objective {name!r} is registered twice")
+        OBJECTIVES[name] = Objective(name, step, uses_v)
+        return step
+    return register
 
 
 @dc.dataclass
@@ -65,7 +94,7 @@ class ObjectiveConfig:
 
     def __post_init__(self):
         if self.name not in OBJECTIVES:
-            raise ValueError(f"negotiation objective must be one of {OBJECTIVES}, got "
+            raise ValueError(f"negotiation objective must be one of {tuple(OBJECTIVES)}, got "
                              f"{self.name!r}")
         for field, low in (("temperature", 0.0), ("min_temperature", 0.0), ("mu", 0.0),
                            ("learning_rate", 0.0), ("lambda3", 0.0)):
@@ -81,7 +110,7 @@ class ObjectiveConfig:
 
     @property
     def uses_v(self) -> bool:
-        return self.name in ("paper", "paper_normalize", "terrain_softmax")
+        return OBJECTIVES[self.name].uses_v
 
 
 def ExcessRegret(r: np.ndarray, discount: float) -> np.ndarray:
@@ -127,30 +156,54 @@ def Softmax(logits: np.ndarray) -> np.ndarray:
 
 
 def NegotiationStep(config: ObjectiveConfig, w_prev: np.ndarray, V: np.ndarray,
-                    o: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+                    o: np.ndarray, r: np.ndarray) -> StepResult:
     """One negotiation: (weights (N,), V (N, q), ok). Not ok: a non-finite input or a failed
     solve; then the previous weights and V come back unchanged."""
     o = np.asarray(o, np.float64)
     r = np.asarray(r, np.float64)
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(o))):
         return w_prev, V, False
-    n = r.shape[0]
-    if n == 1:
+    if r.shape[0] == 1:
         return np.ones(1), V, True
-    if config.name in ("paper", "paper_normalize"):
-        constraint = "lagrange" if config.name == "paper" else "normalize"
-        solved = solve(o, r, V0=V if np.any(V) else None,
-                       config=NegotiationConfig(solver="alg1", constraint=constraint,
-                                                lambda3=config.lambda3, lambda4=config.lambda4),
-                       fallback_weights=w_prev)
-        return (solved.weights, solved.V, True) if solved.ok else (w_prev, V, False)
+    return OBJECTIVES[config.name].step(config, w_prev, V, o, r)
+
+
+def _Alg1(config: ObjectiveConfig, w_prev: np.ndarray, V: np.ndarray, o: np.ndarray,
+          r: np.ndarray, constraint: str) -> StepResult:
+    solved = Solve(o, r, V0=V if np.any(V) else None,
+                   config=NegotiationConfig(solver="alg1", constraint=constraint,
+                                            lambda3=config.lambda3, lambda4=config.lambda4),
+                   fallback_weights=w_prev)
+    return (solved.weights, solved.V, True) if solved.ok else (w_prev, V, False)
+
+
+@RegisterObjective("paper", uses_v=True)
+def PaperStep(config, w_prev, V, o, r) -> StepResult:
+    """Eq. 4 by Alg. 1 with the constraint restored (`lagrange`), warm-started from V."""
+    return _Alg1(config, w_prev, V, o, r, "lagrange")
+
+
+@RegisterObjective("paper_normalize", uses_v=True)
+def PaperNormalizeStep(config, w_prev, V, o, r) -> StepResult:
+    """Alg. 1's printed closed form, V rescaled so that the weights sum to one."""
+    return _Alg1(config, w_prev, V, o, r, "normalize")
+
+
+@RegisterObjective("hedge")
+def HedgeStep(config, w_prev, V, o, r) -> StepResult:
     excess = ExcessRegret(r, config.discount)
-    if config.name == "hedge":
-        return HedgeWeights(w_prev, excess, config.temperature, config.min_temperature,
-                            config.uniform_mix), V, True
-    if config.name == "simplex_qp":
-        return SimplexQpWeights(excess, config.mu, config.w_min), V, True
-    # terrain_softmax
+    return HedgeWeights(w_prev, excess, config.temperature, config.min_temperature,
+                        config.uniform_mix), V, True
+
+
+@RegisterObjective("simplex_qp")
+def SimplexQpStep(config, w_prev, V, o, r) -> StepResult:
+    return SimplexQpWeights(ExcessRegret(r, config.discount), config.mu, config.w_min), V, True
+
+
+@RegisterObjective("terrain_softmax", uses_v=True)
+def TerrainSoftmaxStep(config, w_prev, V, o, r) -> StepResult:
+    excess = ExcessRegret(r, config.discount)
     norm = float(np.linalg.norm(o))
     unit = o / norm if norm > 0 else o
     w = Softmax(V @ unit)

@@ -74,7 +74,7 @@ class RegretConfig:
     """Weight of the planar displacement variance (variants with ``uncertainty``), 1/m^2."""
 
 
-def compute_regret(
+def ComputeRegret(
     actions: np.ndarray,
     displacements: np.ndarray,
     goal: np.ndarray,

@@ -22,11 +22,11 @@ matrix is formed.
 
 ``solver="osqp"`` solves the same subproblem in the weights (the V-space QP has the same
 minimizer, since components of ``v^i`` orthogonal to ``o`` only add to ``||V||_F``) with the
-exploration floor ``w_min <= w_i``, keeps the OSQP workspace between calls (``Negotiator``) and
-updates it instead of rebuilding; OSQP's active set is then solved exactly in closed form, so
-the constraint holds to rounding.
+exploration floor ``w_min <= w_i``, keeps the OSQP workspace between calls
+(``WarmStartedNegotiation``) and updates it instead of rebuilding; OSQP's active set is then
+solved exactly in closed form, so the constraint holds to rounding.
 
-``solve_window`` runs Alg. 1 on a window of recent (o, r) pairs (``NegotiationConfig.window``)
+``SolveWindow`` runs Alg. 1 on a window of recent (o, r) pairs (``NegotiationConfig.window``)
 so V learns terrain-dependent weights; each v^i stays in the window's span (Woodbury).
 
 Convergence test: stop when the ridge weight ``rho`` (equivalently ``||V||_E``, the only thing
@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from nauts_drake.negotiation.objective import exploration_norm, exploration_norm_of_weights
+from nauts_drake.negotiation.eq4 import ExplorationNorm, ExplorationNormOfWeights
 
 SOLVERS = ("alg1", "osqp")
 _TINY = float(np.finfo(np.float64).tiny)  # smallest normal |o|^2 (1 / |o|^2 stays finite)
@@ -108,13 +108,14 @@ class NegotiationConfig:
     """``osqp`` only: OSQP's ADMM iteration cap per subproblem."""
 
     window: int = 1
-    """``Negotiator`` with ``alg1``/``lagrange``: fit V to the last ``window`` (o, r) pairs
-    (``solve_window``) so V maps observations to terrain-dependent weights; 1 is the paper."""
+    """``WarmStartedNegotiation`` with ``alg1``/``lagrange``: fit V to the last ``window``
+    (o, r) pairs (``SolveWindow``) so V maps observations to terrain-dependent weights; 1 is the
+    paper."""
 
 
 @dataclass
 class NegotiationResult:
-    """What one call of ``solve`` returns."""
+    """What one call of ``Solve`` returns."""
 
     V: np.ndarray
     """(N, q) weight matrix, row i is ``v^i`` (``V0`` unchanged unless ``ok``)."""
@@ -135,10 +136,10 @@ class NegotiationResult:
     rho: float = float("nan")
     """The final ridge weight ``lambda4 / (2 ||V||_E)`` used in the last subproblem."""
 
-    exploration_norm: float = float("nan")
+    ExplorationNorm: float = float("nan")
     """``||V||_E`` of the returned V."""
 
-    constraint_residual: float = float("nan")
+    ConstraintResidual: float = float("nan")
     """``sum_i w_i - 1`` of the returned weights."""
 
     message: str = ""
@@ -149,7 +150,7 @@ class NegotiationResult:
         return self.status in (NegotiationStatus.CONVERGED, NegotiationStatus.MAX_ITERATIONS)
 
 
-def solve(
+def Solve(
     o: np.ndarray,
     r: np.ndarray,
     V0: np.ndarray | None = None,
@@ -173,7 +174,7 @@ def solve(
             omitted or not usable.
         v0_factors: ``(w0, o0)`` with ``V0 == outer(w0, o0) / |o0|^2`` (true of every V this
             module returns; trusted, not checked): reads ``||V0||_E`` and ``V0 o`` in O(N) and
-            O(q) instead of O(N q). ``Negotiator`` passes it.
+            O(q) instead of O(N q). ``WarmStartedNegotiation`` passes it.
 
     Raises:
         ValueError: on wrong shapes or an invalid config (programming errors); bad *values*
@@ -206,9 +207,9 @@ def solve(
         )
     if V0 is not None:
         if v0_factors is None:
-            e_norm = exploration_norm(V0)  # NaN when V0 is not finite
+            e_norm = ExplorationNorm(V0)  # NaN when V0 is not finite
         else:
-            e_norm = exploration_norm_of_weights(v0_factors[0])
+            e_norm = ExplorationNormOfWeights(v0_factors[0])
         if math.isnan(e_norm):
             return fail(NegotiationStatus.INVALID_INPUT, "non-finite V0")
     if config.solver == "osqp" and n * config.w_min > 1.0 + 1e-12:
@@ -266,7 +267,7 @@ def solve(
         inner += n_inner
         if not solved or not math.isfinite(math.fsum(w)):
             raise _SubproblemError("subproblem solve failed")
-        e_norm = exploration_norm_of_weights(w)
+        e_norm = ExplorationNormOfWeights(w)
         trace.append(objective(w, e_norm))
         return e_norm
 
@@ -279,7 +280,7 @@ def solve(
                    trace, rho, e_norm, inner_iterations=inner)
 
 
-class Negotiator:
+class WarmStartedNegotiation:
     """Stateful negotiation across time steps: keeps V (warm start), the last good weights
     (fallback) and the OSQP workspace (updated between calls, never rebuilt for the same N)."""
 
@@ -293,9 +294,9 @@ class Negotiator:
         self._history: collections.deque[tuple[np.ndarray, np.ndarray]] = collections.deque(
             maxlen=self.config.window)
 
-    def solve(self, o: np.ndarray, r: np.ndarray) -> NegotiationResult:
-        """Negotiate for ``(o, r)`` warm-started from the previous V; see ``solve`` (and
-        ``solve_window`` when ``config.window > 1``)."""
+    def Solve(self, o: np.ndarray, r: np.ndarray) -> NegotiationResult:
+        """Negotiate for ``(o, r)`` warm-started from the previous V; see ``Solve`` (and
+        ``SolveWindow`` when ``config.window > 1``)."""
         n = np.shape(r)[0] if np.ndim(r) == 2 else 0
         if self.V is not None and self.V.shape != (n, np.size(o)):
             self.reset()  # the policy library or the observation size changed
@@ -305,7 +306,7 @@ class Negotiator:
             self._workspace is None or not self._workspace.matches(n, self.config)
         ) and n > 0:
             self._workspace = OsqpWorkspace(n, self.config)
-        result = solve(
+        result = Solve(
             o, r, self.V, self.config, workspace=self._workspace,
             fallback_weights=self.weights, v0_factors=self._factors,
         )
@@ -327,7 +328,7 @@ class Negotiator:
             pairs = list(self._history)
         else:
             pairs = [*self._history, (o, r)]  # solve_window reports the invalid input
-        result = solve_window(
+        result = SolveWindow(
             np.array([p[0] for p in pairs]) if o.ndim == 1 else o[None], [p[1] for p in pairs],
             self.V, self.config, fallback_weights=self.weights,
         )
@@ -336,7 +337,7 @@ class Negotiator:
         return result
 
 
-def solve_window(
+def SolveWindow(
     observations: np.ndarray,
     regrets: "list[np.ndarray] | np.ndarray",
     V0: np.ndarray | None = None,
@@ -360,12 +361,12 @@ def solve_window(
     eigen-decomposition of ``G = O O^T`` and coordinates ``Z = O B^T``, ``v^i = B^T y_i`` and
     ``(rho I + 2 lambda3 Z^T diag(a_i) Z) y_i = Z^T (2 lambda3 b_i + mu e_m)``, an r x r solve.
     Cost O(m^2 q) for G, B and V, O(N m^3) per iteration; no q x q matrix.
-    ``m = 1`` is ``solve`` (alg1, lagrange). ``objective_trace`` holds the windowed objective.
+    ``m = 1`` is ``Solve`` (alg1, lagrange). ``objective_trace`` holds the windowed objective.
 
     Args:
         observations: (m, q), oldest first, the current one last.
         regrets: m arrays (N, T_t) (or one (m, N, T) array), matching ``observations``.
-        V0, config, fallback_weights: as for ``solve``; needs ``solver="alg1"`` and
+        V0, config, fallback_weights: as for ``Solve``; needs ``solver="alg1"`` and
             ``constraint="lagrange"``.
     """
     config = NegotiationConfig() if config is None else config
@@ -423,7 +424,7 @@ def solve_window(
         e_norm = n**1.5
         w0 = np.broadcast_to(gram[:, -1] / (n * gram[-1, -1]), (n, m))
     else:
-        e_norm = exploration_norm(V0)
+        e_norm = ExplorationNorm(V0)
         w0 = V0 @ obs.T
     trace = [objective(w0, e_norm)]
     rho = config.lambda4 / (2.0 * e_norm)
@@ -574,7 +575,7 @@ def _fallback_result(
         if fw.shape == (n,) and np.isfinite(fw).all() and abs(float(np.sum(fw)) - 1.0) < 1e-6:
             w = fw.copy()
     return NegotiationResult(
-        V=V, weights=w, status=status, constraint_residual=float(np.sum(w) - 1.0),
+        V=V, weights=w, status=status, ConstraintResidual=float(np.sum(w) - 1.0),
         message=message,
     )
 
@@ -614,7 +615,7 @@ class _SubproblemError(Exception):
 
 def _reweighting_loop(rho: float, config: NegotiationConfig, step: Callable[[float], float]
                       ) -> tuple[NegotiationStatus, int, float, float]:
-    """Alg. 1's outer loop, shared by `solve` and `solve_window`: `step(rho)` solves the
+    """Alg. 1's outer loop, shared by `Solve` and `SolveWindow`: `step(rho)` solves the
     subproblem reweighted by rho and returns ||V||_E of its solution (or raises `_SubproblemError`);
     the loop stops once rho settles or at `max_iterations`. Returns the status, the iterations
     run, the last rho and ||V||_E."""
@@ -633,7 +634,7 @@ def _single_policy_result(o: np.ndarray, o_sq: float, config: NegotiationConfig
     """N = 1: the one policy takes all the weight (V = o^T / |o|^2, so V o = 1)."""
     return NegotiationResult(
         V=(o * (1.0 / o_sq))[None, :], weights=np.ones(1), status=NegotiationStatus.CONVERGED,
-        rho=config.lambda4 / 2.0, exploration_norm=1.0, constraint_residual=0.0,
+        rho=config.lambda4 / 2.0, ExplorationNorm=1.0, ConstraintResidual=0.0,
         message="single policy",
     )
 
@@ -644,7 +645,7 @@ def _result(V: np.ndarray, weights: np.ndarray, status: NegotiationStatus, itera
     return NegotiationResult(
         V=V, weights=weights, status=status, iterations=iterations,
         inner_iterations=inner_iterations, objective_trace=np.asarray(trace), rho=rho,
-        exploration_norm=e_norm, constraint_residual=math.fsum(weights.tolist()) - 1.0,
+        ExplorationNorm=e_norm, ConstraintResidual=math.fsum(weights.tolist()) - 1.0,
         message="" if status is NegotiationStatus.CONVERGED else "iteration cap reached",
     )
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.io import NpzBytes, ReadModelNpz, UserInputError, atomic_write_bytes
+from nauts_drake.io import AtomicWriteBytes, NpzBytes, ReadModelNpz, UserInputError
 
 FORMAT = "nauts-drake-policy-model"
 VERSION = 1
@@ -51,7 +51,7 @@ def WriteModelFile(path: str | Path, model: ModelFile) -> int:
     _Check(model, str(path))
     header = {**model.header, "format": FORMAT, "version": VERSION}
     data = NpzBytes({"header": np.array(json.dumps(header)), **model.arrays})
-    atomic_write_bytes(path, data)
+    AtomicWriteBytes(path, data)
     return len(data)
 
 

@@ -29,13 +29,14 @@ import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from nauts_drake.prediction.model_file import ModelFile, ReadModelFile
-
-OBSERVATION = "observation"
-RELATIVE_GOAL = "relative_goal"
-PREDICTED_ACTIONS = "predicted_actions"
-PREDICTED_STATES = "predicted_states"
-PREDICTED_VARIANCE = "predicted_variance"
-PREDICTION_TIME = "prediction_time"
+from nauts_drake.signals import (
+    OBSERVATION,
+    PREDICTED_ACTIONS,
+    PREDICTED_STATES,
+    PREDICTED_VARIANCE,
+    PREDICTION_TIME,
+    RELATIVE_GOAL,
+)
 
 
 class PredictorCore:

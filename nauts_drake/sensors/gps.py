@@ -26,14 +26,8 @@ from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, L
 from pydrake.systems.primitives import MatrixGain
 
 from nauts_drake.sensors.noise import NoiseStream
+from nauts_drake.signals import GPS, GPS_VALID
 from nauts_drake.spec.sensors import GpsConfig
-
-GPS = "gps"
-GPS_VALID = "gps_valid"
-GPS_SIZE = 4
-GPS_POSITION = slice(0, 2)
-GPS_VALID_INDEX = 2
-GPS_STAMP = 3
 
 
 class GpsSensor(LeafSystem):

@@ -27,14 +27,8 @@ from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, L
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
 from nauts_drake.sensors.noise import NoiseStream
+from nauts_drake.signals import IMU, IMU_SIZE
 from nauts_drake.spec.sensors import ImuConfig
-
-IMU = "imu"
-IMU_SIZE = 7
-IMU_GYRO = slice(0, 3)
-IMU_GYRO_Z = 2
-IMU_ACCEL = slice(3, 6)
-IMU_STAMP = 6
 
 
 class ImuSensor(LeafSystem):

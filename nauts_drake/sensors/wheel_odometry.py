@@ -28,14 +28,12 @@ from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, L
 from pydrake.systems.primitives import MatrixGain
 
 from nauts_drake.sensors.noise import NoiseStream
+from nauts_drake.signals import (
+    ODOMETRY_SIZE,
+    WHEEL_ODOMETRY,
+)
 from nauts_drake.spec.sensors import WheelOdometryConfig
 from nauts_drake.world.husky import HUSKY, WHEEL_NAMES, WHEEL_SIDE
-
-WHEEL_ODOMETRY = "wheel_odometry"
-ODOMETRY_SIZE = 3
-ODOMETRY_SPEED = 0
-ODOMETRY_YAW_RATE = 1
-ODOMETRY_STAMP = 2
 
 
 class WheelOdometry(LeafSystem):

@@ -65,8 +65,8 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 from scipy.linalg import expm
 
+from nauts_drake.signals import HUSKY_STATE_SIZE
 from nauts_drake.spec.world import TallGrassField
-from nauts_drake.world.ground_truth import HUSKY_STATE_SIZE
 from nauts_drake.world.husky import HUSKY
 from nauts_drake.world.meshes import ObjBuilder, WorldCacheDir, WriteObj
 from nauts_drake.world.patchwork import Rng, TerrainMap

@@ -17,9 +17,7 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
-from nauts_drake.signals import ESTIMATED_STATE, ESTIMATED_STATE_SIZE
-
-HUSKY_STATE_SIZE = 21
+from nauts_drake.signals import ESTIMATED_STATE, ESTIMATED_STATE_SIZE, HUSKY_STATE_SIZE
 
 
 class GroundTruthState(LeafSystem):

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.io import atomic_write_bytes, atomic_write_text
+from nauts_drake.io import AtomicWriteBytes, AtomicWriteText
 from nauts_drake.world.textures import TEXTURE_SIZE, TiledTexture, WritePng
 
 
@@ -133,8 +133,8 @@ def WriteObj(builder: ObjBuilder, stem: str, cache_dir: Path,
     name = f"{stem}_{digest}"
     obj_path = cache_dir / f"{name}.obj"
     if not obj_path.exists():
-        atomic_write_text(cache_dir / f"{name}.mtl", mtl_text)
-        atomic_write_text(obj_path, obj_body.replace("mtllib MTLNAME", f"mtllib {name}.mtl", 1))
+        AtomicWriteText(cache_dir / f"{name}.mtl", mtl_text)
+        AtomicWriteText(obj_path, obj_body.replace("mtllib MTLNAME", f"mtllib {name}.mtl", 1))
     return obj_path
 
 
@@ -144,7 +144,7 @@ def TexturePath(look: str, cache_dir: Path, size: int = TEXTURE_SIZE, repeats: i
     data = _png_bytes(look, size, repeats)
     path = Path(cache_dir) / f"tex_{look}_{hashlib.sha256(data).hexdigest()[:12]}.png"
     if not path.exists():
-        atomic_write_bytes(path, data)
+        AtomicWriteBytes(path, data)
     return path
 
 

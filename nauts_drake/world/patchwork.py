@@ -44,7 +44,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from scipy import ndimage
 
-from nauts_drake.io import atomic_write_text
+from nauts_drake.io import AtomicWriteText
 from nauts_drake.spec.world import FlatTerrain, PatchworkTerrain, RoughTerrain, TerrainPatch
 from nauts_drake.world.meshes import ObjBuilder, WorldCacheDir, WriteObj
 from nauts_drake.world.terrain import Heightfield, MakeHeightfield
@@ -379,7 +379,7 @@ def AddTerrainCollision(plant: MultibodyPlant, tmap: TerrainMap,
         digest = hashlib.sha256(text.encode()).hexdigest()[:16]
         path = directory / f"ground_{name}_{digest}.obj"
         if not path.exists():
-            atomic_write_text(path, text)
+            AtomicWriteText(path, text)
         props = ProximityProperties()
         AddRigidHydroelasticProperties(props)
         mu = GetTerrainType(name).friction

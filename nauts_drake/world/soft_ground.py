@@ -18,7 +18,8 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from nauts_drake.world.ground_truth import HUSKY_STATE_SIZE, PlanarState
+from nauts_drake.signals import HUSKY_STATE_SIZE
+from nauts_drake.world.ground_truth import PlanarState
 from nauts_drake.world.husky import HUSKY
 from nauts_drake.world.patchwork import TerrainMap
 from nauts_drake.world.terrain_types import GetTerrainType

@@ -27,7 +27,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 
-from nauts_drake.io import atomic_write_text
+from nauts_drake.io import AtomicWriteText
 from nauts_drake.spec.world import FlatTerrain, PatchworkTerrain, RoughTerrain, TerrainConfig
 
 
@@ -150,7 +150,7 @@ def WriteHeightfieldObj(field: Heightfield, cache_dir: Path | None = None) -> Pa
     directory = Path(cache_dir) if cache_dir else _default_cache_dir()
     path = directory / f"terrain_{digest}.obj"
     if not path.exists():
-        atomic_write_text(path, text)
+        AtomicWriteText(path, text)
     return path
 
 

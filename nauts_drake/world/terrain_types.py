@@ -51,9 +51,14 @@ class TerrainType:
     """[shortest, longest] wavelength of the bumps, metres."""
     look: str
     """Texture of the ground (a name in `nauts_drake.world.textures.LOOKS`)."""
-    in_training: bool = True
-    """Whether the training scenarios contain this ground (False: the unseen forest's)."""
+    training_scenario: str = ""
+    """The training scenario (`diagrams/<name>.yaml`) that teaches this ground; "" for the
+    unseen types, which no training scenario contains (tall grass, the unseen forest's)."""
     description: str = ""
+
+    @property
+    def in_training(self) -> bool:
+        return bool(self.training_scenario)
 
     @property
     def color(self) -> tuple[float, float, float]:
@@ -73,36 +78,47 @@ def EffectiveFriction(ground: float, tyre: float = TYRE_FRICTION) -> float:
 TERRAIN_TYPES: dict[str, TerrainType] = {t.name: t for t in (
     TerrainType("concrete", "concrete", friction=1.0, rolling_resistance=0.015,
                 bump_amplitude=0.004, bump_wavelengths=(2.0, 6.0), look="concrete",
+                training_scenario="concrete",
                 description="light grey slabs with joints; grippy, hard, nearly flat"),
     TerrainType("short_grass", "short_grass", friction=0.7, rolling_resistance=0.05,
                 bump_amplitude=0.03, bump_wavelengths=(1.0, 4.0), look="short_grass",
+                training_scenario="short_grass",
                 description="mown lawn: green, slightly soft, gentle bumps"),
     TerrainType("gravel", "gravel", friction=0.5, rolling_resistance=0.07,
                 bump_amplitude=0.025, bump_wavelengths=(0.3, 0.9), look="gravel",
+                training_scenario="gravel",
                 description="grey pebbles: short, high-frequency bumps (needs a <= 0.1 m grid), "
                             "lower friction"),
     TerrainType("medium_rocks", "medium_rocks", friction=0.75, rolling_resistance=0.04,
                 bump_amplitude=0.04, bump_wavelengths=(1.0, 3.0), look="medium_rocks",
+                training_scenario="medium_rocks",
                 description="brown dirt; scenarios scatter 10-20 cm rocks on it"),
     TerrainType("large_rocks", "large_rocks", friction=0.75, rolling_resistance=0.04,
                 bump_amplitude=0.06, bump_wavelengths=(1.5, 5.0), look="large_rocks",
+                training_scenario="large_rocks",
                 description="dark stony dirt; scenarios scatter 20-35 cm rocks on it"),
     TerrainType("forest", "forest", friction=0.6, rolling_resistance=0.07,
                 bump_amplitude=0.06, bump_wavelengths=(1.0, 5.0), look="forest",
+                training_scenario="forest_train",
                 description="training forest floor: dark soil and pine needles; trees, logs"),
     TerrainType("tall_grass", "tall_grass", friction=0.5, rolling_resistance=0.08,
                 bump_amplitude=0.04, bump_wavelengths=(1.0, 4.0), look="tall_grass",
                 description="ground under tall grass: straw, soft, a little slippery"),
     TerrainType("leaf_litter", "forest", friction=0.22, rolling_resistance=0.09,
                 bump_amplitude=0.03, bump_wavelengths=(0.8, 3.0), look="leaf_litter",
-                in_training=False,
                 description="unseen forest: wet autumn leaves, slippery and soft"),
     TerrainType("wood_chips", "forest", friction=0.45, rolling_resistance=0.10,
                 bump_amplitude=0.03, bump_wavelengths=(0.6, 2.0), look="wood_chips",
-                in_training=False,
                 description="unseen forest: a wood-chip trail, soft"),
 )}
 """Every terrain type, by name."""
+
+TRAINING_TYPES = tuple(t.name for t in TERRAIN_TYPES.values() if t.in_training)
+"""The ground types the training scenarios teach; every other type is *unseen* (tall_grass,
+leaf_litter, wood_chips): the one list of them."""
+TRAINING_SCENARIOS = tuple(dict.fromkeys(
+    t.training_scenario for t in TERRAIN_TYPES.values() if t.in_training))
+"""The training scenarios (diagram names), one per training ground, in the paper's order."""
 
 
 def GetTerrainType(name: str) -> TerrainType:

@@ -19,18 +19,18 @@ from hypothesis.extra.numpy import arrays
 from scipy.optimize import minimize
 
 from nauts_drake.negotiation import (
+    ConstrainedLeastSquaresWeights,
+    ConstraintResidual,
+    EqualNormRealization,
+    ExplorationNorm,
+    FitTerm,
     NegotiationConfig,
+    NegotiationObjective,
     NegotiationStatus,
-    Negotiator,
     OsqpWorkspace,
-    constrained_least_squares_weights,
-    constraint_residual,
-    equal_norm_realization,
-    exploration_norm,
-    fit_term,
-    negotiation_objective,
-    regret_moments,
-    solve,
+    RegretMoments,
+    Solve,
+    WarmStartedNegotiation,
 )
 
 ALG1 = NegotiationConfig()
@@ -62,9 +62,9 @@ def test_constraint_holds_to_1e9(config):
     rng = np.random.default_rng(10)
     for _ in range(150):
         o, r = _random_problem(rng)
-        res = solve(o, r, None, config)
+        res = Solve(o, r, None, config)
         assert res.ok, res.message
-        assert abs(constraint_residual(res.V, o)) < 1e-9
+        assert abs(ConstraintResidual(res.V, o)) < 1e-9
         assert abs(np.sum(res.weights) - 1.0) < 1e-9
         np.testing.assert_allclose(res.V @ o, res.weights, atol=1e-9)
 
@@ -72,8 +72,8 @@ def test_constraint_holds_to_1e9(config):
 def test_paper_closed_form_as_printed_does_not_sum_to_one():
     rng = np.random.default_rng(11)
     o, r = _random_problem(rng, n=4)
-    res = solve(o, r, None, NegotiationConfig(constraint="none"))
-    assert abs(res.constraint_residual) > 0.1  # why the constraint had to be restored
+    res = Solve(o, r, None, NegotiationConfig(constraint="none"))
+    assert abs(res.ConstraintResidual) > 0.1  # why the constraint had to be restored
 
 
 def test_alg1_and_osqp_agree_when_the_floor_is_inactive():
@@ -81,10 +81,10 @@ def test_alg1_and_osqp_agree_when_the_floor_is_inactive():
     compared = 0
     for _ in range(100):
         o, r = _random_problem(rng)
-        a = solve(o, r, None, ALG1)
+        a = Solve(o, r, None, ALG1)
         if a.weights.min() < OSQP.w_min + 1e-3:
             continue
-        b = solve(o, r, None, OSQP)
+        b = Solve(o, r, None, OSQP)
         np.testing.assert_allclose(b.weights, a.weights, atol=1e-9)
         np.testing.assert_allclose(b.V, a.V, atol=1e-9 * np.abs(a.V).max())
         compared += 1
@@ -99,9 +99,9 @@ def test_closed_form_equals_the_dense_v_space_solve():
     o, r = rng.normal(size=q), rng.uniform(0.1, 3.0, (n, 5))
     V0 = rng.normal(size=(n, q))
     cfg = NegotiationConfig(max_iterations=1, lambda4=5.0)  # a ridge large enough to matter
-    res = solve(o, r, V0, cfg)
-    rho = cfg.lambda4 / (2.0 * exploration_norm(V0))
-    a, b, _ = regret_moments(r)
+    res = Solve(o, r, V0, cfg)
+    rho = cfg.lambda4 / (2.0 * ExplorationNorm(V0))
+    a, b, _ = RegretMoments(r)
     kkt = np.zeros((n * q + 1, n * q + 1))
     rhs = np.zeros(n * q + 1)
     for i in range(n):
@@ -125,10 +125,10 @@ def test_reduced_osqp_problem_equals_the_v_space_qp_with_the_floor():
     r = _proportional(n, 2.5) * rng.uniform(0.95, 1.05, (n, 3))  # the floor is active here
     V0 = rng.normal(size=(n, q))
     cfg = NegotiationConfig(solver="osqp", max_iterations=1, lambda4=5.0, w_min=0.05)
-    res = solve(o, r, V0, cfg)
+    res = Solve(o, r, V0, cfg)
     assert res.weights.min() == pytest.approx(cfg.w_min, abs=1e-12)  # active
-    rho = cfg.lambda4 / (2.0 * exploration_norm(V0))
-    a, b, _ = regret_moments(r)
+    rho = cfg.lambda4 / (2.0 * ExplorationNorm(V0))
+    a, b, _ = RegretMoments(r)
     P = sp.block_diag([rho * np.eye(q) + 2 * cfg.lambda3 * a[i] * np.outer(o, o)
                        for i in range(n)], format="csc")
     qv = np.concatenate([-2 * cfg.lambda3 * b[i] * o for i in range(n)])
@@ -150,7 +150,7 @@ def _scipy_minimum(o: np.ndarray, r: np.ndarray, rng: np.random.Generator, start
     n, q = r.shape[0], o.size
 
     def fun(x: np.ndarray) -> float:
-        return negotiation_objective(x.reshape(n, q), o, r, lam3, lam4)
+        return NegotiationObjective(x.reshape(n, q), o, r, lam3, lam4)
 
     cons = [{"type": "eq", "fun": lambda x: np.sum(x.reshape(n, q) @ o) - 1.0}]
     best = None
@@ -173,18 +173,18 @@ def test_both_solvers_agree_with_scipy_on_the_exact_objective_q3(seed):
     n, q = 3, 3
     o, r = rng.normal(size=q), rng.uniform(0.2, 2.0, (n, 4))
     j_scipy, w_scipy = _scipy_minimum(o, r, rng)
-    w_ls = constrained_least_squares_weights(r)
-    j_star = fit_term(w_ls, r) + 0.1 * n**1.5
+    w_ls = ConstrainedLeastSquaresWeights(r)
+    j_star = FitTerm(w_ls, r) + 0.1 * n**1.5
     assert j_scipy == pytest.approx(j_star, rel=1e-7)
     np.testing.assert_allclose(w_scipy, w_ls, atol=2e-3)
     for cfg in (ALG1, NegotiationConfig(solver="osqp", w_min=0.0)):
-        res = solve(o, r, None, cfg)
+        res = Solve(o, r, None, cfg)
         np.testing.assert_allclose(res.weights, w_ls, atol=1e-4)
         uniform = np.full(n, 1.0 / n)
         assert np.linalg.norm(res.weights - uniform) < np.linalg.norm(w_ls - uniform)  # shrunk
-        j_lifted = negotiation_objective(equal_norm_realization(res.weights, o), o, r)
+        j_lifted = NegotiationObjective(EqualNormRealization(res.weights, o), o, r)
         assert j_star - 1e-12 <= j_lifted <= j_star * (1 + 1e-8)
-        assert negotiation_objective(res.V, o, r) > j_scipy
+        assert NegotiationObjective(res.V, o, r) > j_scipy
 
 
 def test_q1_alg1_is_not_the_exact_minimizer():
@@ -192,7 +192,7 @@ def test_q1_alg1_is_not_the_exact_minimizer():
     not the minimizer of the exact Eq. 4; scipy finds a strictly lower value."""
     rng = np.random.default_rng(0)
     o, r = rng.normal(size=1), rng.uniform(0.2, 2.0, (3, 4))
-    res = solve(o, r, None, ALG1)
+    res = Solve(o, r, None, ALG1)
     j_scipy, w_scipy = _scipy_minimum(o, r, rng, starts=30)
     assert j_scipy < res.objective_trace[-1] - 1e-3
     assert np.max(np.abs(w_scipy - res.weights)) > 1e-2
@@ -208,7 +208,7 @@ def test_counter_example_exact_objective_increases_over_alg1_iterations():
     the best policy weight ~0, so ||V||_E (and Eq. 4) explodes while Alg. 1 'converges'."""
     o = np.ones(4)
     r = _proportional(5, 2.0, t=1)
-    res = solve(o, r, None, ALG1)
+    res = Solve(o, r, None, ALG1)
     assert res.ok
     trace = res.objective_trace
     assert np.all(np.diff(trace) >= 0.0)  # it only ever goes up here
@@ -221,7 +221,7 @@ def test_exact_objective_increases_on_many_random_problems_but_the_iteration_con
     increased = 0
     for _ in range(200):
         o, r = _random_problem(rng)
-        res = solve(o, r, None, ALG1)
+        res = Solve(o, r, None, ALG1)
         assert res.status is NegotiationStatus.CONVERGED
         trace = res.objective_trace
         if np.any(np.diff(trace) > 1e-12 * np.abs(trace[:-1])):
@@ -242,7 +242,7 @@ def test_lowest_regret_policy_gets_the_largest_weight_with_normalize():
         r = r_star + rng.uniform(0.0, 5.0, (n, t))
         best = int(rng.integers(n))
         r[best] = r_star
-        res = solve(rng.normal(size=8), r, None, NORMALIZE)
+        res = Solve(rng.normal(size=8), r, None, NORMALIZE)
         assert int(np.argmax(res.weights)) == best
         assert res.weights.min() > 0.0
 
@@ -252,19 +252,19 @@ def test_lagrange_lowest_regret_wins_only_when_the_others_are_far_enough_behind(
     """Exact Eq. 4 weights (Alg. 1 with the restored constraint), regrets ``c`` times the best:
     the best policy has the largest weight iff ``c >= N - 1`` (derived in docs)."""
     o = np.ones(3)
-    above = solve(o, _proportional(n, (n - 1) * 1.05), None, ALG1).weights
+    above = Solve(o, _proportional(n, (n - 1) * 1.05), None, ALG1).weights
     assert int(np.argmax(above)) == 0
-    below = solve(o, _proportional(n, (n - 1) * 0.95), None, ALG1).weights
+    below = Solve(o, _proportional(n, (n - 1) * 0.95), None, ALG1).weights
     assert below[0] < below[1:].min()
 
 
 def test_lagrange_weights_can_reach_zero_or_go_negative_and_the_osqp_floor_prevents_it():
     o = np.ones(3)
-    zero = solve(o, _proportional(5, 2.0), None, ALG1).weights
+    zero = Solve(o, _proportional(5, 2.0), None, ALG1).weights
     assert abs(zero[0]) < 1e-9  # N = 5, c = 2: exactly zero (up to the tiny ridge)
-    negative = solve(o, _proportional(6, 2.5), None, ALG1).weights
+    negative = Solve(o, _proportional(6, 2.5), None, ALG1).weights
     assert negative[0] < -0.1  # N = 6, c = 2.5: the best policy is pushed below zero
-    floored = solve(o, _proportional(6, 2.5), None, OSQP).weights
+    floored = Solve(o, _proportional(6, 2.5), None, OSQP).weights
     assert floored[0] == pytest.approx(OSQP.w_min, abs=1e-12)
     assert abs(np.sum(floored) - 1.0) < 1e-12
 
@@ -276,7 +276,7 @@ def test_osqp_weights_never_go_below_the_floor():
         if rng.random() < 0.5:  # adversarial: near ties make the fit push weights negative
             r = _proportional(r.shape[0], rng.uniform(1.0, 3.0), r.shape[1]) * rng.uniform(
                 0.95, 1.05, r.shape)
-        res = solve(o, r, None, OSQP)
+        res = Solve(o, r, None, OSQP)
         assert res.ok
         assert res.weights.min() >= OSQP.w_min - 1e-12
         assert abs(np.sum(res.weights) - 1.0) < 1e-9
@@ -291,12 +291,12 @@ def test_warm_start_reduces_iterations_on_a_drifting_sequence(config):
     n, t, q = 5, 9, 64
     o0, r0 = rng.normal(size=q), rng.uniform(0.5, 2.0, (n, t))
     do, dr = rng.normal(size=q), rng.normal(size=(n, t))
-    negotiator = Negotiator(config)
+    negotiator = WarmStartedNegotiation(config)
     cold = warm = 0
     for step in range(30):
         o, r = o0 + 1e-3 * step * do, r0 + 1e-3 * step * dr
-        c = solve(o, r, None, config)
-        w = negotiator.solve(o, r)
+        c = Solve(o, r, None, config)
+        w = negotiator.Solve(o, r)
         np.testing.assert_allclose(w.weights, c.weights, atol=1e-8)
         if step > 0:  # the first warm call is a cold start too
             count = "inner_iterations" if config.solver == "osqp" else "iterations"
@@ -306,15 +306,15 @@ def test_warm_start_reduces_iterations_on_a_drifting_sequence(config):
 
 
 def test_negotiator_reuses_its_osqp_workspace():
-    negotiator = Negotiator(OSQP)
+    negotiator = WarmStartedNegotiation(OSQP)
     rng = np.random.default_rng(19)
     o, r = _random_problem(rng, n=4)
-    negotiator.solve(o, r)
+    negotiator.Solve(o, r)
     ws = negotiator._workspace
     assert isinstance(ws, OsqpWorkspace)
-    negotiator.solve(o * 1.01, r * 0.99)
+    negotiator.Solve(o * 1.01, r * 0.99)
     assert negotiator._workspace is ws  # updated, not rebuilt
-    negotiator.solve(o, r[:3])  # a different N rebuilds
+    negotiator.Solve(o, r[:3])  # a different N rebuilds
     assert negotiator._workspace is not ws
 
 
@@ -325,19 +325,19 @@ def test_negotiator_reuses_its_osqp_workspace():
 def test_invalid_inputs_keep_v0_and_return_fallback_weights(config):
     rng = np.random.default_rng(20)
     o, r = rng.normal(size=6), rng.uniform(0, 1, (4, 5))
-    V0 = solve(o, r, None, config).V
+    V0 = Solve(o, r, None, config).V
     for o_bad, r_bad in [(np.where(np.arange(6) == 2, np.nan, o), r),
                          (np.where(np.arange(6) == 0, np.inf, o), r),
                          (o, np.where(r > 0.5, np.inf, r)),
                          (o, np.full_like(r, np.nan))]:
-        res = solve(o_bad, r_bad, V0, config)
+        res = Solve(o_bad, r_bad, V0, config)
         assert res.status is NegotiationStatus.INVALID_INPUT
         assert not res.ok
         np.testing.assert_array_equal(res.V, V0)
         np.testing.assert_array_equal(res.weights, 0.25)
     V_nan = V0.copy()
     V_nan[1, 1] = np.nan
-    res = solve(o, r, V_nan, config, fallback_weights=np.array([0.7, 0.1, 0.1, 0.1]))
+    res = Solve(o, r, V_nan, config, fallback_weights=np.array([0.7, 0.1, 0.1, 0.1]))
     assert res.status is NegotiationStatus.INVALID_INPUT
     np.testing.assert_array_equal(res.weights, [0.7, 0.1, 0.1, 0.1])
     assert np.isfinite(res.V).all()
@@ -346,30 +346,30 @@ def test_invalid_inputs_keep_v0_and_return_fallback_weights(config):
 @pytest.mark.parametrize("config", [ALG1, OSQP], ids=["alg1", "osqp"])
 def test_zero_observation_single_policy_and_identical_regrets(config):
     r = np.random.default_rng(21).uniform(0, 1, (5, 4))
-    res = solve(np.zeros(7), r, None, config)
+    res = Solve(np.zeros(7), r, None, config)
     assert res.status is NegotiationStatus.DEGENERATE_OBSERVATION
     np.testing.assert_array_equal(res.weights, 0.2)
-    one = solve(np.arange(1.0, 4.0), r[:1], None, config)
+    one = Solve(np.arange(1.0, 4.0), r[:1], None, config)
     assert one.ok and one.weights.tolist() == [1.0]
-    assert constraint_residual(one.V, np.arange(1.0, 4.0)) == pytest.approx(0.0, abs=1e-15)
+    assert ConstraintResidual(one.V, np.arange(1.0, 4.0)) == pytest.approx(0.0, abs=1e-15)
     for same in (np.tile(r[0], (5, 1)), np.zeros((5, 4))):
-        res = solve(np.ones(3), same, None, config)
+        res = Solve(np.ones(3), same, None, config)
         assert res.ok
         np.testing.assert_allclose(res.weights, 0.2, atol=1e-12)
 
 
 def test_infeasible_floor_returns_a_status():
-    res = solve(np.ones(3), np.ones((5, 2)), None, NegotiationConfig(solver="osqp", w_min=0.25))
+    res = Solve(np.ones(3), np.ones((5, 2)), None, NegotiationConfig(solver="osqp", w_min=0.25))
     assert res.status is NegotiationStatus.INFEASIBLE
     np.testing.assert_array_equal(res.weights, 0.2)
 
 
 def test_negotiator_keeps_the_last_good_weights_on_bad_input():
-    negotiator = Negotiator(ALG1)
+    negotiator = WarmStartedNegotiation(ALG1)
     rng = np.random.default_rng(22)
     o, r = rng.normal(size=5), rng.uniform(0, 1, (3, 4))
-    good = negotiator.solve(o, r)
-    bad = negotiator.solve(o, np.full((3, 4), np.nan))
+    good = negotiator.Solve(o, r)
+    bad = negotiator.Solve(o, np.full((3, 4), np.nan))
     assert bad.status is NegotiationStatus.INVALID_INPUT
     np.testing.assert_array_equal(bad.weights, good.weights)
     np.testing.assert_array_equal(negotiator.V, good.V)
@@ -381,12 +381,12 @@ def test_regret_scale_matters_only_through_the_ridge(config):
     dominates the fit (lambda3 side, ~|r|^2) and the weights go uniform. Neither overflows."""
     rng = np.random.default_rng(23)
     o, r = rng.normal(size=6) * 10, rng.uniform(0.1, 1, (4, 5))
-    ref = solve(o, r, None, config).weights
-    huge = solve(o, r * 1e150, None, config)
+    ref = Solve(o, r, None, config).weights
+    huge = Solve(o, r * 1e150, None, config)
     assert huge.ok
     np.testing.assert_allclose(huge.weights, ref, atol=1e-6)
-    np.testing.assert_allclose(huge.weights, constrained_least_squares_weights(r), atol=1e-9)
-    tiny = solve(o, r * 1e-150, None, config)
+    np.testing.assert_allclose(huge.weights, ConstrainedLeastSquaresWeights(r), atol=1e-9)
+    tiny = Solve(o, r * 1e-150, None, config)
     assert tiny.ok
     np.testing.assert_allclose(tiny.weights, 0.25, atol=1e-9)
 
@@ -394,7 +394,7 @@ def test_regret_scale_matters_only_through_the_ridge(config):
 def test_iteration_cap_still_returns_valid_weights():
     rng = np.random.default_rng(24)
     o, r = rng.normal(size=4), rng.uniform(0.1, 1, (4, 5))
-    res = solve(o, r, None, NegotiationConfig(max_iterations=1, tolerance=1e-300))
+    res = Solve(o, r, None, NegotiationConfig(max_iterations=1, tolerance=1e-300))
     assert res.status is NegotiationStatus.MAX_ITERATIONS and res.ok
     assert res.iterations == 1 and abs(np.sum(res.weights) - 1.0) < 1e-12
 
@@ -402,16 +402,16 @@ def test_iteration_cap_still_returns_valid_weights():
 def test_programming_errors_raise():
     o, r = np.ones(3), np.ones((2, 4))
     with pytest.raises(ValueError):
-        solve(o, r, np.ones((2, 4)))
+        Solve(o, r, np.ones((2, 4)))
     with pytest.raises(ValueError):
-        solve(np.ones((3, 1)), r)
+        Solve(np.ones((3, 1)), r)
     with pytest.raises(ValueError):
-        solve(o, np.ones(4))
+        Solve(o, np.ones(4))
     for bad in (NegotiationConfig(solver="ipopt"), NegotiationConfig(constraint="soft"),
                 NegotiationConfig(solver="osqp", constraint="normalize"),
                 NegotiationConfig(lambda3=0.0), NegotiationConfig(max_iterations=0)):
         with pytest.raises(ValueError):
-            solve(o, r, None, bad)
+            Solve(o, r, None, bad)
 
 
 def test_config_is_a_plain_yaml_loadable_dataclass():
@@ -439,7 +439,7 @@ def test_property_shapes_and_invariants(n, q, t, data, solver, warm):
     o = data.draw(arrays(np.float64, (q,), elements=_values))
     r = data.draw(arrays(np.float64, (n, t), elements=_values))
     V0 = data.draw(arrays(np.float64, (n, q), elements=_values)) if warm else None
-    res = solve(o, r, V0, NegotiationConfig(solver=solver, w_min=0.01))
+    res = Solve(o, r, V0, NegotiationConfig(solver=solver, w_min=0.01))
     assert res.V.shape == (n, q) and res.weights.shape == (n,)
     assert np.isfinite(res.weights).all()
     assert isinstance(res.status, NegotiationStatus)
@@ -458,5 +458,5 @@ def test_property_shapes_and_invariants(n, q, t, data, solver, warm):
 def test_property_fit_never_worse_than_uniform(data, n, t):
     """The Lagrange solution minimizes the fit over the constraint, up to its tiny ridge."""
     r = data.draw(arrays(np.float64, (n, t), elements=st.floats(0.0, 100.0)))
-    res = solve(np.ones(4), r, None, ALG1)
-    assert fit_term(res.weights, r) <= fit_term(np.full(n, 1.0 / n), r) * (1 + 1e-9) + 1e-9
+    res = Solve(np.ones(4), r, None, ALG1)
+    assert FitTerm(res.weights, r) <= FitTerm(np.full(n, 1.0 / n), r) * (1 + 1e-9) + 1e-9

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from nauts_drake.negotiation import RegretConfig, compute_regret
+from nauts_drake.negotiation import ComputeRegret, RegretConfig
 
 
 def _straight(n: int, t: int, speed: float = 1.0, dt: float = 0.2) -> tuple[np.ndarray, ...]:
@@ -44,7 +44,7 @@ def _brute_force(actions: np.ndarray, displacements: np.ndarray, goal: np.ndarra
 
 def test_straight_to_goal_has_only_effort():
     actions, displacements, goal = _straight(2, 9)
-    r = compute_regret(actions, displacements, goal)
+    r = ComputeRegret(actions, displacements, goal)
     # |a|^2 = 1, so sum_{j<=k} (k - j) = k (k - 1) / 2; step 1 has zero effort.
     k = np.arange(1, 10)
     np.testing.assert_allclose(r, np.tile(k * (k - 1) / 2.0, (2, 1)), atol=1e-12)
@@ -56,7 +56,7 @@ def test_matches_brute_force_on_random_forecasts():
     actions = rng.uniform(-1, 1, (4, 9, 2))
     displacements = rng.normal(0, 1, (4, 9, 2))
     goal = np.array([3.0, -1.0])
-    r = compute_regret(actions, displacements, goal)
+    r = ComputeRegret(actions, displacements, goal)
     np.testing.assert_allclose(r, _brute_force(actions, displacements, goal, 10.0), atol=1e-10)
 
 
@@ -64,7 +64,7 @@ def test_angle_term_is_secant_minus_one_and_capped():
     goal = np.array([2.0, 0.0])
     angles = np.radians([0.0, 30.0, 60.0, 84.0, 85.0, 90.0, 135.0, 180.0])
     disp = np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, :]  # (8, 1, 2)
-    r = compute_regret(np.zeros((8, 1, 2)), disp, goal, RegretConfig(angle_cap=10.0))[:, 0]
+    r = ComputeRegret(np.zeros((8, 1, 2)), disp, goal, RegretConfig(angle_cap=10.0))[:, 0]
     expected = np.minimum(1.0 / np.cos(angles[:4]) - 1.0, 10.0)
     np.testing.assert_allclose(r[:4], expected, rtol=1e-12)
     np.testing.assert_array_equal(r[4:], 10.0)  # 85 deg already exceeds the cap (sec = 11.47)
@@ -74,7 +74,7 @@ def test_angle_term_is_continuous_up_to_the_cap():
     goal = np.array([1.0, 0.0])
     angles = np.linspace(0.0, np.pi, 2001)
     disp = np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, :]
-    r = compute_regret(np.zeros((angles.size, 1, 2)), disp, goal)[:, 0]
+    r = ComputeRegret(np.zeros((angles.size, 1, 2)), disp, goal)[:, 0]
     assert np.max(np.abs(np.diff(r))) < 0.2  # no jump at the cap or at 90 degrees
     assert np.all(np.diff(r) >= -1e-12)  # non-decreasing in the angle off the goal
 
@@ -82,9 +82,9 @@ def test_angle_term_is_continuous_up_to_the_cap():
 def test_not_moving_is_capped_and_goal_reached_is_zero():
     cfg = RegretConfig(angle_cap=7.0)
     still = np.zeros((1, 3, 2))
-    r = compute_regret(still, still, np.array([4.0, 1.0]), cfg)
+    r = ComputeRegret(still, still, np.array([4.0, 1.0]), cfg)
     np.testing.assert_array_equal(r[0], [7.0, 7.0, 7.0])
-    r_goal = compute_regret(still, still, np.array([0.0, 0.0]), cfg)
+    r_goal = ComputeRegret(still, still, np.array([0.0, 0.0]), cfg)
     np.testing.assert_array_equal(r_goal, 0.0)
 
 
@@ -94,7 +94,7 @@ def test_yaw_column_is_ignored():
     disp3 = rng.normal(size=(3, 5, 3))
     goal = np.array([1.0, 2.0])
     np.testing.assert_array_equal(
-        compute_regret(actions, disp3, goal), compute_regret(actions, disp3[:, :, :2], goal)
+        ComputeRegret(actions, disp3, goal), ComputeRegret(actions, disp3[:, :, :2], goal)
     )
 
 
@@ -104,13 +104,13 @@ def test_paper_regret_rewards_slow_commands_and_progress_variant_counters_it():
     fast_a, fast_s, goal = _straight(1, 9, speed=1.0)
     slow_a, slow_s, _ = _straight(1, 9, speed=0.05)
     paper = RegretConfig()
-    assert compute_regret(slow_a, slow_s, goal, paper).sum() < compute_regret(
+    assert ComputeRegret(slow_a, slow_s, goal, paper).sum() < ComputeRegret(
         fast_a, fast_s, goal, paper).sum()
     prog = RegretConfig(variant="progress", progress_weight=100.0)
-    assert compute_regret(slow_a, slow_s, goal, prog).sum() > compute_regret(
+    assert ComputeRegret(slow_a, slow_s, goal, prog).sum() > ComputeRegret(
         fast_a, fast_s, goal, prog).sum()
     # The progress term itself: fraction of k/T of the way to the goal not covered.
-    extra = compute_regret(slow_a, slow_s, goal, RegretConfig("progress")) - compute_regret(
+    extra = ComputeRegret(slow_a, slow_s, goal, RegretConfig("progress")) - ComputeRegret(
         slow_a, slow_s, goal, paper)
     k = np.arange(1, 10)
     np.testing.assert_allclose(extra[0], np.maximum(0, k / 9 - k * 0.2 * 0.05 / 5.0), atol=1e-12)
@@ -119,19 +119,19 @@ def test_paper_regret_rewards_slow_commands_and_progress_variant_counters_it():
 def test_uncertainty_variant_adds_planar_variance_and_is_never_silent():
     actions, displacements, goal = _straight(2, 4)
     var = np.ones((2, 4, 3)) * np.array([0.1, 0.2, 5.0])
-    base = compute_regret(actions, displacements, goal)
-    unc = compute_regret(actions, displacements, goal,
+    base = ComputeRegret(actions, displacements, goal)
+    unc = ComputeRegret(actions, displacements, goal,
                          RegretConfig(variant="uncertainty", uncertainty_weight=2.0), var)
     np.testing.assert_allclose(unc - base, 2.0 * 0.3, atol=1e-12)
-    both = compute_regret(actions, displacements, goal, RegretConfig("progress_uncertainty"),
+    both = ComputeRegret(actions, displacements, goal, RegretConfig("progress_uncertainty"),
                           var[:, :, 0] + var[:, :, 1])
     assert both.shape == (2, 4)
     with pytest.raises(ValueError, match="needs the variance"):
-        compute_regret(actions, displacements, goal, RegretConfig(variant="uncertainty"))
+        ComputeRegret(actions, displacements, goal, RegretConfig(variant="uncertainty"))
     with pytest.raises(ValueError, match="does not use variance"):
-        compute_regret(actions, displacements, goal, RegretConfig(), var)
+        ComputeRegret(actions, displacements, goal, RegretConfig(), var)
     with pytest.raises(ValueError, match="unknown regret variant"):
-        compute_regret(actions, displacements, goal, RegretConfig(variant="mine"))
+        ComputeRegret(actions, displacements, goal, RegretConfig(variant="mine"))
 
 
 @pytest.mark.parametrize(
@@ -141,18 +141,18 @@ def test_uncertainty_variant_adds_planar_variance_and_is_never_silent():
 )
 def test_wrong_shapes_raise(a_shape, s_shape, g_shape):
     with pytest.raises(ValueError):
-        compute_regret(np.zeros(a_shape), np.zeros(s_shape), np.zeros(g_shape))
+        ComputeRegret(np.zeros(a_shape), np.zeros(s_shape), np.zeros(g_shape))
 
 
 def test_non_finite_inputs_give_nan_where_they_reach():
     actions, displacements, goal = _straight(3, 5)
     actions[0, 2, 1] = np.nan  # effort from step 3 on
     displacements[1, 3, 0] = np.inf  # angle at step 4 only
-    r = compute_regret(actions, displacements, goal)
+    r = ComputeRegret(actions, displacements, goal)
     assert np.isfinite(r[0, :2]).all() and np.isnan(r[0, 2:]).all()
     assert np.isnan(r[1, 3]) and np.isfinite(np.delete(r[1], 3)).all()
     assert np.isfinite(r[2]).all()
-    assert np.isnan(compute_regret(actions, displacements, np.array([np.nan, 1.0]))).all()
+    assert np.isnan(ComputeRegret(actions, displacements, np.array([np.nan, 1.0]))).all()
 
 
 def test_config_is_yaml_loadable_plain_dataclass():
@@ -178,12 +178,12 @@ def test_property_shape_nonnegative_finite(n, t, data, variant):
     disp = data.draw(arrays(np.float64, (n, t, 2), elements=_finite))
     goal = data.draw(arrays(np.float64, (2,), elements=_finite))
     cfg = RegretConfig(variant=variant)
-    r = compute_regret(actions, disp, goal, cfg)
+    r = ComputeRegret(actions, disp, goal, cfg)
     assert r.shape == (n, t) and r.dtype == np.float64
     assert np.isfinite(r).all() and (r >= 0).all()
     if math.hypot(*goal) >= cfg.min_goal_distance and variant == "paper":
         np.testing.assert_allclose(r, _brute_force(actions, disp, goal, cfg.angle_cap),
                                    atol=1e-9)
     # Effort alone (zero displacement caps every angle term) is non-decreasing along k.
-    still = compute_regret(actions, np.zeros_like(disp), goal)
+    still = ComputeRegret(actions, np.zeros_like(disp), goal)
     assert (np.diff(still, axis=1) >= -1e-9).all()

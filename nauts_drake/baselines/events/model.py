@@ -25,10 +25,10 @@ import numpy as np
 import torch
 
 from nauts_drake.io import (
+    AtomicWriteBytes,
     NpzBytes,
     ReadModelNpz,
     UserInputError,
-    atomic_write_bytes,
 )
 
 FORMAT, VERSION = "nauts-drake-event-model", 1
@@ -73,7 +73,7 @@ def WriteEventModel(path: str | Path, net: EventNet, header: dict) -> int:
     data = NpzBytes({"header": np.array(json.dumps({**header, "kind": net.kind,
                                                     "format": FORMAT, "version": VERSION})),
                      **arrays})
-    atomic_write_bytes(path, data)
+    AtomicWriteBytes(path, data)
     return len(data)
 
 def ReadEventModel(path: str | Path, kind: str) -> tuple[dict, EventNet]:

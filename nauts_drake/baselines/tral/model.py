@@ -30,10 +30,10 @@ from pathlib import Path
 import numpy as np
 
 from nauts_drake.io import (
+    AtomicWriteBytes,
     NpzBytes,
     ReadModelNpz,
     UserInputError,
-    atomic_write_bytes,
 )
 
 FORMAT, VERSION = "nauts-drake-tral-model", 1
@@ -75,7 +75,7 @@ def WriteTralModel(path: str | Path, arrays: dict[str, np.ndarray], header: dict
     data = NpzBytes({"header": np.array(json.dumps({**header, "format": FORMAT,
                                                     "version": VERSION})),
                      **{k: np.asarray(arrays[k]) for k in ARRAYS}})
-    atomic_write_bytes(path, data)
+    AtomicWriteBytes(path, data)
     return len(data)
 
 def ReadTralModel(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:

@@ -10,15 +10,15 @@ from hypothesis.extra.numpy import arrays
 from scipy.optimize import minimize
 
 from nauts_drake.negotiation import (
-    constrained_least_squares_weights,
-    constraint_residual,
-    equal_norm_realization,
-    exploration_norm,
-    exploration_norm_lower_bound,
-    exploration_norm_of_weights,
-    fit_term,
-    negotiation_objective,
-    regret_moments,
+    ConstrainedLeastSquaresWeights,
+    ConstraintResidual,
+    EqualNormRealization,
+    ExplorationNorm,
+    ExplorationNormLowerBound,
+    ExplorationNormOfWeights,
+    FitTerm,
+    NegotiationObjective,
+    RegretMoments,
 )
 
 
@@ -30,18 +30,18 @@ def test_objective_matches_the_formula_written_as_loops():
     fit = sum((r_star[k] - (o @ V[i]) * r[i, k]) ** 2 for i in range(n) for k in range(t))
     frob = np.sqrt(np.sum(V**2))
     e_norm = sum(frob / np.linalg.norm(V[i]) for i in range(n))
-    assert negotiation_objective(V, o, r, 1.0, 0.1) == pytest.approx(fit + 0.1 * e_norm)
-    assert negotiation_objective(V, o, r, 2.0, 0.3) == pytest.approx(2 * fit + 0.3 * e_norm)
-    assert constraint_residual(V, o) == pytest.approx(np.sum(V @ o) - 1.0)
-    a, b, c = regret_moments(r)
+    assert NegotiationObjective(V, o, r, 1.0, 0.1) == pytest.approx(fit + 0.1 * e_norm)
+    assert NegotiationObjective(V, o, r, 2.0, 0.3) == pytest.approx(2 * fit + 0.3 * e_norm)
+    assert ConstraintResidual(V, o) == pytest.approx(np.sum(V @ o) - 1.0)
+    a, b, c = RegretMoments(r)
     w = V @ o
-    assert fit_term(w, r) == pytest.approx(np.sum(a * w * w - 2 * b * w + c))
+    assert FitTerm(w, r) == pytest.approx(np.sum(a * w * w - 2 * b * w + c))
 
 
 def test_exploration_norm_zero_row_is_infinite_and_nan_is_nan():
-    assert exploration_norm(np.array([[1.0, 0.0], [0.0, 0.0]])) == np.inf
-    assert np.isnan(exploration_norm(np.array([[np.nan, 0.0], [1.0, 0.0]])))
-    assert exploration_norm_of_weights(np.array([0.5, 0.0, 0.5])) == np.inf
+    assert ExplorationNorm(np.array([[1.0, 0.0], [0.0, 0.0]])) == np.inf
+    assert np.isnan(ExplorationNorm(np.array([[np.nan, 0.0], [1.0, 0.0]])))
+    assert ExplorationNormOfWeights(np.array([0.5, 0.0, 0.5])) == np.inf
 
 
 @settings(max_examples=80, deadline=None)
@@ -54,19 +54,19 @@ def test_property_exploration_norm_bound_and_scale_invariance(V, scale):
     if np.any(np.linalg.norm(V, axis=1) < 1e-6):
         return
     n = V.shape[0]
-    e_norm = exploration_norm(V)
-    assert e_norm >= exploration_norm_lower_bound(n) * (1 - 1e-12)
-    assert exploration_norm(scale * V) == pytest.approx(e_norm, rel=1e-10)
+    e_norm = ExplorationNorm(V)
+    assert e_norm >= ExplorationNormLowerBound(n) * (1 - 1e-12)
+    assert ExplorationNorm(scale * V) == pytest.approx(e_norm, rel=1e-10)
 
 
 def test_bound_is_attained_exactly_at_equal_row_norms():
     rng = np.random.default_rng(2)
     V = rng.normal(size=(5, 7))
     V_equal = V / np.linalg.norm(V, axis=1, keepdims=True) * 3.0
-    assert exploration_norm(V_equal) == pytest.approx(5**1.5, rel=1e-13)
+    assert ExplorationNorm(V_equal) == pytest.approx(5**1.5, rel=1e-13)
     V_unequal = V_equal.copy()
     V_unequal[0] *= 1.01
-    assert exploration_norm(V_unequal) > 5**1.5 + 1e-6
+    assert ExplorationNorm(V_unequal) > 5**1.5 + 1e-6
 
 
 def test_exploration_norm_is_not_convex():
@@ -74,14 +74,14 @@ def test_exploration_norm_is_not_convex():
     A = np.array([[1.0, 0.0], [0.0, 1.0]])
     B = np.array([[1.0, 0.0], [0.0, -1.0]])
     mid = 0.5 * (A + B)  # second row 0 -> infinite
-    assert exploration_norm(mid) > 0.5 * (exploration_norm(A) + exploration_norm(B))
+    assert ExplorationNorm(mid) > 0.5 * (ExplorationNorm(A) + ExplorationNorm(B))
     C = np.array([[1.0, 0.0], [0.0, 0.1]])
     D = np.array([[0.1, 0.0], [0.0, 1.0]])
-    assert exploration_norm(0.5 * (C + D)) < 0.5 * (exploration_norm(C) + exploration_norm(D))
+    assert ExplorationNorm(0.5 * (C + D)) < 0.5 * (ExplorationNorm(C) + ExplorationNorm(D))
     # and the finite counter-example to convexity: points whose rows shrink at the midpoint
     E = np.array([[1.0, 1.0], [1.0, 0.0]])
     F = np.array([[1.0, 1.0], [-0.8, 0.2]])
-    assert exploration_norm(0.5 * (E + F)) > 0.5 * (exploration_norm(E) + exploration_norm(F))
+    assert ExplorationNorm(0.5 * (E + F)) > 0.5 * (ExplorationNorm(E) + ExplorationNorm(F))
 
 
 def test_weights_only_norm_matches_rows_along_o():
@@ -89,7 +89,7 @@ def test_weights_only_norm_matches_rows_along_o():
     o, w = rng.normal(size=6), rng.normal(size=4)
     V = np.outer(w / (o @ o), o)
     np.testing.assert_allclose(V @ o, w)
-    assert exploration_norm(V) == pytest.approx(exploration_norm_of_weights(w), rel=1e-12)
+    assert ExplorationNorm(V) == pytest.approx(ExplorationNormOfWeights(w), rel=1e-12)
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -98,19 +98,19 @@ def test_equal_norm_realization_reaches_the_bound_with_any_weights(seed):
     n, q = int(rng.integers(2, 7)), int(rng.integers(2, 9))
     o, w = rng.normal(size=q), rng.normal(size=n)
     w[0] = 0.0  # even a zero weight
-    V = equal_norm_realization(w, o)
+    V = EqualNormRealization(w, o)
     np.testing.assert_allclose(V @ o, w, atol=1e-12)
-    assert exploration_norm(V) == pytest.approx(n**1.5, rel=1e-12)
+    assert ExplorationNorm(V) == pytest.approx(n**1.5, rel=1e-12)
     with pytest.raises(ValueError):
-        equal_norm_realization(w, o[:1])
+        EqualNormRealization(w, o[:1])
 
 
 def test_constrained_least_squares_is_the_fit_minimizer():
     rng = np.random.default_rng(4)
     r = rng.uniform(0.1, 2.0, (4, 7))
-    w = constrained_least_squares_weights(r)
+    w = ConstrainedLeastSquaresWeights(r)
     assert np.sum(w) == pytest.approx(1.0, abs=1e-14)
-    res = minimize(lambda x: fit_term(x, r), np.full(4, 0.25), method="SLSQP",
+    res = minimize(lambda x: FitTerm(x, r), np.full(4, 0.25), method="SLSQP",
                    constraints=[{"type": "eq", "fun": lambda x: np.sum(x) - 1.0}],
                    options={"ftol": 1e-14, "maxiter": 500})
     np.testing.assert_allclose(res.x, w, atol=1e-6)
@@ -123,11 +123,11 @@ def test_exact_minimum_over_v_is_fit_minimum_plus_bound():
     n, t, q = 3, 4, 3
     r, o = rng.uniform(0.2, 2.0, (n, t)), rng.normal(size=q)
     lam3, lam4 = 1.0, 0.1
-    w_ls = constrained_least_squares_weights(r)
-    predicted = lam3 * fit_term(w_ls, r) + lam4 * n**1.5
+    w_ls = ConstrainedLeastSquaresWeights(r)
+    predicted = lam3 * FitTerm(w_ls, r) + lam4 * n**1.5
 
     def fun(x: np.ndarray) -> float:
-        return negotiation_objective(x.reshape(n, q), o, r, lam3, lam4)
+        return NegotiationObjective(x.reshape(n, q), o, r, lam3, lam4)
 
     cons = [{"type": "eq", "fun": lambda x: np.sum(x.reshape(n, q) @ o) - 1.0}]
     best = None

@@ -11,7 +11,7 @@ Inputs (i = 0 .. N-1, in the order of `policies`; units as `GpPredictor` publish
 Every `dt` (the predictors' period) it reads the forecasts made at the previous tick (Drake
 updates all discrete state of one instant together, so they are one tick old: the plan's time
 says so). If every forecast is finite and made at one time t_p, it computes the regrets (N x T,
-`compute_regret` with the configured variant; the uncertainty variants use the planar
+`ComputeRegret` with the configured variant; the uncertainty variants use the planar
 variance), negotiates the weights when a `negotiation_period` has passed since the last
 negotiation (`objectives.NegotiationStep`; the first negotiation happens at the first valid
 forecast), and blends the plan of Eq. 5: local_plan = sum_i w_i a^i_{1:T}. A forecast that is not
@@ -30,16 +30,16 @@ import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from nauts_drake.negotiation.objectives import NegotiationStep, ObjectiveConfig
-from nauts_drake.negotiation.regret import RegretConfig, compute_regret
-
-POLICY_WEIGHTS = "policy_weights"
-LOCAL_PLAN = "local_plan"
-PLAN_TIME = "plan_time"
-REGRETS = "regrets"
-RELATIVE_GOAL = "relative_goal"
-OBSERVATION = "observation"
-FORECAST_PORTS = ("predicted_actions", "predicted_states", "predicted_variance",
-                  "prediction_time")
+from nauts_drake.negotiation.regret import ComputeRegret, RegretConfig
+from nauts_drake.signals import (
+    FORECAST_PORTS,
+    LOCAL_PLAN,
+    OBSERVATION,
+    PLAN_TIME,
+    POLICY_WEIGHTS,
+    REGRETS,
+    RELATIVE_GOAL,
+)
 
 
 class Negotiator(LeafSystem):
@@ -100,7 +100,7 @@ class Negotiator(LeafSystem):
         if "uncertainty" in self.regret_config.variant:
             variance = np.array([f["predicted_variance"].Eval(context) for f in self._forecasts]
                                 ).reshape(n, t, 3)
-        regrets = compute_regret(actions, states, goal, self.regret_config, variance)
+        regrets = ComputeRegret(actions, states, goal, self.regret_config, variance)
         weights = context.get_discrete_state(self._weights).value().copy()
         last = context.get_discrete_state(self._negotiated).value()[0]
         now = context.get_time()

@@ -70,8 +70,9 @@ def Table(out: Path, diagrams: list[str], cells: dict) -> str:
                 f = row.failures
                 lines.append(
                     f"| {cell} | {row.trials} | {row.failure_rate:.1f} | {f.get('stuck', 0)} | "
-                    f"{f.get('flipped', 0)} | {f.get('timeout', 0)} | {_MeanStd(row.time_s)} | "
-                    f"{_MeanStd(row.distance_m)} | {_MeanStd(row.adaptation_s)} |")
+                    f"{f.get('flipped', 0)} | {f.get('timeout', 0)} | "
+                    f"{_MeanStd(row.values['time_s'])} | {_MeanStd(row.values['distance_m'])} | "
+                    f"{_MeanStd(row.values['adaptation_time_s'])} |")
     return "\n".join(lines)
 
 

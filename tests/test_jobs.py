@@ -126,7 +126,8 @@ def test_campaign_tabulates_resumes_and_records_errors(tmp_path, monkeypatch):
     by_controller = {row.controller: row for row in rows}
     pursuit, scripted = by_controller["GoToGoal"], by_controller["ScriptedTwist"]
     assert (pursuit.trials, pursuit.successes, pursuit.failure_rate) == (2, 2, 0.0)
-    assert len(pursuit.time_s) == 2 and all(10 < tt < 25 for tt in pursuit.time_s)
+    tt = pursuit.values["time_s"]
+    assert len(tt) == 2 and all(10 < t < 25 for t in tt)
     # ScriptedTwist drives 4 m straight, then stops: stuck, far from the goal.
     assert (scripted.errors, scripted.failures["stuck"], scripted.failure_rate) == (1, 1, 10.0)
     error = out / "trials" / "flat_goto" / "ScriptedTwist" / "seed1" / "error.txt"

@@ -11,17 +11,27 @@ A run that ends before any of these (cut short by `--duration`) is not a failure
 says `failure: None, stopped: "duration"`, and FR does not count it.
 
 Metrics: TT = time to reach the goal (s), DT = distance travelled, the planar path length of the
-true trajectory until the goal (m). FR and AT are campaign-level (later).
+true trajectory until the goal (m), AT = adaptation time (`AdaptationTime`). FR counts the
+verdicts over a campaign's trials.
+
+**The metric registry.** A campaign's per-trial metrics are `CampaignMetric`s registered with
+`@RegisterMetric(...)` over a function of the finished trial (`TrialRun`): the campaign stores
+each value in the trial's `result.json` and `results.csv` under the metric's name, and the
+report (`nauts_drake.evaluation.report`) gives each its column with its own formatting. A new
+metric is one function and its registration, here.
 """
 
 from __future__ import annotations
 
 import collections
 import dataclasses as dc
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from nauts_drake.spec.run import FailureConfig
+from nauts_drake.world.terrain_types import TRAINING_TYPES
 
 FAILURES = ("flipped", "stuck", "timeout")
 
@@ -168,3 +178,82 @@ def AdaptationTime(t: np.ndarray, true_pose: np.ndarray, command_v: np.ndarray,
         return 0.0
     back = np.flatnonzero((np.arange(len(t)) > below[0]) & (speed >= half))
     return float(t[back[0]] - t[entry]) if len(back) else None
+
+
+# --- The campaign metrics --------------------------------------------------------------------
+
+
+@dc.dataclass
+class TrialRun:
+    """What a campaign metric sees of one finished trial."""
+
+    summary: dict[str, Any]
+    """The run's JSON summary (`nauts-drake simulate`'s: reached_goal, failure, time_s, ...)."""
+    logs: dict[str, np.ndarray]
+    """The logged signals (`t`, `true_pose`, `twist_command`, ...; `nauts_drake.diagram`)."""
+    terrain_type_at: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    """The world's terrain type at planar points (world frame, m)."""
+
+
+def MeanStd(values: list[float]) -> str:
+    return f"{np.mean(values):.2f} ± {np.std(values):.2f}" if values else "—"
+
+
+def MeanAndCount(values: list[float]) -> str:
+    return f"{np.mean(values):.2f} (n={len(values)})" if values else "—"
+
+
+@dc.dataclass(frozen=True)
+class CampaignMetric:
+    name: str
+    """Its key in result.json and results.csv (units in the name: `_s`, `_m`)."""
+    column: str
+    """The report's column header."""
+    compute: Callable[[TrialRun], float | None]
+    successes_only: bool
+    """Averaged over the successful trials (TT, DT), else over the trials where it is defined."""
+    fixed_speed_dash: bool = False
+    """"—" for a fixed-speed controller (the paper's AT for BADGR and LaND)."""
+    show: Callable[[list[float]], str] = MeanStd
+    """The cell text of a row's values."""
+
+
+METRICS: dict[str, CampaignMetric] = {}
+"""The registered campaign metrics, in column order."""
+
+
+def RegisterMetric(name: str, column: str, successes_only: bool, fixed_speed_dash: bool = False,
+                   show: Callable[[list[float]], str] = MeanStd
+                   ) -> Callable[[Callable[[TrialRun], float | None]],
+                                 Callable[[TrialRun], float | None]]:
+    """Function decorator: registers `compute(run) -> value or None` as a campaign metric."""
+    def register(compute: Callable[[TrialRun], float | None]
+                 ) -> Callable[[TrialRun], float | None]:
+        if name in METRICS:
+            raise ValueError(f"campaign metric {name!r} is registered twice")
+        METRICS[name] = CampaignMetric(name, column, compute, successes_only, fixed_speed_dash,
+                                       show)
+        return compute
+    return register
+
+
+@RegisterMetric("time_s", "TT (s)", successes_only=True)
+def TimeToGoal(run: TrialRun) -> float:
+    """TT: when the trial ended (the goal, for the successful ones), s."""
+    return run.summary["time_s"]
+
+
+@RegisterMetric("distance_m", "DT (m)", successes_only=True)
+def DistanceTravelled(run: TrialRun) -> float:
+    """DT: the planar path length until then, m."""
+    return run.summary["distance_m"]
+
+
+@RegisterMetric("adaptation_time_s", "AT (s)", successes_only=False, fixed_speed_dash=True,
+                show=MeanAndCount)
+def AdaptationTimeOfTrial(run: TrialRun) -> float | None:
+    """AT after the first entry onto unseen ground (`TRAINING_TYPES` are the seen ones)."""
+    pose = run.logs["true_pose"]
+    types = run.terrain_type_at(pose[:, 0], pose[:, 1])
+    unseen = ~np.isin(np.asarray(types, dtype=str), TRAINING_TYPES)
+    return AdaptationTime(run.logs["t"], pose, run.logs["twist_command"][:, 0], unseen)

@@ -2,10 +2,10 @@
 
 - FR: failures per 10 trials, split by flipped / stuck / timeout (a trial that raised counts as
   an error, not a failure; a run stopped early by a duration is neither);
-- TT, DT: mean and std of time to goal and distance travelled over the successful trials;
-- AT: mean adaptation time (`nauts_drake.evaluation.metrics.AdaptationTime`) over the trials
-  where it is defined; "—" for a controller registered as fixed-speed (as the paper reports
-  for BADGR and LaND) or when no trial has one.
+- then a column per registered campaign metric (`nauts_drake.evaluation.metrics.METRICS`, in
+  registration order): TT, DT (mean and std over the successful trials), AT (mean over the
+  trials where it is defined; "—" for a controller registered as fixed-speed, as the paper
+  reports for BADGR and LaND, or when no trial has one).
 
 `FormatPaperTable` puts ours beside the paper's own figures (Tables I and II) in its layout.
 """
@@ -15,6 +15,8 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
+
+from nauts_drake.evaluation.metrics import FAILURES, METRICS
 
 
 @dc.dataclass
@@ -26,11 +28,8 @@ class CampaignRow:
     failures: dict[str, int]
     """flipped / stuck / timeout -> count."""
     errors: int
-    time_s: list[float]
-    """TT of each successful trial."""
-    distance_m: list[float]
-    """DT of each successful trial."""
-    adaptation_s: list[float]
+    values: dict[str, list[float]]
+    """Metric name -> its values over the trials it averages (`CampaignMetric.successes_only`)."""
     fixed_speed: bool
 
     @property
@@ -47,8 +46,8 @@ def SummarizeTrials(records: list[dict]) -> list[CampaignRow]:
     for record in records:
         key = (record["diagram"], record["controller"])
         row = rows.setdefault(key, CampaignRow(key[0], key[1], 0, 0,
-                                               {"flipped": 0, "stuck": 0, "timeout": 0}, 0,
-                                               [], [], [], False))
+                                               {failure: 0 for failure in FAILURES}, 0,
+                                               {name: [] for name in METRICS}, False))
         row.trials += 1
         if "result" not in record:
             row.errors += 1
@@ -56,12 +55,12 @@ def SummarizeTrials(records: list[dict]) -> list[CampaignRow]:
         result = record["result"]
         if result["reached_goal"]:
             row.successes += 1
-            row.time_s.append(result["time_s"])
-            row.distance_m.append(result["distance_m"])
         elif result["failure"] in row.failures:
             row.failures[result["failure"]] += 1
-        if result.get("adaptation_time_s") is not None:
-            row.adaptation_s.append(result["adaptation_time_s"])
+        for metric in METRICS.values():
+            value = result.get(metric.name)
+            if value is not None and (result["reached_goal"] or not metric.successes_only):
+                row.values[metric.name].append(value)
     for row in rows.values():
         row.fixed_speed = _IsFixedSpeed(row.controller)
     return list(rows.values())
@@ -78,25 +77,18 @@ def _IsFixedSpeed(tag: str) -> bool:
         return False
 
 
-def _MeanStd(values: list[float]) -> str:
-    if not values:
-        return "—"
-    return f"{np.mean(values):.2f} ± {np.std(values):.2f}"
-
-
 def FormatCampaignTable(rows: list[CampaignRow]) -> str:
     """The markdown table (the paper's metrics)."""
     lines = ["| scenario | controller | trials | FR (/10) | flipped | stuck | timeout | errors "
-             "| TT (s) | DT (m) | AT (s) |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| " + " | ".join(metric.column for metric in METRICS.values()) + " |",
+             "|---|---|---:|---:|---:|---:|---:|---:|" + "---:|" * len(METRICS)]
     for row in rows:
-        at = ("—" if row.fixed_speed or not row.adaptation_s
-              else f"{np.mean(row.adaptation_s):.2f} (n={len(row.adaptation_s)})")
         f = row.failures
+        cells = ["—" if metric.fixed_speed_dash and row.fixed_speed
+                 else metric.show(row.values[metric.name]) for metric in METRICS.values()]
         lines.append(f"| {row.scenario} | {row.controller} | {row.trials} | "
                      f"{row.failure_rate:.1f} | {f['flipped']} | {f['stuck']} | {f['timeout']} "
-                     f"| {row.errors} | {_MeanStd(row.time_s)} | {_MeanStd(row.distance_m)} "
-                     f"| {at} |")
+                     f"| {row.errors} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -116,6 +108,8 @@ PAPER_RESULTS = {
 """Siva et al. (IROS 2022) Table I (tall grass) and Table II (forest): FR (/10), TT (s), DT (m),
 AT (s; None where the paper prints "--", the fixed-speed methods), 10 trials per method on
 their robot in the field."""
+PAPER_METRICS = ("time_s", "distance_m", "adaptation_time_s")
+"""The campaign metrics of the paper's TT, DT and AT rows, after its FR."""
 
 
 def FormatPaperTable(rows: list[CampaignRow], scenario: str) -> str:
@@ -137,7 +131,8 @@ def FormatPaperTable(rows: list[CampaignRow], scenario: str) -> str:
 
     lines = ["| Metrics | " + " | ".join(name for _, name in columns) + " |",
              "|---|" + "---:|" * len(columns)]
-    for metric, label in enumerate(("FR (/10)", "TT (s)", "DT (m)", "AT (s)")):
+    labels = ["FR (/10)", *(METRICS[name].column for name in PAPER_METRICS)]
+    for metric, label in enumerate(labels):
         lines.append(f"| {label} | " + " | ".join(cell(tag, metric) for tag, _ in columns) + " |")
     return "\n".join(lines)
 
@@ -145,8 +140,8 @@ def FormatPaperTable(rows: list[CampaignRow], scenario: str) -> str:
 def _PaperMetric(row: CampaignRow, metric: int) -> str:
     if metric == 0:
         return f"{row.failure_rate:g}"
-    values = (row.time_s, row.distance_m, row.adaptation_s)[metric - 1]
-    if metric == 3 and row.fixed_speed:
+    definition = METRICS[PAPER_METRICS[metric - 1]]
+    values = row.values[definition.name]
+    if definition.fixed_speed_dash and row.fixed_speed:
         return "—"
     return f"{np.mean(values):.2f}" if values else "—"
-

@@ -20,8 +20,7 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-
+from nauts_drake.evaluation.metrics import METRICS, TrialRun
 from nauts_drake.evaluation.report import (
     PAPER_RESULTS,
     CampaignRow,
@@ -33,9 +32,9 @@ from nauts_drake.io import AtomicWriteText, UserInputError
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
 
-CSV_FIELDS = ("diagram", "controller", "seed", "reached_goal", "failure", "stopped", "time_s",
-              "distance_m", "adaptation_time_s", "fixed_speed", "sim_time_s", "wall_s",
-              "privileged", "error")
+CSV_FIELDS = ("diagram", "controller", "seed", "reached_goal", "failure", "stopped", *METRICS,
+              "fixed_speed", "sim_time_s", "wall_s", "privileged", "error")
+"""One row per trial: the verdict, every registered campaign metric, the run's bookkeeping."""
 
 
 class CampaignError(UserInputError):
@@ -83,22 +82,17 @@ def RunTrial(task: dict) -> dict:
     """Worker: one trial, its logs and result.json in task["folder"]; returns the result."""
     from pydrake.common.yaml import yaml_load_typed
 
-    from nauts_drake.evaluation.metrics import AdaptationTime
     from nauts_drake.run import Simulate
     from nauts_drake.spec.diagram import DiagramSpec
     from nauts_drake.spec.registry import EntryFor
-    from nauts_drake.world.terrain_types import TRAINING_TYPES
 
     folder = Path(task["folder"])
     spec = yaml_load_typed(schema=DiagramSpec, data=task["spec_yaml"])
     result = Simulate(spec, logs=folder / "logs.npz", diagram=task["diagram"])
-    logs = result.logs
-    types = result.world.terrain_type_at(logs["true_pose"][:, 0], logs["true_pose"][:, 1])
-    unseen = ~np.isin(np.asarray(types, dtype=str), TRAINING_TYPES)
-    command_v = logs["twist_command"][:, 0]
     summary = result.Summary()
-    summary["adaptation_time_s"] = AdaptationTime(logs["t"], logs["true_pose"], command_v,
-                                                  unseen)
+    run = TrialRun(summary, result.logs, result.world.terrain_type_at)
+    for metric in METRICS.values():
+        summary[metric.name] = metric.compute(run)
     summary["fixed_speed"] = EntryFor(spec.controller).fixed_speed
     AtomicWriteText(folder / "result.json", json.dumps(summary, indent=2) + "\n")
     return summary

@@ -1,45 +1,5 @@
-"""Tall grass: tufts that bend when the robot's hull pushes them and spring back.
-
-**Design (bounded cost).** A jointed multibody stalk costs about 1.2 ms per simulated second
-(benchmarks/terrain_rtf.py: 500 of them take the robot from RTF 7.4 to 1.2, 2000 to 0.07), and
-a band that looks like tall grass needs thousands, so the grass is *not* part of the multibody
-plant. Instead one `TallGrass` system owns every tuft of a field:
-
-- *Bending.* Each tuft (several blades around one base) is a rod of height h hinged at its
-  base, with a bend vector beta (world x/y components: tilt angle times tilt direction). A free
-  tuft springs back as a damped oscillator (`natural_frequency`, `damping_ratio`, exact
-  discretization). The robot's hull -- a box from the bumper to the rear, the width of the
-  wheels, its underside at the chassis' height c above the tuft's base -- is a one-sided
-  constraint: a tuft whose base is e metres inside the hull's leading face must lean forward by
-  at least atan(e / c) (it passes under the front edge), capped at acos(c / h) (lying flat
-  under the chassis), and stays flat until the hull has left it by h sin(acos(c / h)). Only the
-  tufts near the robot or still moving are updated (vectorized numpy), every `update_period`.
-- *Resistance.* A tuft the leading face pushes pushes back: its base moment M(theta) = k theta
-  up to `yield_angle` (past it the blades buckle and M falls to a fifth, `BendingMoment`)
-  over an effective lever of at least a third of its height, horizontally against the push,
-  at the face's middle height. Tufts lying flat under the chassis carry no load (they lie
-  under the wheels); lift is neglected (a probe that applied the normal force at the
-  underside's edge pitched the robot's nose up by 30 degrees in a dense band). The sum is one
-  `ExternallyAppliedSpatialForce` on base_link, held between updates.
-- *Drawing (level of detail).* Once a camera renders the scene, every movable render object
-  costs about 4 us per plant step (SceneGraph re-poses it in the renderer at every step;
-  measured), and VTK about 35-60 us per object per frame. So resting grass is drawn as one
-  merged mesh per `cell_size` cell, and a cell with a tuft that is bent, still moving, or
-  within `wake_margin` of the hull is drawn instead tuft by tuft, from a fixed pool of
-  `max_awake_tufts` tuft geometries (each a tuft's blade mesh, posed by its bend); when the
-  pool is short, the nearest cells win and the others show their resting mesh. Hidden geometry
-  is parked far below the terrain. The poses go out as a `FramePoseVector` to SceneGraph (this
-  system is a geometry source); each update rewrites only the frames that changed (a
-  generation counter per frame, checked against a sentinel frame in the output).
-
-The camera (perception role) and recordings (illustration role) see the same tufts; recordings
-get a third of the blades in a plain colour (a recording embeds every mesh and texture). The
-tufts have no collision geometry: nothing but the hull model above touches them (rocks hidden
-in the grass are ordinary rigid obstacles).
-
-Measured costs and the return time are in docs/performance.md and docs/scenarios.md.
-
-Frames: world W, z up; base_link B (x forward, y left). Units SI.
+"""The `TallGrass` system: one field's tufts bent by the hull, the force they push back with, and
+their drawing (level of detail); the design is in `nauts_drake.world.grass`.
 """
 
 from __future__ import annotations
@@ -66,178 +26,26 @@ from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 from scipy.linalg import expm
 
 from nauts_drake.signals import HUSKY_STATE_SIZE
-from nauts_drake.spec.world import TallGrassField
-from nauts_drake.world.husky import HUSKY
+from nauts_drake.world.grass.drawing import (
+    GRASS_MATERIAL,
+    HIDE_Z,
+    ILLUSTRATION_BLADES,
+    BladeColors,
+    FewerBlades,
+    TuftMesh,
+)
+from nauts_drake.world.grass.dynamics import (
+    HULL,
+    REST_ANGLE,
+    BendingMoment,
+    BendRotation,
+    BinIndex,
+    QuatToMatrix,
+    YawMatrices,
+)
+from nauts_drake.world.grass.layout import VARIANTS, GrassLayout
 from nauts_drake.world.meshes import ObjBuilder, WorldCacheDir, WriteObj
-from nauts_drake.world.patchwork import Rng, TerrainMap
-from nauts_drake.world.textures import MeanColor
-
-VARIANTS = 8
-"""Distinct tuft meshes per field (their heights spread over the field's height range)."""
-HIDE_Z = -1000.0
-"""z of parked (hidden) grass geometry, metres: beyond every camera's far plane."""
-REST_ANGLE = 0.01
-"""Below this bend (rad) and rate (rad/s) a tuft is at rest (snapped upright)."""
-GRASS_MATERIAL = "grass_blades"
-ILLUSTRATION_BLADES = 1 / 3
-"""Fraction of each tuft's blades drawn for illustration (recordings)."""
-
-
-@dc.dataclass(frozen=True)
-class HullModel:
-    """The robot's hull as the grass feels it, in base_link B."""
-
-    front: float = 0.545
-    """x of the front bumper, metres."""
-    rear: float = -0.494
-    """x of the rear face, metres."""
-    half_width: float = HUSKY.track / 2 + 0.1143 / 2
-    """Half the width over the wheels, metres."""
-    underside: float = 0.07 - 0.2475 / 2
-    """z of the chassis' underside in B, metres (B's origin is at axle height)."""
-    face_height: float = 0.07
-    """z in B where the grass's push on the leading face acts (the chassis' middle), m."""
-
-
-HULL = HullModel()
-
-
-@dc.dataclass
-class GrassLayout:
-    """Where a field's tufts stand (all arrays have one row per tuft)."""
-
-    config: TallGrassField
-    base: np.ndarray
-    """(N, 3) foot of each tuft in the world, metres."""
-    yaw: np.ndarray
-    """(N,) rotation of each tuft's blade pattern about z, radians."""
-    variant: np.ndarray
-    """(N,) which of the VARIANTS tuft meshes it is drawn with."""
-    variant_height: np.ndarray
-    """(VARIANTS,) height of each variant, metres."""
-    cell: np.ndarray
-    """(N,) index of the drawing cell holding the tuft."""
-    cell_center: np.ndarray
-    """(C, 2) centre of each drawing cell, metres."""
-
-    @property
-    def height(self) -> np.ndarray:
-        return self.variant_height[self.variant]
-
-    def __len__(self) -> int:
-        return len(self.base)
-
-
-def PlaceGrass(field: TallGrassField, index: int, tmap: TerrainMap, seed: int,
-               keep_clear: list[tuple[float, float, float]]) -> GrassLayout:
-    """Tufts on a jittered grid over the `field.ground` ground (seeded), away from `keep_clear`
-    discs (x, y, radius)."""
-    rng = Rng(seed, "grass", index)
-    if field.density <= 0:
-        raise ValueError(f"grass density must be positive, got {field.density}")
-    f = tmap.field
-    spacing = 1.0 / np.sqrt(field.density)
-    xs = np.arange(f.x0 + spacing / 2, f.x_max, spacing)
-    ys = np.arange(f.y0 + spacing / 2, f.y_max, spacing)
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    X = X.ravel() + rng.uniform(-0.4, 0.4, X.size) * spacing
-    Y = Y.ravel() + rng.uniform(-0.4, 0.4, Y.size) * spacing
-    keep = tmap.terrain_type_at(X, Y) == field.ground
-    for cx, cy, r in keep_clear:
-        keep &= np.hypot(X - cx, Y - cy) >= r
-    X, Y = X[keep], Y[keep]
-    n = len(X)
-    yaw = rng.uniform(-np.pi, np.pi, n)
-    variant = rng.integers(0, VARIANTS, n)
-    h_lo, h_hi = field.height
-    variant_height = np.linspace(h_lo, h_hi, VARIANTS)
-    base = np.stack([X, Y, f.height(X, Y) if n else np.zeros(0)], axis=1)
-    cs = max(field.cell_size, 0.5)
-    ci = np.floor((X - f.x0) / cs).astype(int)
-    cj = np.floor((Y - f.y0) / cs).astype(int)
-    keys, cell = np.unique(np.stack([ci, cj], 1), axis=0, return_inverse=True) if n else \
-        (np.zeros((0, 2), int), np.zeros(0, int))
-    cell_center = np.stack([f.x0 + (keys[:, 0] + 0.5) * cs, f.y0 + (keys[:, 1] + 0.5) * cs], 1)
-    return GrassLayout(field, base, yaw, variant, variant_height, cell.ravel(), cell_center)
-
-
-def TuftMesh(field: TallGrassField, height: float, rng: np.random.Generator
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One tuft's blades in the tuft frame (base at the origin, z up): (vertices, faces,
-    normals, uvs). Each blade is a flat strip leaning outwards, tapering to 40% of its foot's
-    width, up to `height` tall (two triangles)."""
-    n = max(field.blades_per_tuft, 1)
-    phi = rng.uniform(0, 2 * np.pi, n)
-    r = field.tuft_radius * np.sqrt(rng.uniform(0, 1, n))
-    lean = rng.uniform(0.05, 0.40, n)
-    lean_dir = phi + rng.normal(0, 0.4, n)
-    h = height * rng.uniform(0.75, 1.0, n)
-    h[np.argmax(h)] = height
-    w = field.blade_width * rng.uniform(0.7, 1.3, n)
-    foot = np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros(n)], 1)
-    d = np.stack([np.cos(lean_dir), np.sin(lean_dir), np.zeros(n)], 1)
-    side = np.stack([-d[:, 1], d[:, 0], np.zeros(n)], 1) * (w / 2)[:, None]
-    axis = np.sin(lean)[:, None] * d + np.cos(lean)[:, None] * [0, 0, 1]
-    top = foot + h[:, None] * axis
-    verts = np.stack([foot - side, foot + side, top + 0.4 * side, top - 0.4 * side], 1)
-    k = 4 * np.arange(n)[:, None]
-    faces = np.concatenate([k + [0, 1, 2], k + [0, 2, 3]])
-    normal = np.cross(side, axis)
-    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    u0 = rng.uniform(0.05, 0.9, n)
-    uvs = np.stack([np.stack([u0, np.zeros(n)], 1), np.stack([u0 + 0.05, np.zeros(n)], 1),
-                    np.stack([u0 + 0.045, np.ones(n)], 1), np.stack([u0 + 0.005, np.ones(n)],
-                                                                     1)], 1)
-    return verts.reshape(-1, 3), faces, np.repeat(normal, 4, axis=0), uvs.reshape(-1, 2)
-
-
-def BendingMoment(theta: np.ndarray, stiffness: float, yield_angle: float) -> np.ndarray:
-    """Moment at a tuft's base (N*m) bent by theta (rad): stiffness * theta up to the yield
-    angle; past it the blades buckle and the moment falls linearly to 20% of its peak at twice
-    the yield angle, and stays there."""
-    theta = np.asarray(theta, float)
-    peak = stiffness * yield_angle
-    buckled = peak * np.maximum(0.2, 1.0 - 0.8 * (theta - yield_angle) / yield_angle)
-    return np.where(theta <= yield_angle, stiffness * theta, buckled)
-
-
-def ReturnTime(field: TallGrassField, from_angle: float = np.pi / 2,
-               to_angle: float = 0.1) -> float:
-    """Seconds a released tuft takes to spring back from `from_angle` to within `to_angle` of
-    upright for good (the discretized spring-back of `TallGrass`). Defaults: 0.72 s."""
-    w, z = field.natural_frequency, field.damping_ratio
-    Phi = expm(np.array([[0.0, 1.0], [-w * w, -2 * z * w]]) * field.update_period)
-    state, t, settled = np.array([from_angle, 0.0]), 0.0, 0.0
-    while t < 60.0:
-        state = Phi @ state
-        t += field.update_period
-        if abs(state[0]) >= to_angle:
-            settled = t
-        elif t - settled > 5.0 / (z * w):
-            break
-    return settled + field.update_period
-
-
-def _Yaw(angle: np.ndarray) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    R = np.zeros(np.shape(angle) + (3, 3))
-    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
-    return R
-
-
-def BendRotation(beta: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations tilting +z towards the horizontal direction of `beta` (..., 2) by
-    |beta| radians (about the axis z x beta)."""
-    beta = np.asarray(beta, float)
-    theta = np.linalg.norm(beta, axis=-1)
-    safe = np.maximum(theta, 1e-12)
-    ax, ay = -beta[..., 1] / safe, beta[..., 0] / safe
-    K = np.zeros(beta.shape[:-1] + (3, 3))
-    K[..., 0, 2], K[..., 1, 2] = ay, -ax
-    K[..., 2, 0], K[..., 2, 1] = -ay, ax
-    K[..., 0, 1] = K[..., 1, 0] = 0.0
-    s, c = np.sin(theta)[..., None, None], np.cos(theta)[..., None, None]
-    return np.eye(3) + s * K + (1 - c) * (K @ K)
+from nauts_drake.world.patchwork import Rng
 
 
 class TallGrass(LeafSystem):
@@ -269,7 +77,7 @@ class TallGrass(LeafSystem):
         self._robot_body: BodyIndex | None = None
         w, z = cfg.natural_frequency, cfg.damping_ratio
         self._Phi = expm(np.array([[0.0, 1.0], [-w * w, -2 * z * w]]) * self._dt)
-        self._bins = _BinIndex(layout.base[:, :2], 1.0)
+        self._bins = BinIndex(layout.base[:, :2], 1.0)
         self._reach = np.sqrt(max(HULL.front, -HULL.rear) ** 2 + HULL.half_width ** 2) \
             + float(np.max(self._h, initial=0.0)) + cfg.tuft_radius + cfg.wake_margin + 0.2
 
@@ -283,7 +91,7 @@ class TallGrass(LeafSystem):
         self._cell_variants = np.array([np.bincount(layout.variant[m], minlength=VARIANTS)
                                         for m in self._members]).reshape(C, VARIANTS)
         # Recordings get a third of the blades (they embed every mesh; the camera gets all).
-        light = [_FewerBlades(t, ILLUSTRATION_BLADES) for t in tufts]
+        light = [FewerBlades(t, ILLUSTRATION_BLADES) for t in tufts]
         for c in range(C):
             frame = scene_graph.RegisterFrame(self.source_id, GeometryFrame(f"{name}_cell_{c}"))
             origin = np.append(layout.cell_center[c], 0.0)
@@ -291,11 +99,11 @@ class TallGrass(LeafSystem):
                 mesh = ObjBuilder()
                 for i in self._members[c]:
                     v, f, normals, uv = meshes[layout.variant[i]]
-                    R = _Yaw(layout.yaw[i])
+                    R = YawMatrices(layout.yaw[i])
                     mesh.Add(GRASS_MATERIAL, v @ R.T + layout.base[i] - origin, f,
                              normals @ R.T, uv)
                 self._Register(scene_graph, frame, WriteObj(mesh, "grass_cell", directory,
-                                                            _Colors(role)),
+                                                            BladeColors(role)),
                                f"{name}_cell_{c}_{role}", role)
             self._cell_frames.append(frame)
         variant_files = []
@@ -304,7 +112,7 @@ class TallGrass(LeafSystem):
             for role, meshes in (("perception", tufts), ("illustration", light)):
                 mesh = ObjBuilder()
                 mesh.Add(GRASS_MATERIAL, *meshes[k])
-                files[role] = WriteObj(mesh, "grass_tuft", directory, _Colors(role))
+                files[role] = WriteObj(mesh, "grass_tuft", directory, BladeColors(role))
             variant_files.append(files)
         self._per_variant = int(np.ceil(max(cfg.max_awake_tufts, 0) / VARIANTS))
         self._slot_variant = np.repeat(np.arange(VARIANTS), self._per_variant)
@@ -389,7 +197,7 @@ class TallGrass(LeafSystem):
         beta = x[s.beta].reshape(-1, 2)
         rate = x[s.rate].reshape(-1, 2)
         q = self._husky.Eval(context)
-        R_WB = _QuatToMatrix(q[:4] / np.linalg.norm(q[:4]))
+        R_WB = QuatToMatrix(q[:4] / np.linalg.norm(q[:4]))
         p_WB = q[4:7]
         v_forward = float(R_WB[:, 0] @ q[14:17])
         direction = x[s.direction][0]
@@ -556,7 +364,7 @@ class TallGrass(LeafSystem):
         if np.any(used):
             i = tuft[used]
             beta = x[s.beta].reshape(-1, 2)[i]
-            slot_R[used] = BendRotation(beta) @ _Yaw(self.layout.yaw[i])
+            slot_R[used] = BendRotation(beta) @ YawMatrices(self.layout.yaw[i])
             slot_p[used] = self.layout.base[i]
         p[~cells], R[~cells] = slot_p, slot_R
         return [RigidTransform(RotationMatrix(Rk), pk) for Rk, pk in zip(R, p, strict=True)]
@@ -585,9 +393,6 @@ class TallGrass(LeafSystem):
         force.p_BoBq_B = np.zeros(3)
         force.F_Bq_W = SpatialForce(wrench[:3], wrench[3:])
         output.set_value([force])
-
-
-# --- Helpers ---------------------------------------------------------------------------------
 
 
 @dc.dataclass(frozen=True)
@@ -645,51 +450,3 @@ class _Slices:
     @property
     def size(self) -> int:
         return 5 * self.n + 2 * (self.k + self.c) + 8
-
-
-class _BinIndex:
-    """Points binned on a square grid, for "which points lie within r of p" queries."""
-
-    def __init__(self, points: np.ndarray, size: float):
-        self._size = size
-        self._points = np.asarray(points, float).reshape(-1, 2)
-        keys = np.floor(self._points / size).astype(int)
-        self._bins: dict[tuple[int, int], np.ndarray] = {}
-        if len(keys):
-            order = np.lexsort((keys[:, 1], keys[:, 0]))
-            uniq, start = np.unique(keys[order], axis=0, return_index=True)
-            ends = np.append(start[1:], len(order))
-            for key, a, b in zip(uniq, start, ends, strict=True):
-                self._bins[(int(key[0]), int(key[1]))] = order[a:b]
-
-    def Query(self, p: np.ndarray, r: float) -> np.ndarray:
-        lo = np.floor((np.asarray(p) - r) / self._size).astype(int)
-        hi = np.floor((np.asarray(p) + r) / self._size).astype(int)
-        found = [self._bins[(i, j)] for i in range(lo[0], hi[0] + 1)
-                 for j in range(lo[1], hi[1] + 1) if (i, j) in self._bins]
-        if not found:
-            return np.zeros(0, int)
-        idx = np.concatenate(found)
-        close = np.hypot(*(self._points[idx] - p[:2]).T) <= r
-        return np.sort(idx[close])
-
-
-def _QuatToMatrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def _FewerBlades(tuft: tuple[np.ndarray, ...], fraction: float) -> tuple[np.ndarray, ...]:
-    """The first `fraction` of a `TuftMesh`'s blades (4 vertices and 2 faces each)."""
-    vertices, faces, normals, uvs = tuft
-    keep = max(int(round(len(vertices) // 4 * fraction)), 1)
-    kept_faces = faces[np.all(faces < 4 * keep, axis=1)]
-    return vertices[:4 * keep], kept_faces, normals[:4 * keep], uvs[:4 * keep]
-
-
-def _Colors(role: str) -> dict[str, tuple[float, float, float]] | None:
-    """Recordings draw the blades in the texture's mean colour (no texture to embed)."""
-    return None if role == "perception" else {GRASS_MATERIAL: MeanColor(GRASS_MATERIAL)}

@@ -1,0 +1,102 @@
+"""The `nauts-drake` command: simulate diagram specs, export their graphs, list the blocks.
+
+    nauts-drake simulate DIAGRAM [--set FIELD=VALUE]... [--seed N] [--controller TAG]
+                         [--duration S] [--record HTML] [--logs NPZ] [--graph SVG|PNG|DOT]
+    nauts-drake diagram DIAGRAM --graph SVG|PNG|DOT [--set FIELD=VALUE]... [--controller TAG]
+    nauts-drake blocks [--kind controller|estimator|terrain]
+    nauts-drake collect | data | campaign | train | train-baseline | plot ...  (--help each)
+
+`simulate` prints progress on stderr and, as its last line of stdout, one JSON object (see
+`nauts_drake.run.RunResult.Summary`). Exit status: 0 when the run completed (whatever its
+verdict), 2 for bad input (nothing is written), 130 on Ctrl-C and 143 on SIGTERM (temporary
+files removed, nothing half-written).
+
+One small module per subcommand (`AddParser(commands, groups)` and `Run(args) -> int`), listed
+in `SUBCOMMANDS` in help order; `main` parses, dispatches and turns bad input into exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import logging
+import signal
+import sys
+
+from nauts_drake.cli import (
+    blocks,
+    campaign,
+    collect,
+    data,
+    diagram,
+    plot,
+    simulate,
+    train,
+    train_baseline,
+)
+from nauts_drake.cli.common import MakeOptionGroups
+from nauts_drake.control.contract import PortContractError
+from nauts_drake.io import UserInputError
+from nauts_drake.spec.registry import KINDS, Entries, UnknownBlockError
+from nauts_drake.spec.yaml_document import SpecError
+
+SUBCOMMANDS = (simulate, diagram, collect, data, campaign, train, train_baseline, plot, blocks)
+"""The subcommands' modules, in the order `nauts-drake --help` lists them."""
+
+DESCRIPTION = """\
+NAUTS (negotiation between navigation policies for unstructured terrain) as a Drake
+systems-diagram controller. A Husky-like robot drives over rough terrain in Drake's contact
+simulator; the controller block named in the diagram YAML steers it from an EKF estimate and a
+camera observation."""
+
+EPILOG = """\
+examples:
+  nauts-drake simulate diagrams/rough_goto.yaml --record out/rough_goto.html \\
+      --logs out/rough_goto.npz --graph out/rough_goto.dot
+  nauts-drake simulate diagrams/tall_grass.yaml --seed 3 --set controller.cruise_speed=0.5
+  nauts-drake blocks
+  nauts-drake SUBCOMMAND --help   (the options of one subcommand)"""
+
+
+def BuildParser() -> argparse.ArgumentParser:
+    blocks_line = "\n".join(f"  {kind + ':':<12}{', '.join(e.tag for e in Entries(kind))}"
+                            for kind in KINDS)
+    parser = argparse.ArgumentParser(
+        prog="nauts-drake", description=DESCRIPTION,
+        epilog=f"swappable blocks by YAML tag (details: nauts-drake blocks):\n{blocks_line}\n\n"
+        + EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    commands = parser.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
+    groups = MakeOptionGroups()
+    for subcommand in SUBCOMMANDS:
+        subcommand.AddParser(commands, groups)
+    return parser
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that `finally` blocks and temp-file cleanup run."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = BuildParser().parse_args(argv)
+    if not args.verbose:
+        logging.getLogger("drake").setLevel(logging.WARNING)
+    previous = signal.signal(signal.SIGTERM, _RaiseTerminated)
+    try:
+        return args.run(args)
+    except (SpecError, PortContractError, UserInputError, UnknownBlockError) as e:
+        print(f"nauts-drake: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\nnauts-drake: interrupted (Ctrl-C); no output was written", file=sys.stderr)
+        return 130
+    except Terminated:
+        print("\nnauts-drake: terminated (SIGTERM); no output was written", file=sys.stderr)
+        return 143
+    finally:
+        with contextlib.suppress(ValueError):  # not the main thread (e.g. under a test runner)
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _RaiseTerminated(signum, frame) -> None:
+    raise Terminated()

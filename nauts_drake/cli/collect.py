@@ -1,0 +1,51 @@
+"""`nauts-drake collect`: demonstration (or exploration) shards, resumable."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses as dc
+import json
+import sys
+
+from nauts_drake.cli.common import CommandLine, OptionGroups
+
+
+def AddParser(commands, groups: OptionGroups) -> None:
+    collect = commands.add_parser(
+        "collect", parents=[groups.job, groups.common],
+        help="collect demonstration shards (training data)",
+        description="Drive the demonstrators on seeded episodes of the training terrains and "
+        "write one shard of training samples per episode (nauts_drake.jobs.collect, "
+        "docs/data.md). Resumable: a killed run keeps its finished shards.")
+    collect.add_argument("--policy", nargs="+", required=True, metavar="P",
+                         help="demonstrators by tag (max_speed, obstacle_avoidance, "
+                         "min_steering, adaptive_maneuvers, no_bias) or 'all'")
+    collect.add_argument("--terrain", nargs="+", default=None, metavar="T",
+                         help="training terrains (default: all six: concrete short_grass "
+                         "gravel medium_rocks large_rocks forest_train)")
+    collect.add_argument("--samples", type=int, required=True, metavar="N",
+                         help="samples per policy (at least; whole episodes)")
+    collect.add_argument("--seed", type=int, default=0, help="the collection's seed (decides "
+                         "every episode's world, start and goal), default 0")
+    collect.add_argument("--dt", type=float, default=0.2,
+                         help="sample step, seconds (default 0.2: the paper's 5 Hz)")
+    collect.add_argument("--horizon", type=int, default=9,
+                         help="prediction horizon T in steps (default 9, the paper's)")
+
+    collect.set_defaults(run=Run)
+
+
+def Run(args: argparse.Namespace) -> int:
+    from nauts_drake.jobs.collect import DEMONSTRATORS, Collect
+    from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
+
+    policies = list(DEMONSTRATORS) if args.policy == ["all"] else args.policy
+    report = Collect(policies, args.terrain or list(TRAINING_SCENARIOS), args.samples, args.out,
+                     seed=args.seed, workers=args.workers, executor=args.executor,
+                     address=args.address, resume=args.resume, dt=args.dt,
+                     horizon=args.horizon, progress=not args.quiet,
+                     command=CommandLine())
+    for line in report.failed:
+        print(f"nauts-drake: failed episode: {line}", file=sys.stderr)
+    print(json.dumps(dc.asdict(report)))
+    return 0

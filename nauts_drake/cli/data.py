@@ -1,0 +1,47 @@
+"""`nauts-drake data summary|merge|split`: dataset tools over shard folders."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from nauts_drake.cli.common import OptionGroups
+
+
+def AddParser(commands, groups: OptionGroups) -> None:
+    data = commands.add_parser(
+        "data", parents=[groups.common],
+        help="inspect, merge and split demonstration datasets",
+        description="Dataset tools over shard folders (docs/data.md).")
+    data_commands = data.add_subparsers(dest="data_command", required=True,
+                                        metavar="ACTION")
+    summary = data_commands.add_parser("summary", help="samples per policy x terrain, "
+                                       "episodes, hours of driving, size on disk")
+    summary.add_argument("dirs", nargs="+", metavar="DIR", help="dataset folders")
+    merge = data_commands.add_parser("merge", help="copy the shards of several datasets "
+                                     "into one folder")
+    merge.add_argument("dirs", nargs="+", metavar="DIR", help="dataset folders to merge")
+    merge.add_argument("--out", required=True, metavar="DIR", help="the merged dataset")
+    split = data_commands.add_parser("split", help="a train/validation split by episode "
+                                     "(never by sample), written as DIR/split.json")
+    split.add_argument("dir", metavar="DIR", help="dataset folder")
+    split.add_argument("--validation", type=float, default=0.2, metavar="FRACTION",
+                       help="share of each policy x terrain's episodes held out (default 0.2)")
+    split.add_argument("--seed", type=int, default=0, help="seed of the split (default 0)")
+
+    data.set_defaults(run=Run)
+
+
+def Run(args: argparse.Namespace) -> int:
+    from nauts_drake.data import dataset
+
+    if args.data_command == "summary":
+        print(dataset.FormatSummary(dataset.Summarize([Path(d) for d in args.dirs])))
+    elif args.data_command == "merge":
+        count = dataset.Merge([Path(d) for d in args.dirs], Path(args.out))
+        print(f"merged {count} shards into {args.out}", file=sys.stderr)
+    else:
+        path = dataset.WriteSplit(Path(args.dir), args.validation, args.seed)
+        print(f"wrote split: {path}", file=sys.stderr)
+    return 0

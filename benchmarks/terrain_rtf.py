@@ -66,6 +66,7 @@ sys.path.insert(0, str(REPO))
 from nauts_drake.diagram import StartPose  # noqa: E402
 from nauts_drake.run import Simulate  # noqa: E402
 from nauts_drake.sensors.camera import AddCamera  # noqa: E402
+from nauts_drake.sensors.mount import SensorMount  # noqa: E402
 from nauts_drake.spec.diagram import LoadDiagramSpec  # noqa: E402
 from nauts_drake.spec.sensors import CameraConfig, ObservationConfig  # noqa: E402
 from nauts_drake.spec.world import PatchworkTerrain, ScenarioConfig, TallGrassField, TerrainPatch  # noqa: E402
@@ -125,8 +126,9 @@ def BuildBand(stalks: int, model: str, camera: bool):
     wheels = builder.AddSystem(ConstantVectorSource(np.array([0.0] * 4 + [rate] * 4)))
     builder.Connect(wheels.get_output_port(), plant.get_desired_state_input_port(husky))
     if camera:
-        AddCamera(builder, plant, scene_graph, plant.GetBodyByName("base_link", husky),
-                  CameraConfig(), ObservationConfig())
+        mount = SensorMount(plant, scene_graph, husky, plant.GetBodyByName("base_link", husky),
+                            ObservationConfig())
+        AddCamera(builder, mount, CameraConfig())
     diagram = builder.Build()
     return diagram, plant, husky, world, count
 

@@ -41,10 +41,11 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex, RigidBody
+from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F, ImageRgba8U, RgbdSensor
 
+from nauts_drake.sensors.mount import SensorMount
 from nauts_drake.signals import OBSERVATION
 from nauts_drake.spec.sensors import CameraConfig, ObservationConfig
 
@@ -200,11 +201,13 @@ def CheckCameraConfig(camera: CameraConfig, observation: ObservationConfig) -> N
         raise ValueError(f"camera position must be [x, y, z], got {camera.position}")
 
 
-def AddCamera(builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneGraph,
-              body: RigidBody, camera: CameraConfig, observation: ObservationConfig,
+def AddCamera(builder: DiagramBuilder, mount: SensorMount, camera: CameraConfig, seed: int = 0,
               name: str = "camera") -> ObservationEncoder:
     """Adds the VTK renderer (once per SceneGraph), an `RgbdSensor` fixed to `body` and the
     `ObservationEncoder` fed by it. Returns the encoder (its output is `observation`)."""
+    del seed  # a camera adds no noise of its own
+    plant, scene_graph, body, observation = (mount.plant, mount.scene_graph, mount.base,
+                                             mount.observation)
     CheckCameraConfig(camera, observation)
     if not scene_graph.HasRenderer(RENDERER_NAME):
         params = RenderEngineVtkParams()

@@ -25,6 +25,7 @@ from pydrake.multibody.tree import ModelInstanceIndex, RigidBody
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 from pydrake.systems.primitives import MatrixGain
 
+from nauts_drake.sensors.mount import SensorMount
 from nauts_drake.sensors.noise import NoiseStream
 from nauts_drake.signals import GPS, GPS_VALID
 from nauts_drake.spec.sensors import GpsConfig
@@ -101,10 +102,11 @@ def BasePositionSelector(plant: MultibodyPlant, instance: ModelInstanceIndex,
     return selector
 
 
-def AddGps(builder: DiagramBuilder, plant: MultibodyPlant, instance: ModelInstanceIndex,
-           body: RigidBody, config: GpsConfig, seed: int, name: str = GPS) -> GpsSensor:
+def AddGps(builder: DiagramBuilder, mount: SensorMount, config: GpsConfig, seed: int,
+           name: str = GPS) -> GpsSensor:
     """Adds a `GpsSensor` that fixes the origin of `body` (the floating base of `instance`),
     fed by a C++ MatrixGain that picks its position out of the instance's state."""
+    plant, instance, body = mount.plant, mount.robot, mount.base
     selector = builder.AddNamedSystem(f"{name}_antenna_position", MatrixGain(
         BasePositionSelector(plant, instance, body)))
     builder.Connect(plant.get_state_output_port(instance), selector.get_input_port())

@@ -21,11 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import RigidBody
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
+from nauts_drake.sensors.mount import SensorMount
 from nauts_drake.sensors.noise import NoiseStream
 from nauts_drake.signals import IMU, IMU_SIZE
 from nauts_drake.spec.sensors import ImuConfig
@@ -84,10 +83,11 @@ class ImuSensor(LeafSystem):
         discrete_state.set_value(self._counter, [k + 1])
 
 
-def AddImu(builder: DiagramBuilder, plant: MultibodyPlant, body: RigidBody, config: ImuConfig,
-           seed: int, name: str = IMU) -> ImuSensor:
+def AddImu(builder: DiagramBuilder, mount: SensorMount, config: ImuConfig, seed: int,
+           name: str = IMU) -> ImuSensor:
     """Adds Drake's Gyroscope and Accelerometer on `body` at `config.position` (axes of the
     body) wired to `plant`, and the `ImuSensor` that samples them. Returns the `ImuSensor`."""
+    plant, body = mount.plant, mount.base
     X_BS = RigidTransform(np.asarray(config.position, float))
     gyroscope = builder.AddNamedSystem(f"{name}_gyroscope", Gyroscope(body, X_BS))
     accelerometer = builder.AddNamedSystem(

@@ -27,6 +27,7 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
 from pydrake.systems.primitives import MatrixGain
 
+from nauts_drake.sensors.mount import SensorMount
 from nauts_drake.sensors.noise import NoiseStream
 from nauts_drake.signals import (
     ODOMETRY_SIZE,
@@ -91,11 +92,11 @@ def WheelRateSelector(plant: MultibodyPlant, instance: ModelInstanceIndex) -> np
     return selector
 
 
-def AddWheelOdometry(builder: DiagramBuilder, plant: MultibodyPlant, instance: ModelInstanceIndex,
-                     config: WheelOdometryConfig, seed: int,
-                     name: str = WHEEL_ODOMETRY) -> WheelOdometry:
+def AddWheelOdometry(builder: DiagramBuilder, mount: SensorMount, config: WheelOdometryConfig,
+                     seed: int, name: str = WHEEL_ODOMETRY) -> WheelOdometry:
     """Adds the wheel-rate selector (a C++ MatrixGain on the instance's state) and the
     `WheelOdometry` that samples it. Returns the `WheelOdometry`."""
+    plant, instance = mount.plant, mount.robot
     selector = builder.AddNamedSystem(f"{name}_wheel_rates",
                                       MatrixGain(WheelRateSelector(plant, instance)))
     builder.Connect(plant.get_state_output_port(instance), selector.get_input_port())

@@ -137,3 +137,32 @@ def EntryFromTag(kind: str, tag: str) -> BlockEntry:
 def _Resolve(builder: str) -> Callable:
     module_name, _, function = builder.partition(":")
     return getattr(importlib.import_module(module_name), function)
+
+
+# --- Sensors ----------------------------------------------------------------------------------
+# A sensor is part of the robot, not a swappable block: each field of `SensorsConfig` is one
+# sensor, and its config class names the builder that mounts it.
+
+_SENSOR_BUILDERS: dict[type, str] = {}
+
+
+def RegisterSensor(builder: str) -> Callable[[type], type]:
+    """Class decorator: the sensor config's `AddXxx(builder, mount, config, seed)`, named as
+    "module:function" (`nauts_drake.sensors.suite.AddSensors` mounts every field of
+    `SensorsConfig` with it)."""
+    if ":" not in builder:
+        raise ValueError(f"builder must be 'module:function', got {builder!r}")
+
+    def register(config: type) -> type:
+        _SENSOR_BUILDERS[config] = builder
+        return config
+
+    return register
+
+
+def SensorBuilder(config: object) -> Callable:
+    """The `AddXxx` of a sensor config instance, imported on first use."""
+    builder = _SENSOR_BUILDERS.get(type(config))
+    if builder is None:
+        raise UnknownBlockError(f"{type(config).__name__} is not a registered sensor config")
+    return _Resolve(builder)

@@ -8,8 +8,10 @@ import dataclasses as dc
 import math
 
 from nauts_drake.spec.checks import Problem, Problems
+from nauts_drake.spec.registry import RegisterSensor
 
 
+@RegisterSensor("nauts_drake.sensors.imu:AddImu")
 @dc.dataclass
 class ImuConfig:
     """Gyroscope and accelerometer on base_link: truth + turn-on bias + bias random walk + white
@@ -54,6 +56,7 @@ class GpsOutlier:
     """Added to the fix [dx, dy] in the world frame, metres."""
 
 
+@RegisterSensor("nauts_drake.sensors.gps:AddGps")
 @dc.dataclass
 class GpsConfig:
     """Horizontal position fix of the antenna (at base_link's origin) in the world frame."""
@@ -70,6 +73,7 @@ class GpsConfig:
     """Scheduled corrupted fixes."""
 
 
+@RegisterSensor("nauts_drake.sensors.wheel_odometry:AddWheelOdometry")
 @dc.dataclass
 class WheelOdometryConfig:
     """Forward speed and yaw rate from the four wheel-joint speeds with the skid-steer kinematic
@@ -88,6 +92,7 @@ class WheelOdometryConfig:
     """White noise on the reported yaw rate, rad/s."""
 
 
+@RegisterSensor("nauts_drake.sensors.camera:AddCamera")
 @dc.dataclass
 class CameraConfig:
     """RGB-D camera (Drake `RgbdSensor`, `RenderEngineVtk`) at the front of base_link, pitched
@@ -129,8 +134,9 @@ class CameraConfig:
 
 @dc.dataclass
 class SensorsConfig:
-    """The robot's sensors. The controller sees the world only through these (via the EKF and
-    the camera observation)."""
+    """The robot's sensors, one field each (a `@RegisterSensor` config: a new sensor is its
+    config here, a field below, and its module). The controller sees the world only through
+    these (via the EKF and the camera observation)."""
 
     imu: ImuConfig = dc.field(default_factory=ImuConfig)
     gps: GpsConfig = dc.field(default_factory=GpsConfig)

@@ -32,9 +32,12 @@ from nauts_drake.io import AtomicWriteText, UserInputError
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
 
-CSV_FIELDS = ("diagram", "controller", "seed", "reached_goal", "failure", "stopped", *METRICS,
-              "fixed_speed", "sim_time_s", "wall_s", "privileged", "error")
-"""One row per trial: the verdict, every registered campaign metric, the run's bookkeeping."""
+
+def CsvFields() -> tuple[str, ...]:
+    """The columns of results.csv, one row per trial: the verdict, every registered campaign
+    metric (as registered when the file is written), the run's bookkeeping."""
+    return ("diagram", "controller", "seed", "reached_goal", "failure", "stopped", *METRICS,
+            "fixed_speed", "sim_time_s", "wall_s", "privileged", "error")
 
 
 class CampaignError(UserInputError):
@@ -155,13 +158,14 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
 def _WriteResults(out: Path, records: list[dict], rows: list[CampaignRow], command: str,
                   wall: float) -> None:
     text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=CSV_FIELDS)
+    fields = CsvFields()
+    writer = csv.DictWriter(text, fieldnames=fields)
     writer.writeheader()
     for record in records:
         result = record.get("result", {})
         writer.writerow({"diagram": record["diagram"], "controller": record["controller"],
                          "seed": record["seed"], "error": record.get("error", ""),
-                         **{k: result.get(k) for k in CSV_FIELDS
+                         **{k: result.get(k) for k in fields
                             if k not in ("diagram", "controller", "seed", "error")}})
     AtomicWriteText(out / "results.csv", text.getvalue())
     header = [f"Campaign: `{command}`" if command else "Campaign",

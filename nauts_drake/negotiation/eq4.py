@@ -11,7 +11,7 @@ Eq. 4::
     J(V) = lambda3 * sum_i sum_k (r*_k - w_i r[i, k])^2 + lambda4 * ||V||_E,   s.t.  sum_i w_i = 1
     ||V||_E = sum_i ||V||_F / ||v^i||_2                                    (the exploration norm)
 
-Facts used throughout (checked numerically in tests/negotiation/test_objective.py):
+Facts used throughout (checked numerically in tests/negotiation/test_eq4.py):
     * ``||V||_E`` is scale invariant (degree 0) and not convex; it is infinite when a row is 0.
     * ``||V||_E >= N^(3/2)`` (root-mean-square >= harmonic mean of the row norms), with equality
       exactly when all row norms are equal.

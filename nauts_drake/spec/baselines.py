@@ -70,22 +70,22 @@ class Mppi:
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
-        problems.need(self.samples >= 2, "samples", f"must be >= 2, got {self.samples}")
-        problems.positive(self, "step", "temperature", "grid_resolution", "grid_size",
+        problems.Need(self.samples >= 2, "samples", f"must be >= 2, got {self.samples}")
+        problems.Positive(self, "step", "temperature", "grid_resolution", "grid_size",
                           "max_speed")
-        problems.need(self.horizon_steps >= 1, "horizon_steps",
+        problems.Need(self.horizon_steps >= 1, "horizon_steps",
                       f"must be >= 1, got {self.horizon_steps}")
-        problems.need(self.iterations >= 1, "iterations",
+        problems.Need(self.iterations >= 1, "iterations",
                       f"must be >= 1, got {self.iterations}")
-        problems.need(len(self.noise) == 2 and min(self.noise) >= 0, "noise",
+        problems.Need(len(self.noise) == 2 and min(self.noise) >= 0, "noise",
                       f"must be [std v, std omega] >= 0, got {self.noise}")
-        problems.need(self.min_speed < self.max_speed, "min_speed",
+        problems.Need(self.min_speed < self.max_speed, "min_speed",
                       f"must be below max_speed ({self.max_speed}), got {self.min_speed}")
-        problems.need(self.goal_cost in ("cost_to_go", "euclidean"), "goal_cost",
+        problems.Need(self.goal_cost in ("cost_to_go", "euclidean"), "goal_cost",
                       f"must be cost_to_go or euclidean, got {self.goal_cost!r}")
-        problems.need(self.cost_to_go_pool >= 1, "cost_to_go_pool",
+        problems.Need(self.cost_to_go_pool >= 1, "cost_to_go_pool",
                       f"must be >= 1, got {self.cost_to_go_pool}")
-        problems.need(self.grid_size / max(self.grid_resolution, 1e-9) <= 1000, "grid_size",
+        problems.Need(self.grid_size / max(self.grid_resolution, 1e-9) <= 1000, "grid_size",
                       f"grid_size / grid_resolution must be <= 1000 cells a side, got "
                       f"{self.grid_size} / {self.grid_resolution}")
         return problems
@@ -150,9 +150,9 @@ class LearnedPlanner:
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
-        problems.need(self.goal_from in ("kinematics", "model"), "goal_from",
+        problems.Need(self.goal_from in ("kinematics", "model"), "goal_from",
                       f"must be kinematics or model, got {self.goal_from!r}")
-        problems.need(self.samples >= 2 and self.horizon >= 1, "samples",
+        problems.Need(self.samples >= 2 and self.horizon >= 1, "samples",
                       f"need samples >= 2 and horizon >= 1, got {self.samples}, "
                       f"{self.horizon}")
         return problems

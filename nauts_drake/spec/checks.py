@@ -16,7 +16,6 @@ its dotted path, and adds one rule that holds for every block: a field named `pe
 from __future__ import annotations
 
 import dataclasses as dc
-from collections.abc import Callable
 from typing import Any
 
 Problem = tuple[str, str]
@@ -26,31 +25,29 @@ Problem = tuple[str, str]
 class Problems(list):
     """A list of `Problem`s with the helpers the configs' `Problems()` methods use."""
 
-    def need(self, ok: bool, field: str, message: str) -> None:
+    def Need(self, ok: bool, field: str, message: str) -> None:
         """Records `message` for `field` unless `ok`."""
         if not ok:
             self.append((field, message))
 
-    def positive(self, config: Any, *names: str) -> None:
+    def Positive(self, config: Any, *names: str) -> None:
         for name in names:
             value = getattr(config, name)
-            self.need(value > 0, name, f"must be positive, got {value}")
+            self.Need(value > 0, name, f"must be positive, got {value}")
 
-    def one_of(self, config: Any, name: str, allowed: tuple[str, ...] | list[str]) -> None:
+    def OneOf(self, config: Any, name: str, allowed: tuple[str, ...] | list[str]) -> None:
         value = getattr(config, name)
-        self.need(value in allowed, name,
+        self.Need(value in allowed, name,
                   f"must be one of {', '.join(allowed)}, got {value!r}")
 
-    def inside(self, prefix: str, problems: list[Problem]) -> None:
+    def Inside(self, prefix: str, problems: list[Problem]) -> None:
         """Adds a child's problems under `prefix` (`"avoid"` -> `"avoid.margin"`)."""
         self.extend((_Join(prefix, field), message) for field, message in problems)
 
 
-def SpecProblems(spec: Any, extra: Callable[[Any], list[Problem]] | None = None
-                 ) -> list[Problem]:
+def SpecProblems(spec: Any) -> list[Problem]:
     """Every `(dotted field, message)` of `spec`, children before parents, fields in
-    declaration order; `extra(spec)` (checks of types this project does not own, such as Drake's
-    config structs) last."""
+    declaration order (Drake's own config structs are checked by their owner's `Problems()`)."""
     found: list[Problem] = []
 
     def walk(value: Any, path: str) -> None:
@@ -70,8 +67,6 @@ def SpecProblems(spec: Any, extra: Callable[[Any], list[Problem]] | None = None
                 walk(item, f"{path}[{k}]")
 
     walk(spec, "")
-    if extra is not None:
-        found.extend(extra(spec))
     return found
 
 

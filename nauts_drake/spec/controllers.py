@@ -96,17 +96,17 @@ class Nauts:
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
-        problems.one_of(self, "objective", tuple(OBJECTIVES))
-        problems.one_of(self, "regret", tuple(VARIANTS))
-        problems.need(len(self.policies) >= 1, "policies", "must name at least one model file")
-        problems.positive(self, "dt", "temperature", "mu", "learning_rate", "lambda3")
-        problems.need(self.horizon >= 1, "horizon", f"must be >= 1, got {self.horizon}")
-        problems.need(0 < self.discount <= 1, "discount",
+        problems.OneOf(self, "objective", tuple(OBJECTIVES))
+        problems.OneOf(self, "regret", tuple(VARIANTS))
+        problems.Need(len(self.policies) >= 1, "policies", "must name at least one model file")
+        problems.Positive(self, "dt", "temperature", "mu", "learning_rate", "lambda3")
+        problems.Need(self.horizon >= 1, "horizon", f"must be >= 1, got {self.horizon}")
+        problems.Need(0 < self.discount <= 1, "discount",
                       f"must lie in (0, 1], got {self.discount}")
-        problems.need(0 <= self.uniform_mix < 1, "uniform_mix",
+        problems.Need(0 <= self.uniform_mix < 1, "uniform_mix",
                       f"must lie in [0, 1), got {self.uniform_mix}")
         n = len(self.policies)
-        problems.need(0 <= self.w_min < 1 / max(n, 1), "w_min",
+        problems.Need(0 <= self.w_min < 1 / max(n, 1), "w_min",
                       f"must lie in [0, 1/N) for N = {n} policies, got {self.w_min}")
         return problems
 

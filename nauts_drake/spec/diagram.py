@@ -77,20 +77,20 @@ class DiagramSpec:
         """What spans families: the camera's size against the observation's, and Drake's own
         plant and simulator configs (checked against Drake's lists)."""
         problems = Problems()
-        problems.inside("sensors.camera", self.observation.CameraProblems(self.sensors.camera))
+        problems.Inside("sensors.camera", self.observation.CameraProblems(self.sensors.camera))
         plant = self.plant
-        problems.need(plant.time_step > 0, "plant.time_step",
+        problems.Need(plant.time_step > 0, "plant.time_step",
                       f"must be positive (a discrete plant; SAP runs only discrete), got "
                       f"{plant.time_step}")
         problems.extend(_DrakePlantProblems(plant))
-        problems.need(plant.discrete_contact_approximation in USABLE_CONTACT_APPROXIMATIONS
+        problems.Need(plant.discrete_contact_approximation in USABLE_CONTACT_APPROXIMATIONS
                       or any(f == "plant.discrete_contact_approximation" for f, _ in problems),
                       "plant.discrete_contact_approximation",
                       f"must be one of {', '.join(USABLE_CONTACT_APPROXIMATIONS)} (the wheel "
                       f"servos are implicit PD, which other solvers ignore), got "
                       f"{plant.discrete_contact_approximation!r}")
         schemes = _IntegrationSchemes()
-        problems.need(self.simulator.integration_scheme in schemes,
+        problems.Need(self.simulator.integration_scheme in schemes,
                       "simulator.integration_scheme",
                       f"unknown integration scheme {self.simulator.integration_scheme!r}; "
                       f"Drake's schemes: " + ", ".join(schemes))

@@ -124,9 +124,9 @@ class CameraConfig:
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
-        problems.need(0 < self.fov_y < math.pi, "fov_y",
+        problems.Need(0 < self.fov_y < math.pi, "fov_y",
                       f"must lie in (0, pi) radians, got {self.fov_y}")
-        problems.need(len(self.depth_range) == 2
+        problems.Need(len(self.depth_range) == 2
                       and 0 < self.depth_range[0] < self.depth_range[-1], "depth_range",
                       f"must be [min, max] with 0 < min < max, got {self.depth_range}")
         return problems
@@ -162,9 +162,9 @@ class ObservationConfig:
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
-        problems.need(self.channels in (1, 3, 4), "channels",
+        problems.Need(self.channels in (1, 3, 4), "channels",
                       f"must be 4 (RGB-D), 3 (RGB) or 1 (depth), got {self.channels}")
-        problems.positive(self, "height", "width")
+        problems.Positive(self, "height", "width")
         return problems
 
     def CameraProblems(self, camera: CameraConfig) -> list[Problem]:
@@ -172,7 +172,7 @@ class ObservationConfig:
         problems = Problems()
         for name in ("width", "height"):
             rendered, encoded = getattr(camera, name), getattr(self, name)
-            problems.need(rendered > 0 and encoded > 0 and rendered % encoded == 0, name,
+            problems.Need(rendered > 0 and encoded > 0 and rendered % encoded == 0, name,
                           f"must be a positive multiple of observation.{name} ({encoded}), got "
                           f"{rendered}")
         return problems

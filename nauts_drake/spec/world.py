@@ -25,10 +25,10 @@ class _GroundExtent:
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
-        problems.positive(self, "size_x", "size_y")
+        problems.Positive(self, "size_x", "size_y")
         resolution = getattr(self, "resolution", None)
         if resolution is not None:
-            problems.positive(self, "resolution")
+            problems.Positive(self, "resolution")
         if problems:
             return problems
         if len(self.center) != 2:
@@ -37,7 +37,7 @@ class _GroundExtent:
             triangles = (2 * math.ceil(self.size_x / resolution)
                          * math.ceil(self.size_y / resolution))
             gigabytes = triangles * MESH_BYTES_PER_TRIANGLE / 1e9
-            problems.need(triangles <= MAX_TERRAIN_TRIANGLES, "resolution",
+            problems.Need(triangles <= MAX_TERRAIN_TRIANGLES, "resolution",
                           f"{resolution} m over {self.size_x} m x {self.size_y} m makes a mesh "
                           f"of about {triangles:,} triangles (about {gigabytes:.1f} GB to "
                           f"build); the limit is {MAX_TERRAIN_TRIANGLES:,} (a coarser "
@@ -315,13 +315,13 @@ class ScenarioConfig:
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
-        problems.need(0 <= self.seed <= SEED_MAX, "seed",
+        problems.Need(0 <= self.seed <= SEED_MAX, "seed",
                       f"must be an integer in [0, {SEED_MAX}], got {self.seed}")
-        problems.need(len(self.start) == 3, "start",
+        problems.Need(len(self.start) == 3, "start",
                       f"must be [x, y, yaw] (3 values), got {len(self.start)} values")
-        problems.need(len(self.goal) == 2, "goal",
+        problems.Need(len(self.goal) == 2, "goal",
                       f"must be [x, y] (2 values), got {len(self.goal)} values")
-        problems.positive(self, "goal_radius", "time_limit")
+        problems.Positive(self, "goal_radius", "time_limit")
         t = self.terrain
         if t.Problems():  # judged on its own; the extent below needs it sound
             return problems

@@ -20,11 +20,12 @@ import math
 
 import numpy as np
 import torch
-from pydrake.systems.framework import Context, DiscreteValues
+from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues
 
-from nauts_drake.baselines.events.model import EventNet
+from nauts_drake.baselines.events.model import EventNet, ReadEventModel
 from nauts_drake.baselines.mppi.sampler import MppiCore
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
+from nauts_drake.io import ResolveModelPath
 from nauts_drake.spec.baselines import LearnedPlanner, Mppi
 
 
@@ -85,3 +86,11 @@ class LearnedPlannerController(ControllerBlock):
         if math.hypot(goal[0] - x, goal[1] - y) < c.stop_radius:
             return np.zeros(2)
         return updated[0].copy()
+
+
+def AddLearnedPlanner(builder: DiagramBuilder, config: LearnedPlanner, setup: ControllerSetup,
+                      kind: str) -> LearnedPlannerController:
+    """The planner with the `kind` ("badgr" or "land") model of `config.model`, named `kind`."""
+    header, net = ReadEventModel(ResolveModelPath(config.model), kind)
+    return builder.AddNamedSystem(kind, LearnedPlannerController(config, setup, net,
+                                                                 header["stats"]))

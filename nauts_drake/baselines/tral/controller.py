@@ -1,31 +1,18 @@
-"""TRAL (Siva et al., RSS 2019: terrain representation and apprenticeship learning), simplified.
+"""TRAL (Siva et al., RSS 2019: terrain representation and apprenticeship learning), simplified,
+as a controller block.
 
-TRAL learns from demonstrations how a robot's behaviour should follow the terrain it sees: a
-terrain representation from the robot's sensors, then a structured-sparse linear map from the
-representation to behaviour controls, learned by apprenticeship. Here:
-
-- **Terrain features** (`TerrainFeatures`, 60 per observation): for each of the observation's
-  four channels (R, G, B, depth) the mean and standard deviation over the whole image and over
-  each of four horizontal bands (top to bottom: far to near ground), and the texture: the mean
-  absolute horizontal and vertical differences of neighbouring cells, over the whole image and
-  over the near half. Groups: one per channel (15 features each), the structure of the sparsity.
-- **Behaviour**: the forward speed v and the steering gain k of the heading law
-  omega = k * heading error (the error toward the goal). Each is w . phi(o) + b on the
-  standardized features.
-- **Apprenticeship** (`FitTral`): least squares to the demonstrators' commands with a group-lasso
-  penalty, lambda sum_g |w_g|_2 over the channel groups (structured sparsity: a channel that
-  does not explain the behaviour drops out as a whole), by proximal gradient (ISTA) with the
-  step from the largest eigenvalue. The speed is fit to the command's v; the gain through
-  omega ~ (w . phi + b) * heading error, where the heading error is the hindsight goal's
-  bearing (the demonstrator's actual heading change over the horizon).
+TRAL learns from demonstrations how a robot's behaviour should follow the terrain it sees. The
+terrain features and the behaviour they map to (a forward speed and a steering gain of the
+heading law omega = k * heading error) are in `nauts_drake.baselines.tral.model`; the
+apprenticeship (a group-lasso fit to the demonstrators' commands) in `...tral.training`.
 
 Simplified from the paper: no learned multi-modal representation (hand-made colour, depth and
 texture statistics instead of the paper's learned features), no online representation update,
 and the behaviour space is two controls (speed and steering gain) rather than the paper's set.
 
-The block (`TralController`, `!Tral`) reads its model file (`WriteTralModel` / `ReadTralModel`,
-versioned .npz, no pickle), computes the features of each observation and drives toward the goal
-with the learned speed (clipped to [min_speed, max_speed]) and gain.
+The block (`TralController`, `!Tral`) reads its model file (`ReadTralModel`, versioned .npz, no
+pickle), computes the features of each observation and drives toward the goal with the learned
+speed (clipped to [min_speed, max_speed]) and gain.
 """
 
 from __future__ import annotations

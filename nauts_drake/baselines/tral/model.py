@@ -12,12 +12,6 @@ representation to behaviour controls, learned by apprenticeship. Here:
 - **Behaviour**: the forward speed v and the steering gain k of the heading law
   omega = k * heading error (the error toward the goal). Each is w . phi(o) + b on the
   standardized features.
-- **Apprenticeship** (`FitTral`): least squares to the demonstrators' commands with a group-lasso
-  penalty, lambda sum_g |w_g|_2 over the channel groups (structured sparsity: a channel that
-  does not explain the behaviour drops out as a whole), by proximal gradient (ISTA) with the
-  step from the largest eigenvalue. The speed is fit to the command's v; the gain through
-  omega ~ (w . phi + b) * heading error, where the heading error is the hindsight goal's
-  bearing (the demonstrator's actual heading change over the horizon).
 
 Model files (`WriteTralModel` / `ReadTralModel`): versioned .npz, no pickle.
 """

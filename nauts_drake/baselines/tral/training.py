@@ -1,8 +1,13 @@
 """TRAL's apprenticeship: a group-lasso fit from terrain features to the demonstrators' behaviour.
 
-See `nauts_drake.baselines.tral.model` for the features and the behaviour (speed and steering
-gain); `FitTral` fits both to the demonstrators' commands with a group-lasso penalty over the
-channel groups, by proximal gradient (ISTA) with the step from the largest eigenvalue.
+`FitTral`: least squares to the demonstrators' commands with a group-lasso
+penalty, lambda sum_g |w_g|_2 over the channel groups (structured sparsity: a channel that
+does not explain the behaviour drops out as a whole), by proximal gradient (ISTA) with the
+step from the largest eigenvalue. The speed is fit to the command's v; the gain through
+omega ~ (w . phi + b) * heading error, where the heading error is the hindsight goal's
+bearing (the demonstrator's actual heading change over the horizon).
+
+The features and the behaviour are in `nauts_drake.baselines.tral.model`.
 """
 
 from __future__ import annotations

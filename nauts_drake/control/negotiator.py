@@ -37,6 +37,10 @@ from nauts_drake.signals import (
     OBSERVATION,
     PLAN_TIME,
     POLICY_WEIGHTS,
+    PREDICTED_ACTIONS,
+    PREDICTED_STATES,
+    PREDICTED_VARIANCE,
+    PREDICTION_TIME,
     REGRETS,
     RELATIVE_GOAL,
 )
@@ -80,13 +84,13 @@ class Negotiator(LeafSystem):
 
     def _Update(self, context: Context, state: DiscreteValues) -> None:
         n, t = len(self.policies), self.horizon
-        times = np.array([f["prediction_time"].Eval(context)[0] for f in self._forecasts])
+        times = np.array([f[PREDICTION_TIME].Eval(context)[0] for f in self._forecasts])
         if times[0] < 0 or np.ptp(times) > 1e-9 or times[0] <= context.get_discrete_state(
                 self._plan_time).value()[0]:
             return  # no forecast yet, mixed times, or nothing new
-        actions = np.array([f["predicted_actions"].Eval(context) for f in self._forecasts]
+        actions = np.array([f[PREDICTED_ACTIONS].Eval(context) for f in self._forecasts]
                            ).reshape(n, t, 2)
-        states = np.array([f["predicted_states"].Eval(context) for f in self._forecasts]
+        states = np.array([f[PREDICTED_STATES].Eval(context) for f in self._forecasts]
                           ).reshape(n, t, 3)
         goal = np.array(self._goal.Eval(context), dtype=np.float64)
         observation = self._observation.Eval(context)
@@ -98,7 +102,7 @@ class Negotiator(LeafSystem):
             goal *= self.goal_reach / distance
         variance = None
         if "uncertainty" in self.regret_config.variant:
-            variance = np.array([f["predicted_variance"].Eval(context) for f in self._forecasts]
+            variance = np.array([f[PREDICTED_VARIANCE].Eval(context) for f in self._forecasts]
                                 ).reshape(n, t, 3)
         regrets = ComputeRegret(actions, states, goal, self.regret_config, variance)
         weights = context.get_discrete_state(self._weights).value().copy()

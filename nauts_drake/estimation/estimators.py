@@ -17,7 +17,15 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from nauts_drake.estimation.ekf import DIAGNOSTIC_NAMES, STATE_SIZE, AddEkfEstimator
 from nauts_drake.sensors.suite import Sensors
-from nauts_drake.signals import COVARIANCE, COVARIANCE_DIAGONAL, DIAGNOSTICS, GPS
+from nauts_drake.signals import (
+    COVARIANCE,
+    COVARIANCE_DIAGONAL,
+    DIAGNOSTICS,
+    GPS,
+    HUSKY_STATE,
+    IMU,
+    WHEEL_ODOMETRY,
+)
 from nauts_drake.spec.diagram import DiagramSpec
 from nauts_drake.spec.estimation import Ekf, GroundTruthState
 from nauts_drake.world.ground_truth import GroundTruthState as GroundTruthStateSystem
@@ -48,9 +56,9 @@ def AddEkf(builder: DiagramBuilder, config: Ekf, inputs: EstimatorInputs) -> Est
     """The EKF, predicting at the IMU rate from the scenario's start pose, fed by the sensors."""
     spec, sensors = inputs.spec, inputs.sensors
     ekf = AddEkfEstimator(builder, config, spec.sensors.imu.period, spec.scenario.start)
-    builder.Connect(sensors.imu.get_output_port(), ekf.GetInputPort("imu"))
-    builder.Connect(sensors.odometry.get_output_port(), ekf.GetInputPort("wheel_odometry"))
-    builder.Connect(sensors.gps.GetOutputPort(GPS), ekf.GetInputPort("gps"))
+    builder.Connect(sensors.imu.get_output_port(), ekf.GetInputPort(IMU))
+    builder.Connect(sensors.odometry.get_output_port(), ekf.GetInputPort(WHEEL_ODOMETRY))
+    builder.Connect(sensors.gps.GetOutputPort(GPS), ekf.GetInputPort(GPS))
     return EstimatorBlock(ekf, {"ekf_covariance_diagonal": ekf.GetOutputPort(COVARIANCE_DIAGONAL),
                                 "ekf_covariance": ekf.GetOutputPort(COVARIANCE),
                                 "ekf_diagnostics": ekf.GetOutputPort(DIAGNOSTICS)})
@@ -61,7 +69,7 @@ def AddGroundTruthEstimator(builder: DiagramBuilder, config: GroundTruthState,
     """DEBUG: the plant's true planar state as `estimated_state`; the EKF logs are zeros."""
     truth = builder.AddNamedSystem("GroundTruthState (debug: reads the plant)",
                                    GroundTruthStateSystem())
-    builder.Connect(inputs.husky_state, truth.GetInputPort("husky_state"))
+    builder.Connect(inputs.husky_state, truth.GetInputPort(HUSKY_STATE))
     zeros = {name: builder.AddNamedSystem(f"{name} (zeros: GroundTruthState)",
                                           ConstantVectorSource(np.zeros(size))).get_output_port()
              for name, size in EKF_LOG_SIZES.items()}

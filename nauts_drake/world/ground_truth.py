@@ -17,7 +17,14 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
-from nauts_drake.signals import ESTIMATED_STATE, ESTIMATED_STATE_SIZE, HUSKY_STATE_SIZE
+from nauts_drake.signals import (
+    ESTIMATED_STATE,
+    ESTIMATED_STATE_SIZE,
+    HUSKY_STATE,
+    HUSKY_STATE_SIZE,
+    TRUE_POSE,
+    TRUE_POSE_SIZE,
+)
 
 
 class GroundTruthState(LeafSystem):
@@ -25,7 +32,7 @@ class GroundTruthState(LeafSystem):
 
     def __init__(self):
         super().__init__()
-        state = self.DeclareVectorInputPort("husky_state", HUSKY_STATE_SIZE)
+        state = self.DeclareVectorInputPort(HUSKY_STATE, HUSKY_STATE_SIZE)
         self.DeclareVectorOutputPort(ESTIMATED_STATE, ESTIMATED_STATE_SIZE, self._Calc,
                                      prerequisites_of_calc={state.ticket()})
 
@@ -38,8 +45,8 @@ class TruePose(LeafSystem):
 
     def __init__(self):
         super().__init__()
-        state = self.DeclareVectorInputPort("husky_state", HUSKY_STATE_SIZE)
-        self.DeclareVectorOutputPort("true_pose", 6, self._Calc,
+        state = self.DeclareVectorInputPort(HUSKY_STATE, HUSKY_STATE_SIZE)
+        self.DeclareVectorOutputPort(TRUE_POSE, TRUE_POSE_SIZE, self._Calc,
                                      prerequisites_of_calc={state.ticket()})
 
     def _Calc(self, context: Context, output: BasicVector) -> None:

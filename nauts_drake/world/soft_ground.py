@@ -18,7 +18,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from nauts_drake.signals import HUSKY_STATE_SIZE
+from nauts_drake.signals import HUSKY_STATE, HUSKY_STATE_SIZE
 from nauts_drake.world.ground_truth import PlanarState
 from nauts_drake.world.husky import HUSKY
 from nauts_drake.world.patchwork import TerrainMap
@@ -45,7 +45,7 @@ class RollingResistance(LeafSystem):
         self._coefficient = np.array([GetTerrainType(name).rolling_resistance
                                       for name in terrain_map.type_names])
         self._force = self.DeclareDiscreteState(3)
-        self._husky = self.DeclareVectorInputPort("husky_state", HUSKY_STATE_SIZE)
+        self._husky = self.DeclareVectorInputPort(HUSKY_STATE, HUSKY_STATE_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Update)
         self.DeclareAbstractOutputPort(
             "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),

@@ -28,6 +28,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Mu
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
+from nauts_drake.signals import HUSKY_STATE
 from nauts_drake.spec.registry import EntryFor
 from nauts_drake.spec.world import PatchworkTerrain, ScenarioConfig
 from nauts_drake.world.grass import GrassLayout, PlaceGrass, TallGrass
@@ -150,7 +151,7 @@ def ConnectWorld(builder: DiagramBuilder, world: World, plant: MultibodyPlant,
     world.rolling_resistance = rolling
     sources = [rolling] + world.grass
     for system in sources:
-        builder.Connect(husky_state, system.GetInputPort("husky_state"))
+        builder.Connect(husky_state, system.GetInputPort(HUSKY_STATE))
     for grass in world.grass:
         grass.SetRobotBody(base.index())
     mux = builder.AddNamedSystem("world_forces",

@@ -25,7 +25,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 from scipy.linalg import expm
 
-from nauts_drake.signals import HUSKY_STATE_SIZE
+from nauts_drake.signals import HUSKY_STATE, HUSKY_STATE_SIZE
 from nauts_drake.world.grass.drawing import (
     GRASS_MATERIAL,
     HIDE_Z,
@@ -132,7 +132,7 @@ class TallGrass(LeafSystem):
         x0[self._s.slot] = -1.0
         x0[self._s.direction] = 1.0
         self._state = self.DeclareDiscreteState(x0)
-        self._husky = self.DeclareVectorInputPort("husky_state", HUSKY_STATE_SIZE)
+        self._husky = self.DeclareVectorInputPort(HUSKY_STATE, HUSKY_STATE_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._Update)
         self.DeclareAbstractOutputPort(
             "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),

@@ -11,50 +11,26 @@ diagram is `nauts_drake.control.negotiator.Negotiator`). See docs/negotiation.md
 * `objectives`: the named rules from regrets to weights (``OBJECTIVES``; ``NegotiationStep``).
 """
 
-from nauts_drake.negotiation.eq4 import (
-    ConstrainedLeastSquaresWeights,
-    ConstraintResidual,
-    EqualNormRealization,
-    ExplorationNorm,
-    ExplorationNormLowerBound,
-    ExplorationNormOfWeights,
-    FitTerm,
-    NegotiationObjective,
-    RegretMoments,
-)
-from nauts_drake.negotiation.regret import VARIANTS, ComputeRegret, RegretConfig
-from nauts_drake.negotiation.solver import (
-    CONSTRAINTS,
-    SOLVERS,
-    NegotiationConfig,
-    NegotiationResult,
-    NegotiationStatus,
-    OsqpWorkspace,
-    Solve,
-    SolveWindow,
-    WarmStartedNegotiation,
-)
+import importlib
 
-__all__ = [
-    "CONSTRAINTS",
-    "SOLVERS",
-    "VARIANTS",
-    "ComputeRegret",
-    "ConstrainedLeastSquaresWeights",
-    "ConstraintResidual",
-    "EqualNormRealization",
-    "ExplorationNorm",
-    "ExplorationNormLowerBound",
-    "ExplorationNormOfWeights",
-    "FitTerm",
-    "NegotiationConfig",
-    "NegotiationObjective",
-    "NegotiationResult",
-    "NegotiationStatus",
-    "OsqpWorkspace",
-    "RegretConfig",
-    "RegretMoments",
-    "Solve",
-    "SolveWindow",
-    "WarmStartedNegotiation",
-]
+_HOMES = {
+    "eq4": ("ConstrainedLeastSquaresWeights", "ConstraintResidual", "EqualNormRealization",
+            "ExplorationNorm", "ExplorationNormLowerBound", "ExplorationNormOfWeights", "FitTerm",
+            "NegotiationObjective", "RegretMoments"),
+    "regret": ("VARIANTS", "ComputeRegret", "RegretConfig"),
+    "solver": ("CONSTRAINTS", "SOLVERS", "NegotiationConfig", "NegotiationResult",
+               "NegotiationStatus", "OsqpWorkspace", "Solve", "SolveWindow",
+               "WarmStartedNegotiation"),
+}
+_HOME = {name: module for module, names in _HOMES.items() for name in names}
+__all__ = sorted(_HOME)
+
+
+def __getattr__(name: str):
+    """The package's names, imported from their modules on first use: loading a diagram spec
+    (which reads the objective and regret names) then needs neither scipy nor osqp."""
+    if name not in _HOME:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_HOME[name]}"), name)
+    globals()[name] = value
+    return value

@@ -35,8 +35,6 @@ from collections.abc import Callable
 
 import numpy as np
 
-from nauts_drake.negotiation.solver import NegotiationConfig, Solve
-
 StepResult = tuple[np.ndarray, np.ndarray, bool]
 """(weights (N,), V (N, q), ok)."""
 
@@ -170,6 +168,10 @@ def NegotiationStep(config: ObjectiveConfig, w_prev: np.ndarray, V: np.ndarray,
 
 def _Alg1(config: ObjectiveConfig, w_prev: np.ndarray, V: np.ndarray, o: np.ndarray,
           r: np.ndarray, constraint: str) -> StepResult:
+    # Imported here: the objectives' names are read when a spec loads, the solver (scipy,
+    # osqp) only when a paper objective negotiates.
+    from nauts_drake.negotiation.solver import NegotiationConfig, Solve
+
     solved = Solve(o, r, V0=V if np.any(V) else None,
                    config=NegotiationConfig(solver="alg1", constraint=constraint,
                                             lambda3=config.lambda3, lambda4=config.lambda4),

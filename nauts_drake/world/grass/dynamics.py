@@ -1,4 +1,5 @@
-"""How a tuft bends (numpy, no Drake system): the hull the grass feels, the bending moment, the
+"""How a tuft bends (numpy, no Drake system): the hull the grass feels and the bend it forces
+(`HullConstraint`), the bending moment and the wrench it puts on the robot (`HullWrench`), the
 spring-back time, bend rotations and a spatial index of tuft bases. The `TallGrass` system
 (`nauts_drake.world.grass.system`) steps these; the design is in `nauts_drake.world.grass`.
 """
@@ -118,3 +119,51 @@ def QuatToMatrix(q: np.ndarray) -> np.ndarray:
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def HullConstraint(base: np.ndarray, h: np.ndarray, field: TallGrassField, R_WB: np.ndarray,
+                   p_WB: np.ndarray, direction: float):
+    """For tufts with bases `base` (K, 3; world, m) and heights `h` (K,; m), the robot's base at
+    `p_WB` with rotation `R_WB` moving forward (`direction` +1) or back (-1): the bend the hull
+    requires along the push direction (rad), the push direction (world xy unit rows), the
+    effective lever arm of a tuft the leading face pushes (m; 0 for tufts lying flat under the
+    chassis), whether the hull holds the tuft, whether it is within `wake_margin` of being
+    touched, and the contact point in B."""
+    p_B = (base - p_WB) @ R_WB  # rows: R_WB^T (p - p_WB)
+    bx, by = p_B[:, 0], p_B[:, 1]
+    # Clearance of the chassis' underside above this tuft's foot (follows rocks, bumps).
+    c = np.maximum(HULL.underside - p_B[:, 2], 0.03)
+    lead = HULL.front if direction > 0 else HULL.rear
+    length = HULL.front - HULL.rear
+    e = direction * (lead - bx) + field.tuft_radius
+    beside = np.abs(by) - (HULL.half_width + field.tuft_radius)
+    flat = np.arccos(np.clip(c / h, 0.0, 1.0))
+    edge = np.arctan2(np.maximum(e, 0.0), c)
+    release = length + h * np.sin(flat)
+    theta = np.where(e <= 0, 0.0,
+                     np.where(e <= length, np.minimum(edge, flat),
+                              np.where(e < release, flat, 0.0)))
+    held = (beside <= 0) & (theta > 0)
+    margin = field.wake_margin
+    close = (beside <= margin) & (e > -margin) & (e < release + margin)
+    under_edge = (e <= length) & (edge < flat)
+    # The leading face pushes a tuft over its lower part: lever at least a third of it.
+    lever = np.where(under_edge, np.maximum(np.hypot(np.maximum(e, 0), c), h / 3), 0.0)
+    contact_B = np.column_stack([np.full(len(base), lead), by,
+                                 np.full(len(base), HULL.face_height)])
+    heading = R_WB[:2, 0] * direction
+    heading = heading / max(np.linalg.norm(heading), 1e-9)
+    u = np.tile(heading, (len(base), 1))
+    return np.where(held, theta, 0.0), u, lever, held, close, contact_B
+
+
+def HullWrench(theta, u, lever, contact_B, R_WB, stiffness: float, yield_angle: float
+               ) -> np.ndarray:
+    """[torque, force] on base_link about its origin (world frame) from the tufts its
+    leading face pushes: each M(theta) / lever, horizontal, against the push direction."""
+    if len(theta) == 0:
+        return np.zeros(6)
+    magnitude = BendingMoment(theta, stiffness, yield_angle) / lever
+    forces = -magnitude[:, None] * np.column_stack([u, np.zeros(len(u))])
+    torque = np.cross(contact_B @ R_WB.T, forces).sum(axis=0)
+    return np.concatenate([torque, forces.sum(axis=0)])

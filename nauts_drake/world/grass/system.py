@@ -37,9 +37,10 @@ from nauts_drake.world.grass.drawing import (
 from nauts_drake.world.grass.dynamics import (
     HULL,
     REST_ANGLE,
-    BendingMoment,
     BendRotation,
     BinIndex,
+    HullConstraint,
+    HullWrench,
     QuatToMatrix,
     YawMatrices,
 )
@@ -216,8 +217,8 @@ class TallGrass(LeafSystem):
             # Free spring-back (exact for the linear oscillator), then the hull constraint.
             b = self._Phi[0, 0] * b0 + self._Phi[0, 1] * r0
             r = self._Phi[1, 0] * b0 + self._Phi[1, 1] * r0
-            theta_req, u, lever, held, close, contact_B = self._HullConstraint(
-                active, R_WB, p_WB, direction)
+            theta_req, u, lever, held, close, contact_B = HullConstraint(
+                self.layout.base[active], self._h[active], self._cfg, R_WB, p_WB, direction)
             proj = np.einsum("ij,ij->i", b, u)
             lacking = held & (proj < theta_req)
             b[lacking] += (theta_req[lacking] - proj[lacking])[:, None] * u[lacking]
@@ -234,8 +235,8 @@ class TallGrass(LeafSystem):
             changed = active[np.any(b != b0, axis=1)]
             imminent = active[close]
             pushing = held & (lever > 0)
-            wrench = self._Wrench(theta_req[pushing], u[pushing], lever[pushing],
-                                  contact_B[pushing], R_WB)
+            wrench = HullWrench(theta_req[pushing], u[pushing], lever[pushing],
+                                contact_B[pushing], R_WB, self._k, self._yield)
         x[s.beta] = beta.ravel()
         x[s.rate] = rate.ravel()
         x[s.wrench] = wrench
@@ -244,51 +245,6 @@ class TallGrass(LeafSystem):
             x[s.held.start + active[held]] = 1.0
         self._UpdateDrawing(x, p_WB, changed, imminent)
         discrete_state.set_value(self._state, x)
-
-    def _HullConstraint(self, idx: np.ndarray, R_WB: np.ndarray, p_WB: np.ndarray,
-                        direction: float):
-        """For tufts `idx`: the bend the hull requires along the push direction (rad), the push
-        direction (world xy unit rows), the effective lever arm of a tuft the leading face pushes
-        (m; 0 for tufts lying flat under the chassis), whether the hull holds the tuft, whether
-        it is within `wake_margin` of being touched, and the contact point in B."""
-        base = self.layout.base[idx]
-        h = self._h[idx]
-        p_B = (base - p_WB) @ R_WB  # rows: R_WB^T (p - p_WB)
-        bx, by = p_B[:, 0], p_B[:, 1]
-        # Clearance of the chassis' underside above this tuft's foot (follows rocks, bumps).
-        c = np.maximum(HULL.underside - p_B[:, 2], 0.03)
-        lead = HULL.front if direction > 0 else HULL.rear
-        length = HULL.front - HULL.rear
-        e = direction * (lead - bx) + self._cfg.tuft_radius
-        beside = np.abs(by) - (HULL.half_width + self._cfg.tuft_radius)
-        flat = np.arccos(np.clip(c / h, 0.0, 1.0))
-        edge = np.arctan2(np.maximum(e, 0.0), c)
-        release = length + h * np.sin(flat)
-        theta = np.where(e <= 0, 0.0,
-                         np.where(e <= length, np.minimum(edge, flat),
-                                  np.where(e < release, flat, 0.0)))
-        held = (beside <= 0) & (theta > 0)
-        margin = self._cfg.wake_margin
-        close = (beside <= margin) & (e > -margin) & (e < release + margin)
-        under_edge = (e <= length) & (edge < flat)
-        # The leading face pushes a tuft over its lower part: lever at least a third of it.
-        lever = np.where(under_edge, np.maximum(np.hypot(np.maximum(e, 0), c), h / 3), 0.0)
-        contact_B = np.column_stack([np.full(len(idx), lead), by,
-                                     np.full(len(idx), HULL.face_height)])
-        heading = R_WB[:2, 0] * direction
-        heading = heading / max(np.linalg.norm(heading), 1e-9)
-        u = np.tile(heading, (len(idx), 1))
-        return np.where(held, theta, 0.0), u, lever, held, close, contact_B
-
-    def _Wrench(self, theta, u, lever, contact_B, R_WB) -> np.ndarray:
-        """[torque, force] on base_link about its origin (world frame) from the tufts its
-        leading face pushes: each M(theta) / lever, horizontal, against the push direction."""
-        if len(theta) == 0:
-            return np.zeros(6)
-        magnitude = BendingMoment(theta, self._k, self._yield) / lever
-        forces = -magnitude[:, None] * np.column_stack([u, np.zeros(len(u))])
-        torque = np.cross(contact_B @ R_WB.T, forces).sum(axis=0)
-        return np.concatenate([torque, forces.sum(axis=0)])
 
     # --- Level of detail ----------------------------------------------------------------------
 

@@ -130,7 +130,7 @@ def WriteSplit(directory: Path, validation: float, seed: int) -> Path:
     held = SplitEpisodes(metas, validation, seed)
     path = Path(directory) / "split.json"
     AtomicWriteText(path, json.dumps({"validation_fraction": validation, "seed": seed,
-                                        "validation": held}, indent=2) + "\n")
+                                      "validation": held}, indent=2) + "\n")
     return path
 
 

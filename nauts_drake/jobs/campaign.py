@@ -174,4 +174,4 @@ def _WriteResults(out: Path, records: list[dict], rows: list[CampaignRow], comma
              f"{'I' if scenario == 'tall_grass' else 'II'})\n\n" + FormatPaperTable(rows, scenario)
              for scenario in PAPER_RESULTS if any(row.scenario == scenario for row in rows)]
     AtomicWriteText(out / "results.md",
-                      "\n".join(header) + FormatCampaignTable(rows) + "".join(paper) + "\n")
+                    "\n".join(header) + FormatCampaignTable(rows) + "".join(paper) + "\n")

@@ -80,8 +80,7 @@ def RegisterBlock(kind: str, builder: str, privileged: bool = False,
     """Class decorator: registers a config dataclass as a block of `kind` built by `builder`."""
     if kind not in KINDS:
         raise ValueError(f"unknown block kind {kind!r}; kinds: {', '.join(KINDS)}")
-    if ":" not in builder:
-        raise ValueError(f"builder must be 'module:function', got {builder!r}")
+    _CheckBuilderName(builder)
 
     def register(config: type) -> type:
         if not dc.is_dataclass(config):
@@ -133,6 +132,11 @@ def EntryFromTag(kind: str, tag: str) -> BlockEntry:
     raise UnknownBlockError(f"unknown {kind} block {tag!r}; known blocks: {known}")
 
 
+def _CheckBuilderName(builder: str) -> None:
+    if ":" not in builder:
+        raise ValueError(f"builder must be 'module:function', got {builder!r}")
+
+
 @functools.cache
 def _Resolve(builder: str) -> Callable:
     module_name, _, function = builder.partition(":")
@@ -150,8 +154,7 @@ def RegisterSensor(builder: str) -> Callable[[type], type]:
     """Class decorator: the sensor config's `AddXxx(builder, mount, config, seed)`, named as
     "module:function" (`nauts_drake.sensors.suite.AddSensors` mounts every field of
     `SensorsConfig` with it)."""
-    if ":" not in builder:
-        raise ValueError(f"builder must be 'module:function', got {builder!r}")
+    _CheckBuilderName(builder)
 
     def register(config: type) -> type:
         _SENSOR_BUILDERS[config] = builder

@@ -121,10 +121,10 @@ def test_uncertainty_variant_adds_planar_variance_and_is_never_silent():
     var = np.ones((2, 4, 3)) * np.array([0.1, 0.2, 5.0])
     base = ComputeRegret(actions, displacements, goal)
     unc = ComputeRegret(actions, displacements, goal,
-                         RegretConfig(variant="uncertainty", uncertainty_weight=2.0), var)
+                        RegretConfig(variant="uncertainty", uncertainty_weight=2.0), var)
     np.testing.assert_allclose(unc - base, 2.0 * 0.3, atol=1e-12)
     both = ComputeRegret(actions, displacements, goal, RegretConfig("progress_uncertainty"),
-                          var[:, :, 0] + var[:, :, 1])
+                         var[:, :, 0] + var[:, :, 1])
     assert both.shape == (2, 4)
     with pytest.raises(ValueError, match="needs the variance"):
         ComputeRegret(actions, displacements, goal, RegretConfig(variant="uncertainty"))

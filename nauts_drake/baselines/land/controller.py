@@ -12,5 +12,5 @@ from nauts_drake.spec.baselines import Land
 
 
 def AddLandController(builder: DiagramBuilder, config: Land, setup: ControllerSetup
-                       ) -> LearnedPlannerController:
+                      ) -> LearnedPlannerController:
     return AddLearnedPlanner(builder, config, setup, "land")

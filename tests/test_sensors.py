@@ -29,7 +29,7 @@ from nauts_drake.sensors.noise import BLOCK, NoiseStream
 from nauts_drake.sensors.wheel_odometry import WheelOdometry
 from nauts_drake.signals import ESTIMATED_STATE, OBSERVATION
 from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
-from nauts_drake.spec.diagram import DiagramSpec
+from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
 from nauts_drake.spec.estimation import Ekf, GroundTruthState
 from nauts_drake.spec.sensors import (
     CameraConfig,
@@ -379,3 +379,31 @@ def test_ground_truth_stays_available_as_a_named_debug_option():
     assert not logs["ekf_covariance_diagonal"].any()
     np.testing.assert_allclose(logs["estimated_state"][-1, :2], logs["true_pose"][-1, :2],
                                atol=0.02)
+
+
+def _grass_frames(pose_updates: str) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Colour and depth after 1.5 s driving into tall_grass's band (its tufts bend, so the
+    grass's render objects move), and whether the plant's SceneGraph holds a renderer."""
+    spec = LoadDiagramSpec(DIAGRAMS / "tall_grass.yaml",
+                           [f"sensors.camera.pose_updates={pose_updates}",
+                            "scenario.start=[15.5, -2.0, 0.0]"])
+    built = BuildDiagram(spec)
+    simulator = Simulator(built.diagram)
+    built.SetInitialState(simulator.get_mutable_context())
+    simulator.AdvanceTo(1.5)
+    context = simulator.get_context()
+    sensor = built.diagram.GetSubsystemByName("camera")
+    sensor_context = sensor.GetMyContextFromRoot(context)
+    color = np.array(sensor.color_image_output_port().Eval(sensor_context).data)
+    depth = np.array(sensor.depth_image_32F_output_port().Eval(sensor_context).data)
+    scene_graph = built.diagram.GetSubsystemByName("scene_graph")
+    return color, depth, scene_graph.RendererCount() > 0
+
+
+def test_the_cameras_own_scene_renders_the_same_images_as_the_plants_scene():
+    color, depth, plant_renders = _grass_frames("per_frame")
+    color_step, depth_step, plant_renders_step = _grass_frames("per_step")
+    assert not plant_renders and plant_renders_step  # per frame: no renderer to re-pose
+    assert (depth < 3.0).mean() > 0.3  # the bent grass fills much of the view
+    np.testing.assert_array_equal(color, color_step)
+    np.testing.assert_array_equal(depth, depth_step)

@@ -5,8 +5,10 @@ The camera is Drake's `RgbdSensor` rendered by `RenderEngineVtk` (headless throu
 base_link at `CameraConfig.position`, looking forward and pitched down by `CameraConfig.pitch`
 toward the terrain ahead. Rendering is expensive (about 4 ms per colour + depth frame at
 64 x 48), so nothing pulls the sensor's image ports except the encoder, once per frame period.
-The robot's own geometry is not rendered (out of view from the default mount, and a renderer
-would otherwise follow its poses at every plant step; `CameraConfig.render_robot` puts it back).
+The robot's own geometry is not rendered (out of view from the default mount;
+`CameraConfig.render_robot` puts it back). By default the renderer sits in a camera-only copy of
+the world's perception geometry, posed once per frame rather than at every plant step
+(`nauts_drake.sensors.render_scene`, `CameraConfig.pose_updates`).
 
 **Observation layout** (what every controller block receives on `observation`): a
 C x H x W tensor (`ObservationConfig`), flattened in C order (channel-major, then rows top to
@@ -46,6 +48,7 @@ from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, L
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F, ImageRgba8U, RgbdSensor
 
 from nauts_drake.sensors.mount import SensorMount
+from nauts_drake.sensors.render_scene import AddRenderScene
 from nauts_drake.signals import OBSERVATION
 from nauts_drake.spec.sensors import CameraConfig, ObservationConfig
 
@@ -209,6 +212,13 @@ def AddCamera(builder: DiagramBuilder, mount: SensorMount, camera: CameraConfig,
     plant, scene_graph, body, observation = (mount.plant, mount.scene_graph, mount.base,
                                              mount.observation)
     CheckCameraConfig(camera, observation)
+    if not camera.render_robot:
+        HideFromCameras(plant, scene_graph, body.model_instance())
+    parent = plant.GetBodyFrameIdOrThrow(body.index())
+    if camera.pose_updates == "per_frame":
+        scene = AddRenderScene(builder, scene_graph, extra_frames=(parent,),
+                               name=f"{name}_scene_graph")
+        scene_graph, parent = scene.scene_graph, scene.Frame(parent)
     if not scene_graph.HasRenderer(RENDERER_NAME):
         params = RenderEngineVtkParams()
         params.backend = camera.backend
@@ -220,12 +230,10 @@ def AddCamera(builder: DiagramBuilder, mount: SensorMount, camera: CameraConfig,
     core = RenderCameraCore(RENDERER_NAME, CameraInfo(camera.width, camera.height, camera.fov_y),
                             ClippingRange(0.5 * d_min, 2.0 * d_max), RigidTransform())
     sensor = builder.AddNamedSystem(name, RgbdSensor(
-        parent_id=plant.GetBodyFrameIdOrThrow(body.index()), X_PB=CameraPose(camera),
+        parent_id=parent, X_PB=CameraPose(camera),
         color_camera=ColorRenderCamera(core, False), depth_camera=DepthRenderCamera(
             core, DepthRange(d_min, d_max))))
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
-    if not camera.render_robot:
-        HideFromCameras(plant, scene_graph, body.model_instance())
     encoder = builder.AddNamedSystem(f"{name}_observation_encoder",
                                      ObservationEncoder(camera, observation))
     builder.Connect(sensor.color_image_output_port(), encoder.GetInputPort("color_image"))

@@ -92,6 +92,10 @@ class WheelOdometryConfig:
     """White noise on the reported yaw rate, rad/s."""
 
 
+POSE_UPDATES = ("per_frame", "per_step")
+"""`CameraConfig.pose_updates` values."""
+
+
 @RegisterSensor("nauts_drake.sensors.camera:AddCamera")
 @dc.dataclass
 class CameraConfig:
@@ -119,11 +123,18 @@ class CameraConfig:
     """`RenderEngineVtkParams.backend`: "" (Drake's default) or "EGL" (headless)."""
     render_robot: bool = False
     """Whether the robot's own geometry is rendered. From the default mount none of it is in
-    view; leaving it out spares the renderer a pose update of its visuals at every plant step
-    (about 8% of the real-time factor). Turn it on for a mount that sees the robot."""
+    view. Turn it on for a mount that sees the robot."""
+    pose_updates: str = "per_frame"
+    """When the renderer's geometry poses are updated. "per_frame": the camera renders a copy
+    of the world's perception geometry in its own SceneGraph, posed only when it renders
+    (`nauts_drake.sensors.render_scene`). "per_step": the renderer sits in the plant's
+    SceneGraph, which re-poses every movable perception geometry at every plant step (Drake's
+    usual wiring; the project's default until issue 18: the same images, a third slower on
+    tall_grass)."""
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
+        problems.OneOf(self, "pose_updates", POSE_UPDATES)
         problems.Need(0 < self.fov_y < math.pi, "fov_y",
                       f"must lie in (0, pi) radians, got {self.fov_y}")
         problems.Need(len(self.depth_range) == 2

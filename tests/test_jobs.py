@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from nauts_drake.evaluation.metrics import AdaptationTime
-from nauts_drake.jobs.executors import Executor
+from nauts_drake.jobs.executors import THREAD_VARIABLES, Executor
 from tests.conftest import DIAGRAMS
 
 
@@ -43,6 +43,23 @@ def test_local_workers_are_replaced_and_a_dying_task_is_an_error():
     assert [results[k]["y"] for k in range(7)] == [k * k for k in range(7)]
     assert "worker process died" in results[7]["error"]
     assert len({r["pid"] for r in results.values() if "pid" in r}) >= 3  # workers replaced
+
+
+def worker_threads(task: dict) -> dict:
+    import numpy  # noqa: F401  (the worker's BLAS starts as the environment says)
+
+    return {name: os.environ.get(name) for name in THREAD_VARIABLES}
+
+
+def test_local_workers_get_one_thread_each_unless_told_otherwise():
+    before = dict(os.environ)
+    one = dict(Executor("local", workers=2).Map(worker_threads, [{}, {}]))
+    assert all(result == {name: "1" for name in THREAD_VARIABLES} for result in one.values())
+    three = dict(Executor("local", workers=2, worker_threads=3).Map(worker_threads, [{}]))
+    assert three[0] == {name: "3" for name in THREAD_VARIABLES}
+    assert dict(os.environ) == before  # the parent's environment is restored
+    inherited = dict(Executor("local", workers=2, worker_threads=None).Map(worker_threads, [{}]))
+    assert inherited[0] == {name: os.environ.get(name) for name in THREAD_VARIABLES}
 
 
 @pytest.mark.slow

@@ -15,18 +15,30 @@ task comes back as an `{"error": ..., "traceback": ...}` result, so a job goes o
   again comes back as an error.
 - `ray`: `ray.init()` on this machine (or `address` for a cluster), one Ray task per task,
   `num_cpus=1` each. Ray is an optional extra: `pip install -e ".[ray]"`.
+
+Each worker gets `worker_threads` threads (default 1) for OpenMP, OpenBLAS, MKL and Mesa's
+llvmpipe rasterizer (the environment variables they read at start-up): with as many workers as
+cores, libraries that each start a thread per core oversubscribe the machine. Measured on two
+cores, two 20 s tall_grass NAUTS simulations side by side: 13.2 and 13.1 s of simulation wall
+time with the libraries' defaults, 10.6 and 12.3 s with one thread each; the logs are bit
+for bit the same. A single-worker job runs in the calling process and leaves it as it is.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import multiprocessing
+import os
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 
 from nauts_drake.io import UserInputError
 
 EXECUTORS = ("local", "ray")
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                    "LP_NUM_THREADS")
+"""What numpy's BLAS, torch (OpenMP) and Mesa's llvmpipe read for their thread counts."""
 
 
 class ExecutorError(UserInputError):
@@ -42,13 +54,18 @@ def _Guarded(function: Callable[[dict], dict], task: dict) -> dict:
 
 class Executor:
     def __init__(self, kind: str = "local", workers: int = 1, address: str | None = None,
-                 tasks_per_worker: int = 8):
+                 tasks_per_worker: int = 8, worker_threads: int | None = 1):
         if kind not in EXECUTORS:
             raise ExecutorError(f"--executor {kind}: unknown; expected one of {EXECUTORS}")
         if workers < 1:
             raise ExecutorError(f"--workers {workers}: must be >= 1")
+        if worker_threads is not None and worker_threads < 1:
+            raise ExecutorError(f"worker_threads {worker_threads}: must be >= 1 (or None: the "
+                                "libraries' defaults)")
         self.kind, self.workers, self.address = kind, workers, address
         self.tasks_per_worker = tasks_per_worker
+        self.worker_environment = ({} if worker_threads is None else
+                                   {name: str(worker_threads) for name in THREAD_VARIABLES})
 
     def Map(self, function: Callable[[dict], dict], tasks: Sequence[dict]
             ) -> Iterator[tuple[int, dict]]:
@@ -72,21 +89,24 @@ class Executor:
         round_size = self.workers * self.tasks_per_worker
         while todo:
             now, todo = todo[:round_size], todo[round_size:]
-            for k, result in self._Round(function, tasks, now, self.workers, context):
+            for k, result in self._Round(function, tasks, now, self.workers, context,
+                                         self.worker_environment):
                 if result is None:
                     suspects.append(k)
                 else:
                     yield k, result
         for k in suspects:  # each alone on a fresh worker: only the culprit fails again
-            for _, result in self._Round(function, tasks, [k], 1, context):
+            for _, result in self._Round(function, tasks, [k], 1, context,
+                                         self.worker_environment):
                 yield k, result if result is not None else {
                     "error": "a worker process died running this task (out of memory?)",
                     "traceback": ""}
 
     @staticmethod
-    def _Round(function, tasks, indices, workers, context):
+    def _Round(function, tasks, indices, workers, context, environment):
         """(index, result) for each task of one pool; result None when the pool broke."""
-        with cf.ProcessPoolExecutor(workers, mp_context=context) as pool:
+        with (_Environment(environment),  # spawned workers inherit it; this process is set up
+              cf.ProcessPoolExecutor(workers, mp_context=context) as pool):
             futures = {pool.submit(_Guarded, function, tasks[k]): k for k in indices}
             try:
                 for future in cf.as_completed(futures):
@@ -108,7 +128,8 @@ class Executor:
         if not ray.is_initialized():
             ray.init(address=self.address, num_cpus=None if self.address else self.workers,
                      include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
-        remote = ray.remote(num_cpus=1)(_Guarded)
+        remote = ray.remote(num_cpus=1, runtime_env={"env_vars": self.worker_environment})(
+            _Guarded)
         pending = {remote.remote(function, task): k for k, task in enumerate(tasks)}
         try:
             while pending:
@@ -119,3 +140,18 @@ class Executor:
             for ref in pending:
                 ray.cancel(ref, force=True)
             raise
+
+
+@contextlib.contextmanager
+def _Environment(variables: dict[str, str]):
+    """`os.environ` with `variables` set, restored on exit."""
+    saved = {name: os.environ.get(name) for name in variables}
+    os.environ.update(variables)
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value

@@ -79,6 +79,16 @@ class ObjBuilder:
     def triangle_count(self) -> int:
         return sum(sum(len(f) for f in p.faces) for p in self._parts.values())
 
+    def Digest(self) -> str:
+        """A content hash of the mesh (its arrays, not its text: formatting 10^5 rows to hash
+        them cost about 1.2 s of a tall_grass build)."""
+        digest = hashlib.sha256(b"obj-v1")
+        for material, part in self._parts.items():
+            digest.update(material.encode() + b"\0")
+            for arrays in (part.vertices, part.normals, part.uvs, part.faces):
+                digest.update(np.ascontiguousarray(np.concatenate(arrays)).tobytes())
+        return digest.hexdigest()
+
     def ToText(self, mtl_name: str | None) -> str:
         """The OBJ text (`usemtl` per material when `mtl_name` is given)."""
         out = io.StringIO()
@@ -114,7 +124,7 @@ def WriteObj(builder: ObjBuilder, stem: str, cache_dir: Path,
     Materials named in `colors` get that plain diffuse colour; every other material is a texture
     look: its pattern repeated `texture_repeats` times each way over [0, 1] of texture
     coordinates, in a `texture_size` pixels square image. Returns the OBJ's path,
-    `{stem}_{hash}.obj`; the hash covers the OBJ, the MTL and the textures.
+    `{stem}_{hash}.obj`; the hash covers the mesh, the MTL and (by their names) the textures.
     """
     colors = colors or {}
     cache_dir = Path(cache_dir)
@@ -128,13 +138,12 @@ def WriteObj(builder: ObjBuilder, stem: str, cache_dir: Path,
             png = TexturePath(material, cache_dir, texture_size, texture_repeats)
             mtl_lines.append(f"Kd 1 1 1\nmap_Kd {png.name}\n")
     mtl_text = "".join(mtl_lines)
-    obj_body = builder.ToText(mtl_name="MTLNAME")
-    digest = hashlib.sha256((obj_body + mtl_text).encode()).hexdigest()[:16]
+    digest = hashlib.sha256((builder.Digest() + mtl_text).encode()).hexdigest()[:16]
     name = f"{stem}_{digest}"
     obj_path = cache_dir / f"{name}.obj"
     if not obj_path.exists():
         AtomicWriteText(cache_dir / f"{name}.mtl", mtl_text)
-        AtomicWriteText(obj_path, obj_body.replace("mtllib MTLNAME", f"mtllib {name}.mtl", 1))
+        AtomicWriteText(obj_path, builder.ToText(mtl_name=f"{name}.mtl"))
     return obj_path
 
 

@@ -2,13 +2,17 @@
 
     python benchmarks/nauts_step.py [--repeats 200]
 
-With the shipped models and a camera frame of rough_goto held on the inputs, it times the
-discrete updates of the real systems of the sub-diagram (`AddNautsController`): each
-`nauts.predictor.<policy>` update (one GP prediction), the negotiator's update per objective
-(regret + negotiation + the Eq. 5 blend; negotiating every tick, the costliest setting), and the
-plan follower's update; medians in milliseconds, with each figure's ratio to one predictor
+With the shipped models and a random camera-sized frame held on the inputs, it times the
+discrete updates of the real systems of the sub-diagram (`AddNautsController`): the five
+forecasts as five separate `nauts.predictor.<policy>` updates (`forecasts: separate`, float64:
+the arrangement before issue 18) and as one `nauts.predictors` update (`forecasts: batched`, in
+float64 and in float32, the default), the negotiator's update per objective (regret +
+negotiation + the Eq. 5 blend; negotiating every tick, the costliest setting), and the plan
+follower's update; medians in milliseconds, with each figure's ratio to one separate predictor
 update measured in the same run (the ratio travels between machines, the milliseconds do not).
-Goal (issue 10): one prediction <= 1 ms, all five <= 5 ms.
+It also prints the largest gap between the float32 and the float64 forecasts over the frames.
+Goals: issue 10, one prediction <= 1 ms; issue 18, all five forecasts <= 1 ms and >= 3x faster
+than the five separate updates.
 
     python benchmarks/nauts_step.py --rtf-seconds 20 --rtf-repeats 2
 
@@ -51,9 +55,10 @@ def Median(function, repeats: int) -> float:
     return 1000 * statistics.median(times)
 
 
-def Build(objective: str):
+def Build(objective: str, forecasts: str = "separate", precision: str = "float64"):
     builder = DiagramBuilder()
-    nauts = AddNautsController(builder, Nauts(objective=objective, regret="progress"),
+    nauts = AddNautsController(builder, Nauts(objective=objective, regret="progress",
+                                              forecasts=forecasts, precision=precision),
                                ControllerSetup(observation_size=SIZE))
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
@@ -83,18 +88,30 @@ def main() -> int:
                         "tall_grass over this many simulated seconds (0: skip)")
     parser.add_argument("--rtf-repeats", type=int, default=2)
     args = parser.parse_args()
-    diagram, nauts, context = Build("hedge")
+    diagram, nauts, context = Build("hedge", "separate", "float64")
     predictors = [s for s in nauts.GetSystems() if s.get_name().startswith("nauts.predictor.")]
     for p in predictors:  # one prediction first, so the negotiator has forecasts
         Update(p, context, 0.0)()
     one = {p.get_name(): Median(Update(p, context, 0.0), args.repeats) for p in predictors}
     reference = statistics.median(one.values())
+    batched = {}
+    for precision in ("float64", "float32"):
+        _, inner, batched_context = Build("hedge", "batched", precision)
+        system = inner.GetSubsystemByName("nauts.predictors")
+        Update(system, batched_context, 0.0)()  # compiles (or loads) the kernel
+        batched[precision] = Median(Update(system, batched_context, 0.0), args.repeats)
+    separate = sum(one.values())
     print("NAUTS per forecast tick, median ms (one thread); ratio to one predictor update\n")
     print("| block | ms | ratio |\n|---|---:|---:|")
     for name, ms in one.items():
         print(f"| {name} | {ms:.3f} | {ms / reference:.2f} |")
-    print(f"| all five predictors | {sum(one.values()):.3f} | "
-          f"{sum(one.values()) / reference:.2f} |")
+    print(f"| all five, separate (float64) | {separate:.3f} | {separate / reference:.2f} |")
+    for precision, ms in batched.items():
+        print(f"| all five, batched ({precision}) | {ms:.3f} | {ms / reference:.2f} |")
+    print(f"\nbatched float32 against the five separate updates: "
+          f"{separate / batched['float32']:.2f}x faster (goal >= 3x; all five <= 1 ms)")
+    PrintPrecisionGap()
+    print()
     for objective in OBJECTIVES:
         diagram, nauts, context = Build(objective)
         for p in [s for s in nauts.GetSystems() if s.get_name().startswith("nauts.predictor.")]:
@@ -120,6 +137,27 @@ def main() -> int:
     return 0
 
 
+def PrintPrecisionGap(frames: int = 50) -> None:
+    """The largest float32 - float64 gap of the batched forecasts over random frames and goals."""
+    from nauts_drake.prediction.batched import BatchedPredictorCore
+    from nauts_drake.prediction.model_file import ReadModelFile
+    from nauts_drake.spec.controllers import SHIPPED_POLICY_MODELS
+
+    models = [ReadModelFile(REPO / path) for path in SHIPPED_POLICY_MODELS]
+    cores = {dtype: BatchedPredictorCore(models, dtype) for dtype in (np.float64, np.float32)}
+    rng = np.random.default_rng(1)
+    gaps = []
+    for _ in range(frames):
+        frame, goals = rng.random(SIZE), rng.normal(0.0, 3.0, (len(models), 2))
+        (a64, s64, v64), (a32, s32, v32) = (cores[d].Predict(frame, goals) for d in cores)
+        gaps.append((np.abs(a32 - a64).max(), np.abs(s32 - s64).max(),
+                     (np.abs(v32 - v64) / v64).max()))
+    actions, states, variance = np.max(gaps, axis=0)
+    print(f"float32 against float64 over {frames} frames: max |actions| gap {actions:.1e} "
+          f"(m/s, rad/s), max |states| gap {states:.1e} (m, rad), max relative variance gap "
+          f"{variance:.1e}")
+
+
 def CompareRtf(seconds: float, repeats: int) -> None:
     """Median RTF of NAUTS and GoToGoal on tall_grass, runs interleaved in this process."""
     import logging
@@ -138,7 +176,8 @@ def CompareRtf(seconds: float, repeats: int) -> None:
     print(f"\ntall_grass, {seconds:g} s simulated, median of {repeats} (interleaved):")
     print("| controller | RTF |\n|---|---:|")
     print(f"| NAUTS | {nauts:.2f} |\n| GoToGoal | {pursuit:.2f} |")
-    print(f"RTF ratio NAUTS / GoToGoal: {nauts / pursuit:.2f} (goal >= 0.8)")
+    print(f"RTF ratio NAUTS / GoToGoal: {nauts / pursuit:.2f} (goals: issue 11 >= 0.8, "
+          "issue 18 >= 0.97)")
 
 
 if __name__ == "__main__":

@@ -16,24 +16,35 @@ from nauts_drake.control.nauts import AddNautsController, PlanFollower
 from nauts_drake.control.negotiator import Negotiator
 from nauts_drake.negotiation.objectives import ObjectiveConfig
 from nauts_drake.negotiation.regret import RegretConfig
+from nauts_drake.signals import FORECAST_PORTS
 from nauts_drake.spec.controllers import SHIPPED_POLICY_MODELS, Nauts
 
 REPO = Path(__file__).resolve().parents[1]
 T = 9
 
 
+@pytest.mark.parametrize("forecasts", ["batched", "separate"])
 @pytest.mark.parametrize("count", [5, 4, 1])
-def test_the_sub_diagram_exports_the_contract_and_names_its_blocks(count):
+def test_the_sub_diagram_exports_the_contract_and_names_its_blocks(count, forecasts):
     builder = DiagramBuilder()
-    nauts = AddNautsController(builder, Nauts(policies=SHIPPED_POLICY_MODELS[:count]),
+    nauts = AddNautsController(builder, Nauts(policies=SHIPPED_POLICY_MODELS[:count],
+                                              forecasts=forecasts),
                                ControllerSetup(observation_size=4 * 24 * 32))
     CheckControllerPorts(nauts, 4 * 24 * 32)
     assert nauts.get_name() == "nauts"
     names = {s.get_name() for s in nauts.GetSystems()}
     assert {"nauts.relative_goal", "nauts.negotiator", "nauts.plan_follower"} <= names
-    assert {n for n in names if n.startswith("nauts.predictor.")} == {
-        "nauts.predictor." + p for p in ("max_speed", "obstacle_avoidance", "min_steering",
-                                         "adaptive_maneuvers", "no_bias")[:count]}
+    policies = ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_maneuvers",
+                "no_bias")[:count]
+    if forecasts == "separate":
+        assert {n for n in names if n.startswith("nauts.predictor")} == {
+            "nauts.predictor." + p for p in policies}
+    else:
+        assert {n for n in names if n.startswith("nauts.predictor")} == {"nauts.predictors"}
+        predictors = nauts.GetSubsystemByName("nauts.predictors")
+        assert {predictors.get_output_port(i).get_name()
+                for i in range(predictors.num_output_ports())} == {
+            f"{p}.{port}" for p in policies for port in FORECAST_PORTS}
     for port in ("twist_command", "policy_weights", "local_plan", "regrets"):
         assert nauts.HasOutputPort(port)
     assert nauts.GetOutputPort("policy_weights").size() == count

@@ -1,7 +1,7 @@
 """The NAUTS controller: a sub-diagram of policy predictors, a negotiator and a plan follower.
 
-    estimated_state, goal --> nauts.relative_goal --relative_goal--+--> nauts.predictor.<policy>
-    observation -------------------------------------------------+-+      (one per model file)
+    estimated_state, goal --> nauts.relative_goal --relative_goal--+--> nauts.predictors
+    observation -------------------------------------------------+-+  (all N policies' forecasts)
                                                                    |  --> nauts.negotiator
                                   forecasts (actions, states, variance, time) ---^
     nauts.negotiator --local_plan, plan_time--> nauts.plan_follower --> twist_command
@@ -10,12 +10,15 @@ Built like Drake's station idiom (manipulation's `MakeHardwareStation`): its own
 DiagramBuilder, the contract's inputs exported with `ExportInput` (`estimated_state`,
 `observation`, `goal`), the outputs with `ExportOutput` (`twist_command`, `policy_weights`,
 `local_plan`, `regrets`). Inner systems carry dotted names (`nauts.relative_goal`,
-`nauts.predictor.max_speed`, ..., `nauts.negotiator`, `nauts.plan_follower`).
+`nauts.predictors`, `nauts.negotiator`, `nauts.plan_follower`).
 
 - `RelativeGoal`: the goal in the robot frame ([dx, dy], metres) from `estimated_state` and
   `goal` (world frame). Not clipped: each predictor clips it to its policy's reach, the
   negotiator to the horizon's.
-- `GpPredictor` (nauts_drake.prediction.predictor): one per model file, every `dt`.
+- `BatchedGpPredictor` (nauts_drake.prediction.batched): every `dt`, the forecasts of all the
+  model files in one evaluation, on ports `<policy>.predicted_actions`, ... (`forecasts:
+  batched`, the default); or, with `forecasts: separate`, one `GpPredictor`
+  (nauts_drake.prediction.predictor) per model file, `nauts.predictor.<policy>`.
 - `Negotiator` (nauts_drake.control.negotiator): regrets, weights, the blended plan.
 - `PlanFollower`: every `period`, the blended plan's command for the current time (step
   floor((t - t_p) / dt) + 1 of the plan made from forecasts at t_p), clipped to the Husky limits;
@@ -37,6 +40,7 @@ from nauts_drake.control.negotiator import Negotiator
 from nauts_drake.io import ResolveModelPath, UserInputError
 from nauts_drake.negotiation.objectives import ObjectiveConfig
 from nauts_drake.negotiation.regret import RegretConfig
+from nauts_drake.prediction.batched import PRECISIONS, BatchedGpPredictor
 from nauts_drake.prediction.model_file import ReadModelFile
 from nauts_drake.prediction.predictor import GpPredictor
 from nauts_drake.signals import (
@@ -109,6 +113,13 @@ def _SameNamedFields(settings: type, config: Nauts, **fixed):
     return settings(**fixed, **{name: getattr(config, name) for name in shared - set(fixed)})
 
 
+def _CheckObservationSize(predictor: LeafSystem, path, setup: ControllerSetup) -> None:
+    if predictor.GetInputPort(OBSERVATION).size() != setup.observation_size:
+        raise UserInputError(f"{path}: the model sees observations of size "
+                             f"{predictor.GetInputPort(OBSERVATION).size()}, the diagram's "
+                             f"camera gives {setup.observation_size}")
+
+
 def SnakeCase(name: str) -> str:
     return "".join(f"_{c.lower()}" if c.isupper() and i else c.lower()
                    for i, c in enumerate(name))
@@ -145,18 +156,27 @@ def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: Controller
     observation = inner.ExportInput(negotiator.GetInputPort(OBSERVATION), OBSERVATION)
     inner.Connect(relative_goal.GetOutputPort(RELATIVE_GOAL),
                   negotiator.GetInputPort(RELATIVE_GOAL))
-    for name, path in zip(names, paths, strict=True):
-        predictor = inner.AddNamedSystem(f"nauts.predictor.{name}",
-                                         GpPredictor(path, period=config.dt))
-        if predictor.GetInputPort(OBSERVATION).size() != setup.observation_size:
-            raise UserInputError(f"{path}: the model sees observations of size "
-                                 f"{predictor.GetInputPort(OBSERVATION).size()}, the diagram's "
-                                 f"camera gives {setup.observation_size}")
-        inner.ConnectInput(observation, predictor.GetInputPort(OBSERVATION))
+    if config.forecasts == "batched":
+        predictors = inner.AddNamedSystem("nauts.predictors", BatchedGpPredictor(
+            paths, names, period=config.dt, precision=config.precision))
+        _CheckObservationSize(predictors, paths[0], setup)
+        inner.ConnectInput(observation, predictors.GetInputPort(OBSERVATION))
         inner.Connect(relative_goal.GetOutputPort(RELATIVE_GOAL),
-                      predictor.GetInputPort(RELATIVE_GOAL))
-        for port in FORECAST_PORTS:
-            inner.Connect(predictor.GetOutputPort(port), negotiator.ForecastInput(name, port))
+                      predictors.GetInputPort(RELATIVE_GOAL))
+        for name in names:
+            for port in FORECAST_PORTS:
+                inner.Connect(predictors.ForecastOutput(name, port),
+                              negotiator.ForecastInput(name, port))
+    else:
+        for name, path in zip(names, paths, strict=True):
+            predictor = inner.AddNamedSystem(f"nauts.predictor.{name}", GpPredictor(
+                path, period=config.dt, dtype=PRECISIONS[config.precision]))
+            _CheckObservationSize(predictor, path, setup)
+            inner.ConnectInput(observation, predictor.GetInputPort(OBSERVATION))
+            inner.Connect(relative_goal.GetOutputPort(RELATIVE_GOAL),
+                          predictor.GetInputPort(RELATIVE_GOAL))
+            for port in FORECAST_PORTS:
+                inner.Connect(predictor.GetOutputPort(port), negotiator.ForecastInput(name, port))
     inner.Connect(negotiator.GetOutputPort(LOCAL_PLAN), follower.GetInputPort(LOCAL_PLAN))
     inner.Connect(negotiator.GetOutputPort(PLAN_TIME), follower.GetInputPort(PLAN_TIME))
     inner.ExportOutput(follower.GetOutputPort(TWIST_COMMAND), TWIST_COMMAND)

@@ -151,12 +151,12 @@ def _Relu(c: np.ndarray, root: np.ndarray) -> np.ndarray:
 class GpPredictor(LeafSystem):
     """One policy's predictor (see the module docstring)."""
 
-    def __init__(self, model_path: str | Path, period: float):
+    def __init__(self, model_path: str | Path, period: float, dtype=np.float64):
         super().__init__()
         if not period > 0:
             raise ValueError(f"predictor period must be positive, got {period}")
         model = ReadModelFile(model_path)
-        self.core = PredictorCore(model)
+        self.core = PredictorCore(model, dtype)
         self.policy = str(model.header["policy"])
         t = self.core.horizon
         size = int(np.prod(self.core.shape))

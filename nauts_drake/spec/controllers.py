@@ -42,6 +42,10 @@ SHIPPED_POLICY_MODELS = [f"models/policies/{name}.npz" for name in (
     "MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")]
 
 
+FORECASTS = ("batched", "separate")
+PRECISIONS = ("float32", "float64")
+
+
 @RegisterBlock("controller", "nauts_drake.control.nauts:AddNautsController")
 @dc.dataclass
 class Nauts:
@@ -93,9 +97,21 @@ class Nauts:
     slowest policy always wins (docs/nauts.md)."""
     uncertainty_weight: float = 1.0
     """Eq. 2 uncertainty variants: weight of the planar variance, 1/m^2."""
+    forecasts: str = "separate"
+    """"batched": the N policies' forecasts in one evaluation of one system (`nauts.predictors`,
+    nauts_drake.prediction.batched; 7x faster than separate in float32); "separate": one
+    `GpPredictor` system per policy (`nauts.predictor.<policy>`). Separate stays the default
+    until paired trials show the same FR and TT (docs/performance.md#throughput): any change of
+    the forecasts' rounding moves the closed loop's trajectories."""
+    precision: str = "float64"
+    """Floating point of the forecasts' kernel: "float32" (faster; the readout stays float64;
+    the gap to float64 is in nauts_drake.prediction.batched) or "float64" (the training code's
+    arithmetic)."""
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
+        problems.OneOf(self, "forecasts", FORECASTS)
+        problems.OneOf(self, "precision", PRECISIONS)
         problems.OneOf(self, "objective", tuple(OBJECTIVES))
         problems.OneOf(self, "regret", tuple(VARIANTS))
         problems.Need(len(self.policies) >= 1, "policies", "must name at least one model file")

@@ -4,17 +4,19 @@
 
 Runs the shipped comparison's trials (`tall_grass` and `forest`, the six controllers of
 docs/results.md, seeds = each diagram's seed + 0 .. seeds-1) twice, interleaved seed by seed so
-that the machine's drift falls on both: once at the settings before issue 18 and once at
-today's defaults, each block of trials through `Executor` with the campaign's `RunTrial`, as
+that the machine's drift falls on both: once at the settings before issue 18 and once at today's
+defaults, each block of trials through `Executor` with the campaign's `RunTrial`, as
 `nauts-drake campaign --workers 2` runs them. Prints trials per hour of each setting and the
 speed-up, then compares every trial's summary between the two (the verdict, TT, DT).
 
-"before": `sensors.camera.pose_updates=per_step` (the renderer in the plant's SceneGraph) and
-workers with the libraries' own thread counts (`worker_threads=None`). What cannot be switched
-back is in both: the world meshes' hashing by arrays (about 1.2 s off each tall_grass build).
-`--after-set FIELD=VALUE` adds overrides to the "after" runs only (e.g. `plant.time_step=0.01`,
-`controller.forecasts=batched`): a change that alters the physics or the forecasts moves the
-trajectories, so its trials are compared as paired samples, not seed by seed.
+"before": `sensors.camera.pose_updates=per_step` (the renderer in the plant's SceneGraph),
+workers with the libraries' own thread counts (`worker_threads=None`) and, for NAUTS, the
+separate float64 forecasts (`controller.forecasts=separate`, `controller.precision=float64`).
+What cannot be switched back is in both: the world meshes' hashing by arrays (about 1.2 s off
+each tall_grass build). `--after-set FIELD=VALUE` adds overrides to the "after" runs only (e.g.
+`plant.time_step=0.01`): a change that alters the physics or the
+forecasts moves the trajectories, so its trials are compared as paired samples, not seed by
+seed.
 """
 
 from __future__ import annotations
@@ -34,11 +36,12 @@ from nauts_drake.jobs.campaign import RunTrial, TrialOverrides, TrialPlan  # noq
 from nauts_drake.jobs.executors import Executor  # noqa: E402
 
 CONTROLLERS = ("mppi", "tral", "badgr", "land", "nauts", "gotogoal")
-BEFORE = {"overrides": ["sensors.camera.pose_updates=per_step"], "worker_threads": None}
+BEFORE = {"overrides": ["sensors.camera.pose_updates=per_step"], "worker_threads": None,
+          "nauts": ["controller.forecasts=separate", "controller.precision=float64"]}
 
 
-def Tasks(diagrams, controllers, seed_offset: int, overrides: list[str], out: Path,
-          setting: str) -> list[dict]:
+def Tasks(diagrams, controllers, seed_offset: int, overrides: list[str], nauts: list[str],
+          out: Path, setting: str) -> list[dict]:
     from pydrake.common.yaml import yaml_dump_typed
 
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
@@ -47,7 +50,9 @@ def Tasks(diagrams, controllers, seed_offset: int, overrides: list[str], out: Pa
     for diagram in diagrams:
         base = LoadDiagramSpec(diagram).scenario.seed
         for controller in controllers:
-            plan = TrialPlan(diagram, controller, base + seed_offset, tuple(overrides))
+            extra = nauts if controller == "nauts" else []
+            plan = TrialPlan(diagram, controller, base + seed_offset,
+                             tuple(overrides) + tuple(extra))
             spec = LoadDiagramSpec(diagram, TrialOverrides(plan))
             folder = out / setting / Path(diagram).stem / controller / f"seed_{plan.seed}"
             tasks.append({"diagram": diagram, "folder": str(folder), "key": [
@@ -82,8 +87,8 @@ def main() -> int:
         order = list(settings) if offset % 2 == 0 else list(settings)[::-1]
         for name in order:
             setting = settings[name]
-            tasks = Tasks(args.diagrams, args.controllers, offset, setting["overrides"], out,
-                          name)
+            tasks = Tasks(args.diagrams, args.controllers, offset, setting["overrides"],
+                          setting.get("nauts", []), out, name)
             executor = Executor("local", args.workers, worker_threads=setting["worker_threads"])
             start = time.perf_counter()
             for k, result in executor.Map(RunTrial, tasks):

@@ -407,3 +407,19 @@ def test_the_cameras_own_scene_renders_the_same_images_as_the_plants_scene():
     assert (depth < 3.0).mean() > 0.3  # the bent grass fills much of the view
     np.testing.assert_array_equal(color, color_step)
     np.testing.assert_array_equal(depth, depth_step)
+
+
+@pytest.mark.slow
+def test_the_cameras_own_scene_gives_every_frame_of_a_nauts_trial_bit_for_bit():
+    # 16 s of tall_grass seed 11 with NAUTS: the frame at 14.6 s is one where two surfaces tie
+    # in depth, which a render scene that registered its geometry in another order drew
+    # differently (nauts_drake.sensors.render_scene).
+    def observations(pose_updates: str) -> np.ndarray:
+        spec = LoadDiagramSpec(DIAGRAMS / "tall_grass.yaml",
+                               ["controller=!Nauts {}", "logging.observation=true",
+                                f"sensors.camera.pose_updates={pose_updates}"])
+        return Simulate(spec, duration=16.0).logs["observation"]
+
+    per_frame, per_step = observations("per_frame"), observations("per_step")
+    assert per_frame.shape == per_step.shape and len(per_frame) > 300
+    np.testing.assert_array_equal(per_frame, per_step)

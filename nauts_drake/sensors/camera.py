@@ -216,16 +216,11 @@ def AddCamera(builder: DiagramBuilder, mount: SensorMount, camera: CameraConfig,
         HideFromCameras(plant, scene_graph, body.model_instance())
     parent = plant.GetBodyFrameIdOrThrow(body.index())
     if camera.pose_updates == "per_frame":
-        scene = AddRenderScene(builder, scene_graph, extra_frames=(parent,),
-                               name=f"{name}_scene_graph")
+        scene = AddRenderScene(builder, scene_graph, {RENDERER_NAME: _MakeRenderer(camera)},
+                               extra_frames=(parent,), name=f"{name}_scene_graph")
         scene_graph, parent = scene.scene_graph, scene.Frame(parent)
-    if not scene_graph.HasRenderer(RENDERER_NAME):
-        params = RenderEngineVtkParams()
-        params.backend = camera.backend
-        params.default_clear_color = np.array(SKY_COLOR)
-        params.lights = [LightParameter(type="directional", direction=np.array(SUN_DIRECTION),
-                                        frame="world", intensity=1.0)]
-        scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(params))
+    elif not scene_graph.HasRenderer(RENDERER_NAME):
+        scene_graph.AddRenderer(RENDERER_NAME, _MakeRenderer(camera))
     d_min, d_max = camera.depth_range
     core = RenderCameraCore(RENDERER_NAME, CameraInfo(camera.width, camera.height, camera.fov_y),
                             ClippingRange(0.5 * d_min, 2.0 * d_max), RigidTransform())
@@ -239,6 +234,15 @@ def AddCamera(builder: DiagramBuilder, mount: SensorMount, camera: CameraConfig,
     builder.Connect(sensor.color_image_output_port(), encoder.GetInputPort("color_image"))
     builder.Connect(sensor.depth_image_32F_output_port(), encoder.GetInputPort("depth_image"))
     return encoder
+
+
+def _MakeRenderer(camera: CameraConfig):
+    params = RenderEngineVtkParams()
+    params.backend = camera.backend
+    params.default_clear_color = np.array(SKY_COLOR)
+    params.lights = [LightParameter(type="directional", direction=np.array(SUN_DIRECTION),
+                                    frame="world", intensity=1.0)]
+    return MakeRenderEngineVtk(params)
 
 
 def HideFromCameras(plant: MultibodyPlant, scene_graph: SceneGraph,

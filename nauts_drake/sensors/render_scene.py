@@ -6,12 +6,18 @@ A renderer in the plant's SceneGraph therefore re-poses every movable perception
 grass's cells and tufts, a robot's visuals) 40 times per 5 Hz frame; measured, that is about
 4.4 µs per object per step, a third of tall_grass's simulation time with 123 grass objects.
 
-`AddRenderScene` builds a second SceneGraph that holds only copies of the perception geometry
-(same shapes, poses in their frames and perception properties, in the same order) and a
+`AddRenderScene` builds a second SceneGraph that holds the renderers and copies of the
+perception geometry (same shapes, poses in their frames and perception properties), and a
 `PoseMirror` that feeds it the world poses of the source frames read from the plant's
-SceneGraph. Nothing pulls that SceneGraph but the cameras, so its poses (and its renderer's)
-are updated only when a camera renders. The images are the same as with the renderer in the
-plant's SceneGraph (tested bit for bit); only when the pose update happens changes.
+SceneGraph. Nothing pulls that SceneGraph but the cameras, so its poses (and its renderers')
+are updated only when a camera renders. The images are the same, bit for bit, as with the
+renderer in the plant's SceneGraph, on one condition: the engines must receive the geometry in
+the same order, because where two surfaces tie in depth the first drawn wins. The renderers are
+therefore added before the copies, which are registered in `GetAllGeometryIds` order, the order
+in which the plant's SceneGraph hands its geometry to a renderer added after it. (Added after
+the copies, the engines got them in another order, and a tall_grass trial's frame at 14.6 s
+differed in 10 of its 3072 observation cells.) tests/test_sensors.py checks every frame of
+the first 16 s of that trial, bit for bit.
 
 Geometry registered with a perception role after `AddRenderScene` is not in the copy: the world
 and the robot are built before the sensors (`nauts_drake.diagram.BuildDiagram`).
@@ -29,6 +35,7 @@ from pydrake.geometry import (
     GeometryInstance,
     PerceptionProperties,
     QueryObject,
+    RenderEngine,
     Role,
     SceneGraph,
 )
@@ -78,13 +85,15 @@ class PoseMirror(LeafSystem):
 
 
 def AddRenderScene(builder: DiagramBuilder, scene_graph: SceneGraph,
-                   extra_frames: tuple[FrameId, ...] = (),
+                   renderers: dict[str, RenderEngine], extra_frames: tuple[FrameId, ...] = (),
                    name: str = "camera_scene_graph") -> RenderScene:
-    """Adds the camera-only SceneGraph with a copy of `scene_graph`'s perception geometry, and
-    the `PoseMirror` that poses it. `extra_frames`: frames to mirror even without perception
-    geometry (a camera's parent body)."""
+    """Adds the camera-only SceneGraph with `renderers` (name -> engine) and a copy of
+    `scene_graph`'s perception geometry, and the `PoseMirror` that poses it. `extra_frames`:
+    frames to mirror even without perception geometry (a camera's parent body)."""
     inspector = scene_graph.model_inspector()
     render = builder.AddNamedSystem(name, SceneGraph())
+    for renderer_name, engine in renderers.items():  # first: each copy then reaches the
+        render.AddRenderer(renderer_name, engine)    # engines in the order it is registered
     source = render.RegisterSource("mirror")
     world = SceneGraph.world_frame_id()
     frames: dict[FrameId, FrameId] = {world: render.world_frame_id()}

@@ -97,15 +97,16 @@ class Nauts:
     slowest policy always wins (docs/nauts.md)."""
     uncertainty_weight: float = 1.0
     """Eq. 2 uncertainty variants: weight of the planar variance, 1/m^2."""
-    forecasts: str = "separate"
+    forecasts: str = "batched"
     """"batched": the N policies' forecasts in one evaluation of one system (`nauts.predictors`,
-    nauts_drake.prediction.batched; 7x faster than separate in float32); "separate": one
-    `GpPredictor` system per policy (`nauts.predictor.<policy>`). Separate stays the default
-    until paired trials show the same FR and TT (docs/performance.md#throughput): any change of
-    the forecasts' rounding moves the closed loop's trajectories."""
-    precision: str = "float64"
-    """Floating point of the forecasts' kernel: "float32" (faster; the readout stays float64;
-    the gap to float64 is in nauts_drake.prediction.batched) or "float64" (the training code's
+    nauts_drake.prediction.batched; 12x faster than separate in float32); "separate": one
+    `GpPredictor` system per policy (`nauts.predictor.<policy>`), the default before issue 18.
+    Batched float32 became the default on 50 paired trials against separate float64: failures
+    8 against 7 (exact McNemar p = 1.0), paired TT difference -0.01 s [-0.15, 0.10]
+    (docs/performance.md#throughput)."""
+    precision: str = "float32"
+    """Floating point of the forecasts' kernel: "float32" (the readout stays float64; the gap to
+    float64 is in nauts_drake.prediction.batched) or "float64" (the training code's
     arithmetic)."""
 
     def Problems(self) -> list[Problem]:

@@ -161,11 +161,7 @@ def test_nauts_reaches_the_goal_on_rough_goto_from_the_cli(tmp_path, capsys):
 @pytest.mark.slow
 @pytest.mark.parametrize("diagram", ["tall_grass", "medium_rocks"])
 def test_nauts_reaches_the_goal_on_the_test_and_a_training_terrain(diagram, capsys):
-    # tall_grass: seed 12, the README's main job. NAUTS fails 3 of tall_grass's 25 paired seeds
-    # (11, 13, 25; docs/performance.md#throughput); the run is deterministic, so this is a
-    # check of the closed loop, not of the failure rate, which the campaigns measure.
-    seed = ["--seed", "12"] if diagram == "tall_grass" else []
     code = main(["simulate", str(REPO / "diagrams" / f"{diagram}.yaml"), "--controller",
-                 "nauts", *seed])
+                 "nauts"])
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert code == 0 and summary["reached_goal"], summary

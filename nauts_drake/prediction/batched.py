@@ -24,15 +24,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from pathlib import Path
 
 import numba
 import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from nauts_drake.io import UserInputError
-from nauts_drake.prediction.model_file import ModelFile, ReadModelFile
-from nauts_drake.prediction.predictor import PredictorCore
+from nauts_drake.prediction.model_file import ModelFile
+from nauts_drake.prediction.predictor import ClipToReach, PredictorCore
 from nauts_drake.signals import (
     OBSERVATION,
     PREDICTED_ACTIONS,
@@ -134,6 +133,7 @@ class BatchedPredictorCore:
 class BatchedGpPredictor(LeafSystem):
     """All N policies' predictors in one system, updated in one evaluation every `period`.
 
+    `models`: the policies' model files, read (`ReadModelFile`); `names`: their port prefixes.
     Inputs `observation` (C*H*W, in [0, 1]) and `relative_goal` (2: [dx, dy] in the robot frame,
     metres); each policy's goal is clipped to its own `goal_reach` as `GpPredictor` does.
     Outputs, for each policy name n of `names`: `n.predicted_actions` (2T), `n.predicted_states`
@@ -142,15 +142,14 @@ class BatchedGpPredictor(LeafSystem):
     from discrete state. A non-finite input keeps every previous prediction.
     """
 
-    def __init__(self, model_paths: Sequence[str | Path], names: Sequence[str], period: float,
+    def __init__(self, models: Sequence[ModelFile], names: Sequence[str], period: float,
                  precision: str = "float32"):
         super().__init__()
         if not period > 0:
             raise ValueError(f"predictor period must be positive, got {period}")
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {sorted(PRECISIONS)}, got {precision!r}")
-        self.core = BatchedPredictorCore([ReadModelFile(p) for p in model_paths],
-                                         PRECISIONS[precision])
+        self.core = BatchedPredictorCore(models, PRECISIONS[precision])
         self.names = list(names)
         t = self.core.horizon
         self._observation = self.DeclareVectorInputPort(OBSERVATION, int(np.prod(self.core.shape)))
@@ -178,11 +177,8 @@ class BatchedGpPredictor(LeafSystem):
         goal = np.asarray(self._goal.Eval(context), np.float64)
         if not (np.all(np.isfinite(observation)) and np.all(np.isfinite(goal))):
             return  # keep the previous predictions
-        distance = float(np.hypot(goal[0], goal[1]))
-        goals = np.repeat(goal[None, :2], len(self.names), axis=0)
-        far = distance > self.core.goal_reach
-        goals[far] *= (self.core.goal_reach[far] / distance)[:, None]
-        actions, states, variance = self.core.Predict(observation, goals)
+        actions, states, variance = self.core.Predict(
+            observation, ClipToReach(goal, self.core.goal_reach))
         now = [context.get_time()]
         for n, name in enumerate(self.names):
             state.set_value(self._state[name, PREDICTED_ACTIONS], actions[n].ravel())
@@ -197,11 +193,11 @@ def _SelfMapRoots(x, w_var, b_var, layers, radius):
     """The observation's own covariance maps as each policy sees it, float64 (as
     `PredictorCore._SelfMaps`, the hyperparameters per policy): (sqrt of the maps of layers
     1..L (N, L, h, w), the spatial mean of the last map halved (N,): the prior's term)."""
-    # The last map halved: what the readout's prior adds to, as PredictorCore's maps[-1].
     n_policies, channels, h, w = x.shape
     r = radius
     width = 2 * r + 1
     padded = np.zeros((h + 2 * r, w + 2 * r))
+    window = np.empty((h, w))  # every entry written before it is read
     roots = np.empty((n_policies, layers, h, w))
     last = np.empty(n_policies)
     for n in range(n_policies):
@@ -213,7 +209,6 @@ def _SelfMapRoots(x, w_var, b_var, layers, radius):
                 padded[i + r, j + r] = s / channels
         total = padded[r:r + h, r:r + w].sum()
         for layer in range(layers):
-            window = np.zeros((h, w))
             for i in range(h):
                 for j in range(w):
                     s = 0.0
@@ -234,6 +229,18 @@ def _SelfMapRoots(x, w_var, b_var, layers, radius):
 # Abramowitz & Stegun 4.4.46: acos(a) = sqrt(1 - a) (A0 + A1 a + ... + A7 a^7), 0 <= a <= 1.
 _A0, _A1, _A2, _A3 = 1.5707963050, -0.2145988016, 0.0889789874, -0.0501743046
 _A4, _A5, _A6, _A7 = 0.0308918810, -0.0170881256, 0.0066700901, -0.0012624911
+
+
+@numba.njit(inline="always", fastmath=True, error_model="numpy")
+def _RootAndCos(window_sum, scale, shift, x_root, z_root, floor, lo, hi):
+    """One entry of a layer: sqrt(k_xx k_zz) (floored) and the clamped cosine of the windowed,
+    scaled covariance against it. Inlined into the kernel's loops."""
+    root = x_root * z_root
+    root = root if root > floor else floor
+    cos = (window_sum * scale + shift) / root
+    cos = cos if cos < hi else hi
+    cos = cos if cos > lo else lo
+    return root, cos
 
 
 @numba.njit(cache=True, fastmath=True, error_model="numpy")
@@ -291,13 +298,10 @@ def _KernelMeans(x, z, x_roots, z_roots, w_var, b_var, radius, polynomial_acos, 
                         for k in range(m):
                             acc[k] += rows[i, j + d, k]
                     x_root = x_roots[n, layer, i, j]
-                    if polynomial_acos:
+                    if polynomial_acos:  # two loops: a branch inside one stops vectorizing
                         for k in range(m):
-                            root = x_root * z_roots[n, layer, i, j, k]
-                            root = root if root > floor else floor
-                            cos = (acc[k] * scale + shift) / root
-                            cos = cos if cos < hi else hi
-                            cos = cos if cos > lo else lo
+                            root, cos = _RootAndCos(acc[k], scale, shift, x_root,
+                                                    z_roots[n, layer, i, j, k], floor, lo, hi)
                             a = abs(cos)
                             poly = ((((((a7 * a + a6) * a + a5) * a + a4) * a + a3) * a + a2)
                                     * a + a1) * a + a0
@@ -307,11 +311,8 @@ def _KernelMeans(x, z, x_roots, z_roots, w_var, b_var, radius, polynomial_acos, 
                                 math.sqrt(one - cos * cos) + (pi - theta) * cos)
                     else:
                         for k in range(m):
-                            root = x_root * z_roots[n, layer, i, j, k]
-                            root = root if root > floor else floor
-                            cos = (acc[k] * scale + shift) / root
-                            cos = cos if cos < hi else hi
-                            cos = cos if cos > lo else lo
+                            root, cos = _RootAndCos(acc[k], scale, shift, x_root,
+                                                    z_roots[n, layer, i, j, k], floor, lo, hi)
                             padded[i + r, j + r, k] = root * inv_2pi * (
                                 math.sqrt(one - cos * cos) + (pi - math.acos(cos)) * cos)
         for k in range(m):

@@ -148,6 +148,16 @@ def _Relu(c: np.ndarray, root: np.ndarray) -> np.ndarray:
     return theta
 
 
+def ClipToReach(goal: np.ndarray, reach) -> np.ndarray:
+    """The relative goal [dx, dy] (m) shortened to `reach` (m) where it is longer: (2,) for one
+    reach, (N, 2) for an array of N (each policy's own, as the batched predictor asks)."""
+    goal = np.asarray(goal, np.float64)[:2]
+    reach = np.asarray(reach, np.float64)
+    distance = float(np.hypot(goal[0], goal[1]))
+    scale = np.where(distance > reach, reach / max(distance, 1e-300), 1.0)
+    return np.multiply.outer(scale, goal)
+
+
 class GpPredictor(LeafSystem):
     """One policy's predictor (see the module docstring)."""
 
@@ -179,10 +189,8 @@ class GpPredictor(LeafSystem):
         goal = self._goal.Eval(context)
         if not (np.all(np.isfinite(observation)) and np.all(np.isfinite(goal))):
             return  # keep the previous prediction
-        distance = float(np.hypot(goal[0], goal[1]))
-        if distance > self.core.goal_reach:
-            goal = goal * (self.core.goal_reach / distance)
-        actions, states, variance = self.core.Predict(observation, goal)
+        actions, states, variance = self.core.Predict(
+            observation, ClipToReach(goal, self.core.goal_reach))
         state.set_value(self._actions, actions.ravel())
         state.set_value(self._states, states.ravel())
         state.set_value(self._variance, (variance + self._noise) * self._state_scale)

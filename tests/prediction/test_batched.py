@@ -62,9 +62,9 @@ def test_batched_forecasts_equal_the_separate_ones(frames, models):
     assert action_gap > 0  # float32 is not silently float64
 
 
-def test_the_batched_system_publishes_what_the_separate_systems_publish(frames):
+def test_the_batched_system_publishes_what_the_separate_systems_publish(frames, models):
     names = [p.lower() for p in POLICIES]
-    batched = BatchedGpPredictor(PATHS, names, period=0.2, precision="float64")
+    batched = BatchedGpPredictor(models, names, period=0.2, precision="float64")
     context = batched.CreateDefaultContext()
     for port, value in (("observation", frames[-1]), ("relative_goal", [25.0, -4.0])):
         batched.GetInputPort(port).FixValue(context, value)

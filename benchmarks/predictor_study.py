@@ -9,9 +9,11 @@ there, so a stopped study resumes where it stopped. All cells use the dataset's 
 (`nauts-drake data split`): trained on the training episodes, scored on the held-out ones by
 `nauts_drake.prediction.evaluate`.
 
-- `curve`: the ConvNet-GP of one policy trained (Adam, the shipped settings) on 1k, 3k and all
-  training samples (whole episodes drawn at random, then cut to the size; a policy has about
-  8k training samples, so "all" stands where 10k would), held-out NLL and RMSE.
+- `curve`: the ConvNet-GP of one policy trained (Adam, the shipped settings) on `--sizes`
+  training samples (default 1k, 3k and all; whole episodes drawn at random, then cut to the
+  size), held-out NLL and RMSE; `--inducing` more values of m add rows at the largest size.
+  Each cell's model file (with its per-output noise, as `nauts-drake train` writes it) goes to
+  STUDY/models/<cell>/<Policy>.npz, for closed-loop trials (`!Nauts policies: [that file]`).
 - `optimizers`: Adam against the zeroth-order method on the same policy, batches, steps and
   seed (fit 256, score 256: ZO needs m + 1 = 9 evaluations per step); the loss against
   function evaluations and against wall time, and held-out scores.
@@ -38,15 +40,16 @@ import torch  # noqa: E402
 
 from nauts_drake.data.dataset import LoadPolicySamples  # noqa: E402
 from nauts_drake.io import AtomicWriteText  # noqa: E402
+from nauts_drake.jobs.train import Calibrated  # noqa: E402
 from nauts_drake.prediction.anchors import AnchorConfig, TrainCnnRegressor, TrainRbfSvgp  # noqa: E402
 from nauts_drake.prediction.evaluate import HeldOutMetrics, Score  # noqa: E402
-from nauts_drake.prediction.model_file import ReadModelFile  # noqa: E402
+from nauts_drake.prediction.model_file import ReadModelFile, WriteModelFile  # noqa: E402
 from nauts_drake.prediction.predictor import PredictorCore
 from nauts_drake.prediction.train import MakeModel, ToModelFile, Train, TrainConfig  # noqa: E402
 
 torch.set_num_threads(1)
 POLICIES = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")
-CURVE_SIZES = (1000, 3000, None)
+CURVE_SIZES = ("1000", "3000", "all")
 DT = 0.2
 
 
@@ -65,15 +68,29 @@ def Subset(data: dict[str, np.ndarray], size: int | None, seed: int) -> dict[str
     return {k: v[rows] for k, v in data.items()}
 
 
-def ConvNetGpCell(train, held, config: TrainConfig) -> dict:
+def ConvNetGpCell(train, held, config: TrainConfig, model_path: Path | None = None) -> dict:
+    """Held-out scores under Eq. 1's shared noise; with `model_path`, also the calibrated model
+    file there and its held-out scores under the per-output noise (`calibrated`)."""
     start = time.perf_counter()
     model, posterior, log = Train(train, config)
     seconds = time.perf_counter() - start
-    core = PredictorCore(ToModelFile(model, posterior, "study", DT))
+    model_file = ToModelFile(model, posterior, "study", DT)
+    core = PredictorCore(model_file)
     metrics = HeldOutMetrics(core, float(model.log_noise_variance.exp()), held, DT,
                              model.output_scale.mean)
-    return {"train_samples": len(train["goal"]), "seconds": seconds, **metrics,
-            "log": dc.asdict(log)}
+    cell = {"train_samples": len(train["goal"]), "inducing": config.inducing,
+            "seconds": seconds, **metrics, "log": dc.asdict(log)}
+    if model_path is not None:
+        named = ToModelFile(model, posterior, model_path.stem, DT, {
+            "train_config": dc.asdict(config), "training_seconds": seconds,
+            "data": {"train_samples": len(train["goal"]),
+                     "validation_samples": len(held["goal"])}})
+        calibrated = Calibrated(named, train, held)
+        model_path.parent.mkdir(parents=True, exist_ok=True)
+        WriteModelFile(model_path, calibrated)
+        cell["calibrated"] = calibrated.header["held_out"]
+        cell["model_file"] = str(model_path)
+    return cell
 
 
 def AnchorCell(kind: str, train, held, config: AnchorConfig) -> dict:
@@ -126,18 +143,28 @@ HEADER = ("| | held-out NLL | RMSE v (m/s) | RMSE ω (rad/s) | RMSE dx_T (m) | R
 def Curve(args, out: Path) -> None:
     train = LoadPolicySamples(args.data, args.policy, "train")
     held = LoadPolicySamples(args.data, args.policy, "validation")
-    rows = []
-    for size in CURVE_SIZES:
-        name = f"curve_{args.policy}_{size or 'all'}"
-        config = TrainConfig(steps=args.steps, seed=0)
-        cell = Cached(out, name, lambda s=size, c=config: ConvNetGpCell(
-            Subset(train, s, 0), held, c))
-        rows.append(cell)
-    print(f"\nlearning curve, {args.policy} (Adam, {args.steps} steps, m = 128; held-out: "
-          f"{rows[0]['samples']} samples)\n")
-    print(HEADER.replace("| |", "| training samples |", 1))
-    for cell in rows:
-        print(Row(str(cell["train_samples"]), cell, cell["seconds"]))
+    rows, wider = [], []
+    cells = [(size, 128) for size in args.sizes] + [(args.sizes[-1], m) for m in args.inducing
+                                                     if m != 128]
+    for size, m in cells:
+        name = f"curve_{args.policy}_{size}" + (f"_m{m}" if m != 128 else "")
+        config = TrainConfig(steps=args.steps, inducing=m, seed=0)
+        cell = Cached(out, name, lambda s=size, c=config, n=name: ConvNetGpCell(
+            Subset(train, None if s == "all" else int(s), 0), held, c,
+            out / "models" / n / f"{args.policy}.npz"))
+        (rows if m == 128 else wider).append(cell)
+    print(f"\nlearning curve, {args.policy} (Adam, {args.steps} steps; held-out: "
+          f"{rows[0]['samples']} samples; NLL under Eq. 1's shared noise, in brackets under "
+          "the per-output noise the shipped files carry)\n")
+    print(HEADER.replace("| |", "| training samples, m |", 1))
+    for cell in rows + wider:
+        calibrated = cell.get("calibrated", {}).get("nll")
+        label = f"{cell['train_samples']}, {cell.get('inducing', 128)}"
+        line = Row(label, cell, cell["seconds"])
+        if calibrated is not None:
+            line = line.replace(f"| {cell['nll']:.1f} |",
+                                f"| {cell['nll']:.1f} ({calibrated:.1f}) |", 1)
+        print(line)
     if args.figures:
         import matplotlib
         matplotlib.use("Agg")
@@ -236,6 +263,11 @@ def main() -> int:
                         choices=["curve", "optimizers", "anchors"])
     parser.add_argument("--policy", default="AdaptiveManeuvers")
     parser.add_argument("--steps", type=int, default=100)
+    parser.add_argument("--sizes", nargs="+", default=list(CURVE_SIZES),
+                        help="curve: training samples per cell, or 'all' (default 1000 3000 "
+                        "all)")
+    parser.add_argument("--inducing", nargs="+", type=int, default=[128],
+                        help="curve: values of m; those other than 128 at the largest size")
     parser.add_argument("--epochs", type=int, default=30, help="anchor training epochs")
     parser.add_argument("--models", default="models/policies")
     parser.add_argument("--figures", default=None)

@@ -124,6 +124,31 @@ def test_split_is_by_episode_and_loads(tmp_path):
     assert summary.episodes[("MaxSpeed", "concrete")] == 5
 
 
+def test_collector_overrides_are_checked_before_work_and_on_resume(tmp_path):
+    """`collect --set`: a bad field fails before any episode runs, naming the field; a resume
+    with other overrides than the shards' is refused (the dataset would mix two physics)."""
+    from nauts_drake.jobs.collect import Collect, CollectionError, EpisodeTask
+    from nauts_drake.spec.yaml_document import SpecError
+
+    kwargs = dict(policies=["max_speed"], terrains=["concrete"], samples=10, seed=0,
+                  progress=False)
+    with pytest.raises(SpecError, match="plant.time_stepp"):
+        Collect(out=tmp_path / "bad", overrides=("plant.time_stepp=0.01",), **kwargs)
+    assert not (tmp_path / "bad").exists()
+
+    task = EpisodeTask("MaxSpeed", ("concrete",), 0, 0, 0.2, 9, tmp_path / "d",
+                       ("plant.time_step=0.01",))
+    assert "time_step: 0.01" in task["spec_yaml"]
+    shard = _Shard(episode=0)
+    shard = Shard(dc.replace(shard.meta, overrides=["plant.time_step=0.01"]), shard.arrays)
+    WriteShard(tmp_path / "d" / "MaxSpeed" / "concrete_e00000.npz", shard)
+    with pytest.raises(CollectionError, match="plant.time_step=0.01"):
+        Collect(out=tmp_path / "d", resume=True, **kwargs)
+    # Shards written before the field existed read as "no overrides".
+    assert ShardMeta(**{k: v for k, v in dc.asdict(_Shard().meta).items()
+                        if k != "overrides"}).overrides == []
+
+
 @pytest.mark.slow
 def test_collector_resumes_to_the_same_dataset(tmp_path, monkeypatch):
     """A collection killed after its first episode, then resumed, equals an uninterrupted one

@@ -73,6 +73,9 @@ class ShardMeta:
     project_version: str
     spec_yaml: str
     """The episode's whole diagram spec (yaml_dump_typed)."""
+    overrides: list[str] = dc.field(default_factory=list)
+    """The collection's `--set` fields (FIELD=VALUE), already inside `spec_yaml`; shards
+    written before this field existed read as none."""
     format: str = FORMAT
     version: int = VERSION
 

@@ -93,8 +93,9 @@ def PlanEpisode(policy: str, terrains: tuple[str, ...], episode: int, seed: int
                        (round(gx, 3), round(gy, 3)))
 
 
-def EpisodeSpecYaml(plan: EpisodePlan, dt: float) -> str:
-    """The episode's whole diagram spec, as YAML (what a worker receives)."""
+def EpisodeSpecYaml(plan: EpisodePlan, dt: float, overrides: tuple[str, ...] = ()) -> str:
+    """The episode's whole diagram spec, as YAML (what a worker receives). `overrides` (dotted
+    FIELD=VALUE, as `--set` takes them) come last, on top of the episode's own fields."""
     from pydrake.common.yaml import yaml_dump_typed
 
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
@@ -104,7 +105,8 @@ def EpisodeSpecYaml(plan: EpisodePlan, dt: float) -> str:
         f"scenario.start=[{plan.start[0]}, {plan.start[1]}, {plan.start[2]}]",
         f"scenario.goal=[{plan.goal[0]}, {plan.goal[1]}]", f"logging.period={LOG_PERIOD}",
         "logging.observation=true", f"sensors.camera.period={dt}",
-        *([f"failure.stuck_window={EXPLORER_STUCK_WINDOW}"] if plan.policy in EXPLORERS else [])])
+        *([f"failure.stuck_window={EXPLORER_STUCK_WINDOW}"] if plan.policy in EXPLORERS else []),
+        *overrides])
     return yaml_dump_typed(spec, schema=DiagramSpec)
 
 
@@ -159,6 +161,7 @@ def EpisodeShard(result, spec, task: dict) -> Shard:
                      seed=task["seed"], world_seed=spec.scenario.seed, dt=dt, horizon=horizon,
                      terrain_types=list(names), verdict=verdict, samples=len(rows),
                      sim_time=result.sim_time_s, project_version=__version__,
+                     overrides=list(task.get("overrides", [])),
                      spec_yaml=task["spec_yaml"])
     return Shard(meta, arrays)
 
@@ -182,8 +185,12 @@ class CollectReport:
 def Collect(policies: list[str], terrains: list[str], samples: int, out: str | Path,
             seed: int = 0, workers: int = 1, executor: str = "local", address: str | None = None,
             resume: bool = False, dt: float = 0.2, horizon: int = 9, progress: bool = True,
-            command: str = "") -> CollectReport:
-    """Collects at least `samples` samples per policy (see the module docstring)."""
+            command: str = "", overrides: tuple[str, ...] = ()) -> CollectReport:
+    """Collects at least `samples` samples per policy (see the module docstring). `overrides`
+    change every episode's spec (e.g. `plant.time_step=0.01`); a resumed collection must
+    use the same ones."""
+    import nauts_drake.spec.diagram  # noqa: F401  (registers the blocks: tags resolve)
+
     tags = [EntryFromTag("controller", p).tag for p in policies]
     for tag, name in zip(tags, policies, strict=True):
         if not (EntryFromTag("controller", tag).privileged or tag in EXPLORERS):
@@ -197,6 +204,9 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
         raise CollectionError("samples and horizon must be >= 1 and dt > 0")
     if abs(dt / LOG_PERIOD - round(dt / LOG_PERIOD)) > 1e-9:
         raise CollectionError(f"--dt {dt}: must be a multiple of {LOG_PERIOD} s")
+    overrides = tuple(overrides)
+    # Bad overrides fail here, before any work (SpecError names the field).
+    EpisodeSpecYaml(PlanEpisode(tags[0], tuple(terrains), 0, seed), dt, overrides)
     out = Path(out)
     existing = sorted(out.glob("*/*.npz")) if out.exists() else []
     if existing and not resume:
@@ -215,6 +225,9 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
                 raise CollectionError(f"{path}: collected with seed {meta.seed}, dt {meta.dt}, "
                                       f"T {meta.horizon}; this run asks for {seed}, {dt}, "
                                       f"{horizon}")
+            if meta.overrides != list(overrides):
+                raise CollectionError(f"{path}: collected with --set {meta.overrides or '(none)'}"
+                                      f"; this run asks for {list(overrides) or '(none)'}")
             done[tag][meta.episode] = meta.samples
 
     def prefix(tag: str) -> tuple[int, int]:
@@ -234,7 +247,7 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     start, sim_total, failed = time.perf_counter(), 0.0, []
     try:
         while True:
-            tasks = [EpisodeTask(tag, terrain_tuple, k, seed, dt, horizon, out)
+            tasks = [EpisodeTask(tag, terrain_tuple, k, seed, dt, horizon, out, overrides)
                      for tag in tags for k in _NextEpisodes(done[tag], samples, workers,
                                                             len(tags), prefix(tag)[0] >= 0)]
             if not tasks:
@@ -266,7 +279,8 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
                            wall_s=time.perf_counter() - start, sim_s=sim_total, failed=failed)
     AtomicWriteText(out / "collection.json", json.dumps({
         "policies": tags, "terrains": list(terrains), "samples_per_policy": samples,
-        "seed": seed, "dt": dt, "horizon": horizon, "command": command,
+        "seed": seed, "dt": dt, "horizon": horizon, "overrides": list(overrides),
+        "command": command,
         "samples": report.samples, "episodes": report.episodes}, indent=2) + "\n")
     return report
 
@@ -290,9 +304,10 @@ def _NextEpisodes(done: dict[int, int], samples: int, workers: int, policies: in
 
 
 def EpisodeTask(tag: str, terrains: tuple[str, ...], episode: int, seed: int, dt: float,
-                horizon: int, out: Path) -> dict:
+                horizon: int, out: Path, overrides: tuple[str, ...] = ()) -> dict:
     """The worker's task for one episode (`RunEpisode`): the spec as YAML, where to write."""
     plan = PlanEpisode(tag, terrains, episode, seed)
     return {"policy": tag, "terrain": plan.terrain, "episode": episode, "seed": seed,
-            "dt": dt, "horizon": horizon, "spec_yaml": EpisodeSpecYaml(plan, dt),
+            "dt": dt, "horizon": horizon, "overrides": list(overrides),
+            "spec_yaml": EpisodeSpecYaml(plan, dt, overrides),
             "path": str(out / tag / plan.file_name)}

@@ -14,6 +14,9 @@ there, so a stopped study resumes where it stopped. All cells use the dataset's 
   size), held-out NLL and RMSE; `--inducing` more values of m add rows at the largest size.
   Each cell's model file (with its per-output noise, as `nauts-drake train` writes it) goes to
   STUDY/models/<cell>/<Policy>.npz, for closed-loop trials (`!Nauts policies: [that file]`).
+  `--reference MODEL --fresh-from K`: that model file (e.g. the shipped one) and every cell's
+  calibrated model scored on the held-out episodes numbered K and above only (episodes the
+  reference was not trained on, when it came from the first K episodes of the same seed).
 - `optimizers`: Adam against the zeroth-order method on the same policy, batches, steps and
   seed (fit 256, score 256: ZO needs m + 1 = 9 evaluations per step); the loss against
   function evaluations and against wall time, and held-out scores.
@@ -165,13 +168,31 @@ def Curve(args, out: Path) -> None:
             line = line.replace(f"| {cell['nll']:.1f} |",
                                 f"| {cell['nll']:.1f} ({calibrated:.1f}) |", 1)
         print(line)
+    if args.reference:
+        fresh = {k: v[held["episode"] >= args.fresh_from] for k, v in held.items()}
+        print(f"\non the {len(fresh['goal'])} held-out samples of episodes >= {args.fresh_from}"
+              f" (per-output noise):\n")
+        print(HEADER.replace("| |", "| model |", 1))
+        files = [(Path(args.reference).name + " (reference)", Path(args.reference))] + [
+            (f"{c['train_samples']}, m = {c.get('inducing', 128)}", Path(c["model_file"]))
+            for c in rows + wider if "model_file" in c]
+        for label, path in files:
+            model_file = ReadModelFile(path)
+            core = PredictorCore(model_file)
+            mean = model_file.arrays["output_mean"].astype(np.float64)
+            r = HeldOutMetrics(core, model_file.arrays["output_noise"], fresh, DT, mean)
+            print(Row(label, r, None))
     if args.figures:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         n = [c["train_samples"] for c in rows]
         fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.4))
-        left.plot(n, [c["nll"] for c in rows], "o-")
+        left.plot(n, [c["nll"] for c in rows], "o-", label="Eq. 1's shared noise")
+        if all("calibrated" in c for c in rows):
+            left.plot(n, [c["calibrated"]["nll"] for c in rows], "s--",
+                      label="per-output noise (as shipped)")
+            left.legend(fontsize=7)
         left.set(xscale="log", xlabel="training samples", ylabel="held-out NLL (45 outputs)")
         for key, label in (("v", "v (m/s)"), ("omega", "ω (rad/s)"), ("dx_T", "dx_T (m)"),
                            ("dyaw_T", "dyaw_T (rad)")):
@@ -183,7 +204,7 @@ def Curve(args, out: Path) -> None:
         for axis in (left, right):
             axis.set_xticks(n, [f"{k:,}" for k in n])
             axis.minorticks_off()
-        fig.suptitle(f"{args.policy}: ConvNet-GP learning curve (Eq. 1's shared noise)")
+        fig.suptitle(f"{args.policy}: ConvNet-GP learning curve (m = 128)")
         fig.tight_layout()
         Save(fig, Path(args.figures) / "prediction_learning_curve.png")
 
@@ -268,6 +289,10 @@ def main() -> int:
                         "all)")
     parser.add_argument("--inducing", nargs="+", type=int, default=[128],
                         help="curve: values of m; those other than 128 at the largest size")
+    parser.add_argument("--reference", default=None, metavar="MODEL",
+                        help="curve: a model file scored beside the cells (--fresh-from)")
+    parser.add_argument("--fresh-from", type=int, default=0, metavar="K",
+                        help="curve: with --reference, score on held-out episodes >= K only")
     parser.add_argument("--epochs", type=int, default=30, help="anchor training epochs")
     parser.add_argument("--models", default="models/policies")
     parser.add_argument("--figures", default=None)

@@ -46,8 +46,16 @@ def Card(folder: Path) -> str:
               "dataset of `nauts-drake collect --policy all "
               "--samples 10000 --workers 2 --seed 0`, split by `nauts-drake data split`); then "
               "`nauts-drake train --data /work/data/demos --policy all --out models/policies "
-              "--recalibrate` added the per-output noise.", "",
-              "## Held-out quality", "",
+              "--recalibrate` added the per-output noise."]
+    for name in names:  # models trained on another dataset than the first's
+        h = models[name].header
+        if h["data"]["dir"] != first["data"]["dir"]:
+            lines += ["", f"{name}: trained on another dataset, `{h['data']['dir']}` "
+                      f"({', '.join(h['data']['terrains'])}), by `{h['command']}` (its "
+                      "collection and the learning curve that chose its size: "
+                      "docs/prediction.md#learning-curve); its held-out scores below are on "
+                      "that dataset's held-out episodes, not the others'."]
+    lines += ["", "## Held-out quality", "",
               "RMSE of v and ω over the horizon and of dx, dy, dyaw at its end; in brackets the "
               "constant-velocity predictor / the policy's mean behaviour on the same samples. "
               "2σ coverage: the share of held-out targets inside mean ± 2σ (calibrated: about "

@@ -149,6 +149,34 @@ def test_collector_overrides_are_checked_before_work_and_on_resume(tmp_path):
                         if k != "overrides"}).overrides == []
 
 
+def test_collector_resume_refuses_other_settings_and_never_shrinks_a_dataset(tmp_path):
+    """`collect --resume` continues only the collection its folder recorded: other terrains,
+    seed or --set are refused with the difference named, fewer --samples than recorded is
+    refused (the prefix rule would delete episodes), and nothing in the folder changes."""
+    from nauts_drake.jobs.collect import Collect, CollectionError
+
+    out = tmp_path / "d"
+    WriteShard(out / "MaxSpeed" / "concrete_e00000.npz", _Shard(episode=0))
+    record = {"policies": ["MaxSpeed"], "terrains": ["concrete"], "samples_per_policy": 200,
+              "seed": 0, "dt": 0.2, "horizon": 9, "command": "x", "complete": False}
+    (out / "collection.json").write_text(json.dumps(record))
+    before = {p: p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+    kwargs = dict(policies=["max_speed"], seed=0, progress=False, resume=True, out=out)
+    with pytest.raises(CollectionError, match=r"--terrain \['concrete'\] there, \['gravel'\]"):
+        Collect(terrains=["gravel"], samples=200, **kwargs)
+    with pytest.raises(CollectionError, match="--set"):
+        Collect(terrains=["concrete"], samples=200, overrides=("plant.time_step=0.01",),
+                **kwargs)
+    with pytest.raises(CollectionError, match="--samples 30: .* --samples 200; resuming with "
+                       "fewer would delete"):
+        Collect(terrains=["concrete"], samples=30, **kwargs)
+    assert {p: p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()} == before
+    (tmp_path / "file").write_text("")
+    with pytest.raises(CollectionError, match="is a file"):
+        Collect(terrains=["concrete"], samples=10, policies=["max_speed"], progress=False,
+                out=tmp_path / "file")
+
+
 @pytest.mark.slow
 def test_collector_resumes_to_the_same_dataset(tmp_path, monkeypatch):
     """A collection killed after its first episode, then resumed, equals an uninterrupted one

@@ -208,10 +208,16 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     # Bad overrides fail here, before any work (SpecError names the field).
     EpisodeSpecYaml(PlanEpisode(tags[0], tuple(terrains), 0, seed), dt, overrides)
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise CollectionError(f"--out {out}: is a file, not a folder")
     existing = sorted(out.glob("*/*.npz")) if out.exists() else []
     if existing and not resume:
         raise CollectionError(f"--out {out}: already holds {len(existing)} shards; pass "
                               "--resume to continue that collection, or another folder")
+    settings = {"policies": tags, "terrains": list(terrains), "samples_per_policy": samples,
+                "seed": seed, "dt": dt, "horizon": horizon, "overrides": list(overrides)}
+    if resume:
+        _CheckResumedSettings(out / "collection.json", settings)
     terrain_tuple = tuple(terrains)
     done: dict[str, dict[int, int]] = {tag: {} for tag in tags}  # policy -> episode -> samples
     for tag in tags:
@@ -241,7 +247,11 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
                 return k, total
         return -1, total
 
-    runner = Executor(executor, workers, address)
+    runner = Executor(executor, workers, address)  # checks the worker count
+    # The settings go down before any work, so that a resume knows what it continues.
+    out.mkdir(parents=True, exist_ok=True)
+    AtomicWriteText(out / "collection.json", json.dumps(
+        {**settings, "command": command, "complete": False}, indent=2) + "\n")
     bar = ProgressBar(samples * len(tags), "sample", progress,
                       initial=sum(prefix(t)[1] for t in tags))
     start, sim_total, failed = time.perf_counter(), 0.0, []
@@ -278,11 +288,37 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     report = CollectReport(samples={t: prefix(t)[1] for t in tags}, episodes=episodes,
                            wall_s=time.perf_counter() - start, sim_s=sim_total, failed=failed)
     AtomicWriteText(out / "collection.json", json.dumps({
-        "policies": tags, "terrains": list(terrains), "samples_per_policy": samples,
-        "seed": seed, "dt": dt, "horizon": horizon, "overrides": list(overrides),
-        "command": command,
+        **settings, "command": command, "complete": True,
         "samples": report.samples, "episodes": report.episodes}, indent=2) + "\n")
     return report
+
+
+def _CheckResumedSettings(path: Path, settings: dict) -> None:
+    """Refuses a resume whose settings differ from those the folder's collection recorded
+    (its `collection.json`), naming each difference, and one that asks for fewer samples
+    than were collected (the prefix rule would delete episodes of that dataset). A folder
+    without the record (written before it existed) is checked shard by shard only."""
+    if not path.exists():
+        return
+    try:
+        recorded = json.loads(path.read_text())
+    except (OSError, ValueError) as error:
+        raise CollectionError(f"{path}: unreadable ({error}); cannot tell what this folder "
+                              "collected, so it is not resumed") from None
+    recorded.setdefault("overrides", [])
+    names = {"policies": "--policy", "terrains": "--terrain", "seed": "--seed", "dt": "--dt",
+             "horizon": "--horizon", "overrides": "--set"}
+    differences = [f"{flag} {recorded.get(key)} there, {settings[key]} here"
+                   for key, flag in names.items() if recorded.get(key) != settings[key]]
+    if differences:
+        raise CollectionError(f"--resume: {path.parent} was collected with other settings ("
+                              + "; ".join(differences) + "); pass the same, or another --out")
+    if settings["samples_per_policy"] < recorded.get("samples_per_policy", 0):
+        raise CollectionError(
+            f"--samples {settings['samples_per_policy']}: {path.parent} was collected with "
+            f"--samples {recorded['samples_per_policy']}; resuming with fewer would delete "
+            "episodes of that dataset (pass at least as many, or copy the shards you want "
+            "with `nauts-drake data merge`)")
 
 
 def _NextEpisodes(done: dict[int, int], samples: int, workers: int, policies: int,

@@ -77,18 +77,16 @@ def ConvNetGpCell(train, held, config: TrainConfig, model_path: Path | None = No
     start = time.perf_counter()
     model, posterior, log = Train(train, config)
     seconds = time.perf_counter() - start
-    model_file = ToModelFile(model, posterior, "study", DT)
+    model_file = ToModelFile(model, posterior, model_path.stem if model_path else "study", DT, {
+        "train_config": dc.asdict(config), "training_seconds": seconds,
+        "data": {"train_samples": len(train["goal"]), "validation_samples": len(held["goal"])}})
     core = PredictorCore(model_file)
     metrics = HeldOutMetrics(core, float(model.log_noise_variance.exp()), held, DT,
                              model.output_scale.mean)
     cell = {"train_samples": len(train["goal"]), "inducing": config.inducing,
             "seconds": seconds, **metrics, "log": dc.asdict(log)}
     if model_path is not None:
-        named = ToModelFile(model, posterior, model_path.stem, DT, {
-            "train_config": dc.asdict(config), "training_seconds": seconds,
-            "data": {"train_samples": len(train["goal"]),
-                     "validation_samples": len(held["goal"])}})
-        calibrated = Calibrated(named, train, held)
+        calibrated = Calibrated(model_file, train, held)
         model_path.parent.mkdir(parents=True, exist_ok=True)
         WriteModelFile(model_path, calibrated)
         cell["calibrated"] = calibrated.header["held_out"]

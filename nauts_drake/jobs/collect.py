@@ -161,7 +161,7 @@ def EpisodeShard(result, spec, task: dict) -> Shard:
                      seed=task["seed"], world_seed=spec.scenario.seed, dt=dt, horizon=horizon,
                      terrain_types=list(names), verdict=verdict, samples=len(rows),
                      sim_time=result.sim_time_s, project_version=__version__,
-                     overrides=list(task.get("overrides", [])),
+                     overrides=task["overrides"],
                      spec_yaml=task["spec_yaml"])
     return Shard(meta, arrays)
 
@@ -231,9 +231,9 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
                 raise CollectionError(f"{path}: collected with seed {meta.seed}, dt {meta.dt}, "
                                       f"T {meta.horizon}; this run asks for {seed}, {dt}, "
                                       f"{horizon}")
-            if meta.overrides != list(overrides):
+            if meta.overrides != settings["overrides"]:
                 raise CollectionError(f"{path}: collected with --set {meta.overrides or '(none)'}"
-                                      f"; this run asks for {list(overrides) or '(none)'}")
+                                      f"; this run asks for {settings['overrides'] or '(none)'}")
             done[tag][meta.episode] = meta.samples
 
     def prefix(tag: str) -> tuple[int, int]:

@@ -75,12 +75,12 @@ def _parse_obj(text: str):
 
 
 def test_the_seven_paper_types_are_all_there():
-    assert {t.category for t in TERRAIN_TYPES.values()} == set(CATEGORIES)
+    assert {t.category for t in TERRAIN_TYPES.values()} == set(CATEGORIES) | {"mud"}
     for t in TERRAIN_TYPES.values():
         assert t.look in LOOKS
         assert 0 < t.friction <= 1.0 and t.rolling_resistance >= 0
     unseen = {t.name for t in TERRAIN_TYPES.values() if not t.in_training}
-    assert unseen == {"tall_grass", "leaf_litter", "wood_chips"}
+    assert unseen == {"tall_grass", "leaf_litter", "wood_chips", "mud"}
     assert TRAINING_SCENARIOS == ("concrete", "short_grass", "gravel", "medium_rocks",
                                   "large_rocks", "forest_train")
     assert all((REPO / "diagrams" / f"{name}.yaml").exists() for name in TRAINING_SCENARIOS)

@@ -4,7 +4,7 @@
                          [--duration S] [--record HTML] [--logs NPZ] [--graph SVG|PNG|DOT]
     nauts-drake diagram DIAGRAM --graph SVG|PNG|DOT [--set FIELD=VALUE]... [--controller TAG]
     nauts-drake blocks [--kind controller|estimator|terrain]
-    nauts-drake collect | data | campaign | compare | train | train-baseline | plot ...
+    nauts-drake collect | data | campaign | compare | bench | train | train-baseline | plot ...
                 (--help each)
 
 `simulate` prints progress on stderr and, as its last line of stdout, one JSON object (see
@@ -25,6 +25,7 @@ import signal
 import sys
 
 from nauts_drake.cli import (
+    bench,
     blocks,
     campaign,
     collect,
@@ -42,8 +43,8 @@ from nauts_drake.io import UserInputError
 from nauts_drake.spec.registry import KINDS, Entries, UnknownBlockError
 from nauts_drake.spec.yaml_document import SpecError
 
-SUBCOMMANDS = (simulate, diagram, collect, data, campaign, compare, train, train_baseline, plot,
-               blocks)
+SUBCOMMANDS = (simulate, diagram, collect, data, campaign, compare, bench, train, train_baseline,
+               plot, blocks)
 """The subcommands' modules, in the order `nauts-drake --help` lists them."""
 
 DESCRIPTION = """\

@@ -81,8 +81,9 @@ def TrialOverrides(plan: TrialPlan) -> list[str]:
     return [*swap, *plan.overrides, f"scenario.seed={plan.seed}"]
 
 
-def RunTrial(task: dict) -> dict:
-    """Worker: one trial, its logs and result.json in task["folder"]; returns the result."""
+def RunTrial(task: dict, write: bool = True) -> dict:
+    """Worker: one trial, its logs and (with `write`) result.json in task["folder"]; returns
+    the result."""
     from pydrake.common.yaml import yaml_load_typed
 
     from nauts_drake.run import Simulate
@@ -97,7 +98,8 @@ def RunTrial(task: dict) -> dict:
     for metric in METRICS.values():
         summary[metric.name] = metric.compute(run)
     summary["fixed_speed"] = EntryFor(spec.controller).fixed_speed
-    AtomicWriteText(folder / "result.json", json.dumps(summary, indent=2) + "\n")
+    if write:
+        AtomicWriteText(folder / "result.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 

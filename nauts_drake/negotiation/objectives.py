@@ -198,6 +198,13 @@ def HedgeStep(config, w_prev, V, o, r) -> StepResult:
                         config.uniform_mix), V, True
 
 
+@RegisterObjective("uniform")
+def UniformStep(config, w_prev, V, o, r) -> StepResult:
+    """Negotiation off: w = 1/N always (the reference row that tells negotiation from
+    averaging the forecasts)."""
+    return np.full(len(w_prev), 1.0 / len(w_prev)), V, True
+
+
 @RegisterObjective("simplex_qp")
 def SimplexQpStep(config, w_prev, V, o, r) -> StepResult:
     return SimplexQpWeights(ExcessRegret(r, config.discount), config.mu, config.w_min), V, True

@@ -15,6 +15,10 @@ true obstacles and terrain types), which no other controller block may read.
 - `NoBias`: the four styles above switched at seeded random times, with seeded noise on v and
   omega (held `noise_period` seconds).
 
+And a reference row that no data comes from: `OracleSwitch` drives with whichever of the first
+four its table names for the terrain type just ahead (the benchmark's qualification picks the
+table, docs/benchmark.md).
+
 Core + system: each style is a plain `Policy` (no Drake: `Twist(t, state, goal, previous)`),
 wrapped by `DemonstratorBlock`, a `ControllerBlock` (contract ports, periodic update, NaN
 protection, clipping). Everything a policy draws at random is a pure function of the scenario
@@ -38,6 +42,7 @@ from nauts_drake.spec.demonstrators import (
     MinSteering,
     NoBias,
     ObstacleAvoidance,
+    OracleSwitch,
 )
 from nauts_drake.world.world import World
 
@@ -159,6 +164,29 @@ class NoBiasPolicy(Policy):
         return twist + self.Noise(t)
 
 
+class OracleSwitchPolicy(Policy):
+    """Drives with the style its table names for the terrain type just ahead (privileged)."""
+
+    def __init__(self, config: OracleSwitch, world: World):
+        self.config = config
+        self._world = world
+        self.styles: dict[str, Policy] = {
+            "max_speed": MaxSpeedPolicy(config.max_speed, world),
+            "obstacle_avoidance": ObstacleAvoidancePolicy(config.obstacle_avoidance, world),
+            "min_steering": MinSteeringPolicy(config.min_steering, world),
+            "adaptive_maneuvers": AdaptiveManeuversPolicy(config.adaptive_maneuvers, world)}
+        self._choices = {choice.type: choice.demonstrator for choice in config.choices}
+
+    def StyleAt(self, state: np.ndarray) -> str:
+        x, y, yaw = state[:3]
+        d = self.config.preview
+        ground = str(self._world.terrain_type_at(x + d * math.cos(yaw), y + d * math.sin(yaw)))
+        return self._choices.get(ground, self.config.default)
+
+    def Twist(self, t, state, goal, previous):
+        return self.styles[self.StyleAt(state)].Twist(t, state, goal, previous)
+
+
 class DemonstratorBlock(ControllerBlock):
     """A `Policy` behind the controller port contract (privileged: built with the world)."""
 
@@ -174,7 +202,8 @@ class DemonstratorBlock(ControllerBlock):
 
 POLICIES: dict[type, type] = {MaxSpeed: MaxSpeedPolicy, ObstacleAvoidance: ObstacleAvoidancePolicy,
                               MinSteering: MinSteeringPolicy,
-                              AdaptiveManeuvers: AdaptiveManeuversPolicy, NoBias: NoBiasPolicy}
+                              AdaptiveManeuvers: AdaptiveManeuversPolicy, NoBias: NoBiasPolicy,
+                              OracleSwitch: OracleSwitchPolicy}
 """Demonstrator config -> its policy core (the registry names `AddDemonstrator` for all)."""
 
 

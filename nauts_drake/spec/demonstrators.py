@@ -146,3 +146,53 @@ class NoBias:
     obstacle_avoidance: ObstacleAvoidance = dc.field(default_factory=ObstacleAvoidance)
     min_steering: MinSteering = dc.field(default_factory=MinSteering)
     adaptive_maneuvers: AdaptiveManeuvers = dc.field(default_factory=AdaptiveManeuvers)
+
+
+@dc.dataclass
+class TerrainChoice:
+    """The demonstrator `OracleSwitch` drives with on one terrain type."""
+
+    type: str = "concrete"
+    demonstrator: str = "max_speed"
+    """One of `ORACLE_STYLES`."""
+
+
+ORACLE_STYLES = ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_maneuvers")
+"""The demonstrators an oracle can switch between (NoBias, a random mix, is not a style)."""
+
+
+def _DefaultOracleChoices() -> list[TerrainChoice]:
+    # The benchmark's qualification on dev (docs/benchmark.md): the best demonstrator per
+    # section type; the ground of a tall-grass section is tall grass inside its band.
+    return [TerrainChoice(name, style) for name, style in ORACLE_DEFAULT_CHOICES]
+
+
+ORACLE_DEFAULT_CHOICES: tuple[tuple[str, str], ...] = ()
+
+
+@RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
+               privileged=True)
+@dc.dataclass
+class OracleSwitch:
+    """Reference row (privileged): drives with the demonstrator that does best on the terrain
+    type ahead of the robot (from the privileged map), by a table of choices."""
+
+    period: float = 0.1
+    choices: list[TerrainChoice] = dc.field(default_factory=_DefaultOracleChoices)
+    default: str = "adaptive_maneuvers"
+    """The demonstrator on a type the table does not name."""
+    preview: float = 1.0
+    """The type this far ahead of the robot (m, along its heading) decides."""
+    max_speed: MaxSpeed = dc.field(default_factory=MaxSpeed)
+    obstacle_avoidance: ObstacleAvoidance = dc.field(default_factory=ObstacleAvoidance)
+    min_steering: MinSteering = dc.field(default_factory=MinSteering)
+    adaptive_maneuvers: AdaptiveManeuvers = dc.field(default_factory=AdaptiveManeuvers)
+
+    def Problems(self) -> list:
+        problems = [("default", f"must be one of {ORACLE_STYLES}, got {self.default!r}")
+                    ] if self.default not in ORACLE_STYLES else []
+        for k, choice in enumerate(self.choices):
+            if choice.demonstrator not in ORACLE_STYLES:
+                problems.append((f"choices[{k}].demonstrator", f"must be one of "
+                                 f"{ORACLE_STYLES}, got {choice.demonstrator!r}"))
+        return problems

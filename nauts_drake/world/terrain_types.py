@@ -34,13 +34,16 @@ TYRE_FRICTION = 0.8
 CATEGORIES = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks", "forest",
               "tall_grass")
 """The paper's seven terrain types."""
+EXTRA_CATEGORIES = ("mud",)
+"""Types beyond the paper's seven, unseen in training: the benchmark's courses
+(`nauts_drake.world.courses`) use them to test ground whose physics no training terrain has."""
 
 
 @dc.dataclass(frozen=True)
 class TerrainType:
     name: str
     category: str
-    """One of `CATEGORIES`."""
+    """One of `CATEGORIES` or `EXTRA_CATEGORIES`."""
     friction: float
     """Ground's Coulomb friction coefficient (before combination with the tyre's)."""
     rolling_resistance: float
@@ -110,6 +113,10 @@ TERRAIN_TYPES: dict[str, TerrainType] = {t.name: t for t in (
     TerrainType("wood_chips", "forest", friction=0.45, rolling_resistance=0.10,
                 bump_amplitude=0.03, bump_wavelengths=(0.6, 2.0), look="wood_chips",
                 description="unseen forest: a wood-chip trail, soft"),
+    TerrainType("mud", "mud", friction=0.3, rolling_resistance=0.2,
+                bump_amplitude=0.05, bump_wavelengths=(0.5, 2.0), look="mud",
+                description="unseen, the benchmark's: wet clay with ruts; slippery (0.44 with "
+                            "the tyres) and the softest ground (rolling resistance 0.2)"),
 )}
 """Every terrain type, by name."""
 

@@ -195,6 +195,13 @@ def _wood_chips(rng, n):
     return img
 
 
+def _mud(rng, n):
+    img = _base(n, (0.30, 0.24, 0.17), rng, 0.22, n / 5)
+    _stamp(img, rng, 60, (8, 20), (2, 5), [(0.22, 0.18, 0.14), (0.40, 0.36, 0.30)])  # puddles
+    _stamp(img, rng, 300, (2, 4), (1, 2), [(0.44, 0.34, 0.22)])  # clods
+    return img
+
+
 def _rock(rng, n):
     img = _base(n, (0.52, 0.51, 0.49), rng, 0.25, n / 5, octaves=4)
     _stamp(img, rng, 80, (2, 5), (1, 3), [(0.36, 0.35, 0.33), (0.64, 0.63, 0.60)])
@@ -252,6 +259,7 @@ _PAINTERS: dict[str, Callable[[np.random.Generator, int], np.ndarray]] = {
     "tall_grass": _tall_grass,
     "leaf_litter": _leaf_litter,
     "wood_chips": _wood_chips,
+    "mud": _mud,
     "rock": _rock,
     "bark_brown": _bark_brown,
     "bark_birch": _bark_birch,

@@ -103,7 +103,7 @@ def AddPatchworkWorld(builder: DiagramBuilder, plant: MultibodyPlant, scene_grap
     config = scenario.terrain
     seed = scenario.seed
     tmap = MakeTerrainMap(config, seed)
-    keep_clear = _KeepClear(scenario)
+    keep_clear = KeepClearDiscs(scenario)
     obstacles = PlaceObstacles(config, tmap, seed, keep_clear)
     paths = AddTerrainCollision(plant, tmap, cache_dir)
     tiles = TerrainVisualTiles(tmap)
@@ -128,10 +128,10 @@ def PatchworkObstacles(scenario: ScenarioConfig) -> ObstacleLayout:
     if not isinstance(config, PatchworkTerrain):
         return ObstacleLayout()
     tmap = MakeTerrainMap(config, scenario.seed)
-    return PlaceObstacles(config, tmap, scenario.seed, _KeepClear(scenario))
+    return PlaceObstacles(config, tmap, scenario.seed, KeepClearDiscs(scenario))
 
 
-def _KeepClear(scenario: ScenarioConfig) -> list[tuple[float, float, float]]:
+def KeepClearDiscs(scenario: ScenarioConfig) -> list[tuple[float, float, float]]:
     """Discs (x, y, radius) around the start and the goal that no obstacle centre enters."""
     keep = scenario.terrain.keep_clear
     return [(scenario.start[0], scenario.start[1], keep + START_FOOTPRINT),

@@ -1,0 +1,81 @@
+"""`nauts-drake bench generate|run|report`: the benchmark of generated courses
+(docs/benchmark.md)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from nauts_drake.cli.common import CommandLine, OptionGroups
+
+
+def AddParser(commands, groups: OptionGroups) -> None:
+    from nauts_drake.jobs.bench import METHODS, SUITE_NAMES
+
+    bench = commands.add_parser(
+        "bench", parents=[groups.common], help="the benchmark: generated courses, fixed dev "
+        "and test suites, every method on the same pairs",
+        description="Generate the benchmark's courses, run methods on a suite (resumable), and "
+        "report success with Wilson intervals, scores with bootstrap intervals, paired tests "
+        "against the NAUTS default and the demonstrators by section type "
+        "(nauts_drake.jobs.bench, docs/benchmark.md).")
+    actions = bench.add_subparsers(dest="action", required=True, metavar="ACTION")
+    generate = actions.add_parser(
+        "generate", parents=[groups.common], help="write a suite's course diagrams, their "
+        "difficulty metrics (courses.csv) and a picture of the first courses")
+    generate.add_argument("--suite", choices=SUITE_NAMES, required=True)
+    generate.add_argument("--out", required=True, metavar="DIR")
+    generate.add_argument("--courses", type=int, default=None, metavar="K",
+                          help="only the suite's first K courses")
+    generate.add_argument("--figure", default=None, metavar="PNG",
+                          help="top views of the first six courses")
+    generate.set_defaults(run=RunGenerate)
+
+    run = actions.add_parser(
+        "run", parents=[groups.job, groups.common], help="run methods on a suite",
+        epilog="methods: " + ", ".join(METHODS))
+    run.add_argument("--suite", choices=SUITE_NAMES, required=True)
+    run.add_argument("--methods", nargs="+", required=True, metavar="M",
+                     help="rows to run (see below)")
+    run.add_argument("--courses", type=int, default=None, metavar="K",
+                     help="only the suite's first K courses")
+    run.set_defaults(run=RunRun)
+
+    report = actions.add_parser("report", parents=[groups.common],
+                                help="rebuild results.csv, sections.csv, results.md and the "
+                                "figures of a run folder")
+    report.add_argument("folder", metavar="DIR")
+    report.add_argument("--reference", default="nauts",
+                        help="the method every other is paired against (default nauts)")
+    report.set_defaults(run=RunReport)
+
+
+def RunGenerate(args: argparse.Namespace) -> int:
+    from nauts_drake.jobs.bench import Generate
+
+    rows = Generate(args.suite, args.out, args.courses, args.figure)
+    print(f"wrote {len(rows)} course diagrams under {args.out}/courses and {args.out}/courses.csv",
+          file=sys.stderr)
+    return 0
+
+
+def RunRun(args: argparse.Namespace) -> int:
+    from nauts_drake.jobs.bench import RunBench
+
+    path = RunBench(args.suite, args.methods, args.out, workers=args.workers,
+                    executor=args.executor, address=args.address, resume=args.resume,
+                    courses=args.courses, progress=not args.quiet, command=CommandLine())
+    print(path.read_text())
+    return 0
+
+
+def RunReport(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from nauts_drake.evaluation.benchmark import Report
+    from nauts_drake.jobs.bench import BenchError
+
+    if not (Path(args.folder) / "trials").is_dir():
+        raise BenchError(f"{args.folder}: no trials folder (not a `bench run --out` folder)")
+    print(Report(args.folder, reference=args.reference).read_text())
+    return 0

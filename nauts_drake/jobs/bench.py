@@ -1,0 +1,275 @@
+"""The benchmark: generated courses, fixed `dev` and `test` suites, every method on the same
+(course, seed) pairs, and the report (docs/benchmark.md).
+
+- `LoadSuites()` reads `diagrams/bench/suites.yaml`: the generator version the suites were fixed
+  with and each suite's course seeds (`nauts_drake.world.courses`); a trial of course c with
+  repeat r runs with scenario seed `TrialSeed(c, r)` (c itself for r = 0).
+- `METHODS` names every row the benchmark runs: a method is overrides on the course's diagram
+  (the controller block swapped in, its settings), as `nauts-drake campaign --set` takes them.
+- `Generate(suite, out)` writes each course's diagram (`OUT/courses/c<seed>.yaml`: the shipped
+  `diagrams/bench/base.yaml` with the course's scenario), its difficulty metrics
+  (`OUT/courses.csv`) and, with `figure`, a picture of the first courses.
+- `RunBench(suite, methods, out, ...)` runs every (method, course, seed) trial through the
+  campaign's worker (`nauts_drake.jobs.campaign.RunTrial`: the same judge and metrics), adds
+  the score and the section crossings to each `result.json`, and writes the report. Trials keep
+  their own folders (`OUT/trials/<method>/c<course>/seed<seed>/`), written atomically; `resume`
+  skips the finished ones and refuses another suite or generator version (`bench.json`); a
+  trial that raises is recorded in `error.txt` and the run goes on.
+- The report (`nauts_drake.evaluation.benchmark`) is rebuilt from the trial folders alone by
+  `Report(out)`.
+"""
+
+import dataclasses as dc
+import json
+import time
+from pathlib import Path
+
+from nauts_drake.io import AtomicWriteText, UserInputError
+from nauts_drake.jobs.collect import DEMONSTRATORS
+from nauts_drake.jobs.executors import Executor
+from nauts_drake.jobs.progress import ProgressBar
+
+REPO = Path(__file__).resolve().parents[2]
+SUITES_FILE = REPO / "diagrams" / "bench" / "suites.yaml"
+BASE_DIAGRAM = REPO / "diagrams" / "bench" / "base.yaml"
+SUITE_NAMES = ("dev", "test")
+REPEAT_STRIDE = 100_000
+"""Scenario seed of repeat r on course c: c + r * REPEAT_STRIDE."""
+POLICIES = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")
+"""The demonstrators' tags, in `DEMONSTRATORS`' order (each names its shipped policy model)."""
+
+
+class BenchError(UserInputError):
+    """Benchmark settings that cannot run (the message says why)."""
+
+
+@dc.dataclass
+class Suite:
+    courses: list[int] = dc.field(default_factory=list)
+    """Generator seeds of the suite's courses."""
+    repeats: int = 1
+    """Trials per course (scenario seeds `TrialSeed(course, 0..repeats-1)`)."""
+
+
+@dc.dataclass
+class SuitesFile:
+    generator_version: int = 0
+    dev: Suite = dc.field(default_factory=Suite)
+    test: Suite = dc.field(default_factory=Suite)
+
+
+@dc.dataclass(frozen=True)
+class Method:
+    name: str
+    overrides: tuple[str, ...]
+    description: str
+
+
+def _Methods() -> dict[str, Method]:
+    methods = [
+        Method("nauts", ("controller=!Nauts {}",), "NAUTS, the shipped default"),
+        Method("nauts_hedge_progress",
+               ("controller=!Nauts {objective: hedge, regret: progress}",),
+               "NAUTS with exponential weights over the progress regret"),
+        Method("uniform_blend", ("controller=!Nauts {objective: uniform}",),
+               "the five forecasts blended with w = 1/N (negotiation off)"),
+        *(Method(f"alone_{p}", (f"controller=!Nauts {{policies: [models/policies/{p}.npz]}}",),
+                 f"the learned {p} policy alone (its forecast followed)") for p in POLICIES),
+        Method("gotogoal", ("controller=!GoToGoal {}",), "pure pursuit of the goal"),
+        Method("mppi", ("controller=!Mppi {}",), "MPPI on the depth obstacle map"),
+        Method("tral", ("controller=!Tral {}",), "TRAL"),
+        Method("badgr", ("controller=!Badgr {}",), "BADGR"),
+        Method("land", ("controller=!Land {}",), "LaND"),
+        *(Method(f"demo_{d}", (f"controller=!{p} {{}}",), f"the {p} demonstrator (privileged)")
+          for d, p in zip(DEMONSTRATORS, POLICIES, strict=True)),
+        Method("oracle", ("controller=!OracleSwitch {}",),
+               "the best demonstrator for the ground under the robot (privileged)"),
+    ]
+    return {m.name: m for m in methods}
+
+
+METHODS: dict[str, Method] = _Methods()
+QUALIFIERS = tuple(f"demo_{d}" for d in DEMONSTRATORS)
+"""The methods the qualification judges the suite by (the five demonstrators)."""
+
+
+def TrialSeed(course: int, repeat: int) -> int:
+    return int(course) + int(repeat) * REPEAT_STRIDE
+
+
+def LoadSuites(path: str | Path = SUITES_FILE) -> SuitesFile:
+    """The committed suites; refused if fixed with another generator version or overlapping."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    from nauts_drake.world.courses import GENERATOR_VERSION
+
+    path = Path(path)
+    try:
+        suites = yaml_load_typed(schema=SuitesFile, data=path.read_text())
+    except Exception as e:  # noqa: BLE001 - any unreadable file is the same user error
+        raise BenchError(f"{path}: not a suites file: {e}") from e
+    if suites.generator_version != GENERATOR_VERSION:
+        raise BenchError(f"{path}: the suites were fixed with generator version "
+                         f"{suites.generator_version}, this is version {GENERATOR_VERSION}: "
+                         "the same seeds would give other courses")
+    overlap = set(suites.dev.courses) & set(suites.test.courses)
+    if overlap:
+        raise BenchError(f"{path}: dev and test share courses {sorted(overlap)}")
+    return suites
+
+
+def SuiteTrials(suite_name: str, suites: SuitesFile | None = None,
+                courses: int | None = None) -> list[tuple[int, int]]:
+    """(course seed, scenario seed) of every trial of a suite (the first `courses` only)."""
+    if suite_name not in SUITE_NAMES:
+        raise BenchError(f"--suite {suite_name}: expected one of {SUITE_NAMES}")
+    suite: Suite = getattr(suites or LoadSuites(), suite_name)
+    chosen = suite.courses[:courses] if courses else suite.courses
+    return [(c, TrialSeed(c, r)) for c in chosen for r in range(suite.repeats)]
+
+
+def CourseDiagramPath(out: Path, course: int, trial_seed: int) -> Path:
+    return out / "courses" / f"c{course}_s{trial_seed}.yaml"
+
+
+def WriteCourseDiagram(out: Path, course: int, trial_seed: int) -> Path:
+    """The diagram of one (course, seed): the base diagram with the course's scenario."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+    from nauts_drake.world.courses import GENERATOR_VERSION, GenerateCourse
+
+    generated = GenerateCourse(course)
+    spec = dc.replace(LoadDiagramSpec(BASE_DIAGRAM), scenario=generated.Scenario(trial_seed))
+    path = CourseDiagramPath(out, course, trial_seed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    header = (f"# Benchmark course c{course} (generator version {GENERATOR_VERSION}), scenario "
+              f"seed {trial_seed}: {generated.length_m:.1f} m, sections "
+              + ", ".join(f"{s.type} {s.start_m:.1f}-{s.end_m:.1f} m" for s in generated.sections)
+              + f"\n# nauts-drake simulate {path}\n")
+    AtomicWriteText(path, header + yaml_dump_typed(spec, schema=DiagramSpec))
+    return path
+
+
+def Generate(suite_name: str, out: str | Path, courses: int | None = None,
+             figure: str | Path | None = None) -> list[dict]:
+    """Writes the suite's course diagrams and `courses.csv` (difficulty metrics); returns its
+    rows."""
+    from nauts_drake.evaluation.benchmark import PlotCourses, WriteCsv
+    from nauts_drake.world.courses import CourseDifficulty, GenerateCourse
+
+    out = Path(out)
+    rows = []
+    for course, seed in SuiteTrials(suite_name, courses=courses):
+        WriteCourseDiagram(out, course, seed)
+        generated = GenerateCourse(course)
+        rows.append({"suite": suite_name, "course": course, "seed": seed,
+                     "sections": " ".join(s.type for s in generated.sections),
+                     **{k: round(v, 3) for k, v in CourseDifficulty(generated, seed).items()}})
+    WriteCsv(out / "courses.csv", rows)
+    if figure:
+        PlotCourses([(c, s) for c, s in SuiteTrials(suite_name, courses=courses)][:6], figure)
+    return rows
+
+
+def RunBenchTrial(task: dict) -> dict:
+    """Worker: one trial (the campaign's), plus its score and section crossings."""
+    import numpy as np
+
+    from nauts_drake.evaluation.benchmark import Score
+    from nauts_drake.evaluation.sections import SectionCrossings
+    from nauts_drake.jobs.campaign import RunTrial
+    from nauts_drake.world.courses import GenerateCourse
+
+    folder = Path(task["folder"])
+    summary = RunTrial(task, write=False)
+    course = GenerateCourse(task["course"])
+    with np.load(folder / "logs.npz") as logs:
+        crossings = SectionCrossings(course, logs["t"], logs["true_pose"][:, :2],
+                                     summary["reached_goal"], summary["failure"])
+    summary.update(method=task["method"], course=task["course"], seed=task["seed"],
+                   optimal_time_s=course.optimal_time_s,
+                   score=Score(summary["reached_goal"], summary["time_s"], course.optimal_time_s),
+                   sections=[dc.asdict(c) for c in crossings])
+    AtomicWriteText(folder / "result.json", json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int = 1,
+             executor: str = "local", address: str | None = None, resume: bool = False,
+             courses: int | None = None, progress: bool = True, command: str = "") -> Path:
+    """Runs the suite for every method (see the module docstring); returns results.md's path."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from nauts_drake.evaluation.benchmark import Report
+    from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+    from nauts_drake.world.courses import GENERATOR_VERSION
+
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise BenchError(f"--methods: unknown {', '.join(unknown)}; known: "
+                         + ", ".join(METHODS))
+    if len(set(methods)) != len(methods):
+        raise BenchError(f"--methods: a method is named twice ({' '.join(methods)})")
+    out = Path(out)
+    trials = SuiteTrials(suite_name, courses=courses)
+    settings = {"suite": suite_name, "generator_version": GENERATOR_VERSION,
+                "courses": sorted({c for c, _ in trials}), "trials": len(trials)}
+    _CheckSettings(out, settings, resume)
+    executor_ = Executor(executor, workers, address)
+    recorded = json.loads((out / "bench.json").read_text()) if resume else {}
+    settings["methods"] = list(dict.fromkeys([*recorded.get("methods", []), *methods]))
+    settings["commands"] = [*recorded.get("commands", []), command]
+    out.mkdir(parents=True, exist_ok=True)
+    AtomicWriteText(out / "bench.json", json.dumps(settings, indent=2) + "\n")
+    tasks, done = [], 0
+    for course, seed in trials:  # course by course: a stopped run has every method alike
+        for method in methods:
+            folder = out / "trials" / method / f"c{course}" / f"seed{seed}"
+            if (folder / "result.json").exists():
+                done += 1
+                continue
+            (folder / "error.txt").unlink(missing_ok=True)
+            diagram = CourseDiagramPath(out, course, seed)
+            if not diagram.exists():
+                WriteCourseDiagram(out, course, seed)
+            spec = LoadDiagramSpec(diagram, list(METHODS[method].overrides))
+            tasks.append({"diagram": str(diagram), "folder": str(folder), "method": method,
+                          "course": course, "seed": seed,
+                          "spec_yaml": yaml_dump_typed(spec, schema=DiagramSpec)})
+    bar = ProgressBar(done + len(tasks), "trial", progress, initial=done)
+    started = time.perf_counter()
+    try:
+        for k, result in executor_.Map(RunBenchTrial, tasks):
+            task = tasks[k]
+            if "error" in result:
+                folder = Path(task["folder"])
+                folder.mkdir(parents=True, exist_ok=True)
+                AtomicWriteText(folder / "error.txt", result["traceback"])
+            bar.Advance(f"{task['method']} c{task['course']} seed {task['seed']}: "
+                        + ("error" if "error" in result else "goal" if result["reached_goal"]
+                           else str(result["failure"] or result["stopped"])))
+    finally:
+        bar.Close()
+    return Report(out, wall_s=time.perf_counter() - started)
+
+
+def _CheckSettings(out: Path, settings: dict, resume: bool) -> None:
+    record = out / "bench.json"
+    if out.exists() and not out.is_dir():
+        raise BenchError(f"--out {out}: is a file, not a folder")
+    if not resume:
+        if (out / "trials").exists() and any((out / "trials").rglob("result.json")):
+            raise BenchError(f"--out {out}: already holds trial results; pass --resume to "
+                             "continue that run, or another folder")
+        return
+    if not record.exists():
+        if (out / "trials").exists():
+            raise BenchError(f"--out {out}: has trials but no bench.json; not a bench run")
+        return
+    recorded = json.loads(record.read_text())
+    differences = [f"{key} {recorded.get(key)!r} there, {value!r} here"
+                   for key, value in settings.items() if recorded.get(key) != value]
+    if differences:
+        raise BenchError(f"--resume {out}: that run has other settings: "
+                         + "; ".join(differences))

@@ -1,0 +1,317 @@
+"""The benchmark's courses: seeded off-road routes made of terrain sections (docs/benchmark.md).
+
+`GenerateCourse(seed)` draws one course: a straight route of 20-40 m from the origin in a random
+direction, the robot's start yaw drawn at random against it (the goal may lie behind the
+robot), and 3-5 *sections* along the route, each of one `SECTION_TYPES` type with that type's
+obstacles. `Course.Scenario(trial_seed)` gives the `ScenarioConfig` a diagram runs: a
+`PatchworkTerrain` whose patches are the sections (stripes across the route, no jitter: the
+layout belongs to the course), while the scenario seed decides what every scenario seed
+decides (the bumps, each rock, tree, log and tuft, the sensor noise). So a course is a fixed
+sequence of terrain, and its trial seeds are draws of the same design.
+
+A section of type
+- concrete, short_grass, gravel, mud: bare ground of that type;
+- medium_rocks, large_rocks: that ground with the training scenarios' rocks;
+- forest: the training forest (brown trunks, logs);
+- leaf_litter: the unseen forest (birch trunks, mossy logs, rocks and branches in the litter);
+- tall_grass: short grass with a band of deformable tall grass across the route hiding rocks,
+  open on one side (the way around is 2.5-5 m off the route).
+
+`CourseDifficulty(course, seed)` gives the BARN-style difficulty metrics of one (course, seed)
+from its placed obstacles (no Drake plant is built).
+
+`GENERATOR_VERSION` changes whenever the same seed would give another course; the suites
+(`diagrams/bench/suites.yaml`) name the version they were fixed with, and loading a suite of
+another version is refused.
+
+Frames: world W, z up; the route frame has its x along the route from the start (station s,
+metres) and y to the left (lateral offset, metres).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from nauts_drake.spec.world import (
+    BranchField,
+    LogField,
+    PatchworkTerrain,
+    RockField,
+    ScenarioConfig,
+    TallGrassField,
+    TerrainPatch,
+    TreeField,
+)
+
+GENERATOR_VERSION = 1
+
+SECTION_TYPES = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks", "forest",
+                 "tall_grass", "leaf_litter", "mud")
+"""The six training types, the two unseen ones of the paper's tests (tall grass hiding rocks,
+the unseen forest's leaf litter) and one unseen type whose physics no training ground has
+(mud: the lowest friction but leaf litter's, the highest rolling resistance)."""
+UNSEEN_SECTION_TYPES = ("tall_grass", "leaf_litter", "mud")
+ROUGH_SECTION_TYPES = ("gravel", "medium_rocks", "large_rocks", "forest", "leaf_litter", "mud")
+"""Sections whose ground is bumpy, strewn or soft (the difficulty metric's rough fraction)."""
+
+LENGTH_RANGE = (20.0, 40.0)
+"""Route length, start to goal, metres."""
+MIN_SECTION_LENGTH = 5.0
+HALF_WIDTH = 7.0
+"""The terrain reaches at least this far either side of the route, metres."""
+END_MARGIN = 3.0
+"""... and this far behind the start and beyond the goal, metres."""
+RESOLUTION = 0.2
+"""Ground mesh grid, metres (gravel's shortest bumps, 0.3 m, are cut at this grid)."""
+TOP_SPEED = 1.0
+"""The Husky's top speed, m/s: the optimal time OT of a course is its length over it."""
+GOAL_RADIUS = 1.0
+GRASS_GAP_RANGE = (2.5, 5.0)
+"""How far off the route (m) the tall-grass band ends on its open side."""
+OBSTACLE_HEIGHT = 0.12
+"""Rocks at least this tall above ground count as obstacles in the metrics (the demonstrators'
+`rock_min_height`: the chassis catches them)."""
+
+
+@dc.dataclass(frozen=True)
+class Section:
+    type: str
+    start_m: float
+    """Station of the section's start along the route, metres (the first starts at 0)."""
+    end_m: float
+    """Station of its end (the last ends at the goal, the route's length)."""
+    grass_side: int = 0
+    """tall_grass: the side (+1 left, -1 right of the route) where the band is open."""
+    grass_gap_m: float = 0.0
+    """tall_grass: how far off the route the band ends on that side, metres."""
+
+    @property
+    def length_m(self) -> float:
+        return self.end_m - self.start_m
+
+
+@dc.dataclass(frozen=True)
+class Course:
+    seed: int
+    version: int
+    heading: float
+    """Direction of the route (start to goal) in the world frame, radians."""
+    start_yaw: float
+    """The robot's yaw at the start, radians (anything relative to `heading`)."""
+    length_m: float
+    sections: tuple[Section, ...]
+
+    @property
+    def name(self) -> str:
+        return f"c{self.seed}"
+
+    @property
+    def direction(self) -> np.ndarray:
+        return np.array([math.cos(self.heading), math.sin(self.heading)])
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.length_m * self.direction
+
+    @property
+    def optimal_time_s(self) -> float:
+        """OT: the route's length at the top speed, seconds."""
+        return self.length_m / TOP_SPEED
+
+    @property
+    def time_limit_s(self) -> float:
+        """Four times OT plus 20 s: the slowest demonstrator (0.3 m/s on large rocks) finishes
+        a course of large rocks within it."""
+        return 4.0 * self.optimal_time_s + 20.0
+
+    def Station(self, xy: np.ndarray) -> np.ndarray:
+        """Station s along the route (m) of world points (..., 2)."""
+        return np.asarray(xy, float) @ self.direction
+
+    def Lateral(self, xy: np.ndarray) -> np.ndarray:
+        """Offset to the left of the route (m) of world points (..., 2)."""
+        d = self.direction
+        return np.asarray(xy, float) @ np.array([-d[1], d[0]])
+
+    def SectionAt(self, station: float) -> int:
+        """Index of the section at a station (clipped to the first and the last)."""
+        for k, section in enumerate(self.sections):
+            if station < section.end_m:
+                return k
+        return len(self.sections) - 1
+
+    def Terrain(self) -> PatchworkTerrain:
+        """The ground and its obstacles as a `PatchworkTerrain` (the layout has no jitter)."""
+        d, n = self.direction, np.array([-self.direction[1], self.direction[0]])
+        corners = [s * d + w * n for s in (-END_MARGIN, self.length_m + END_MARGIN)
+                   for w in (-HALF_WIDTH, HALF_WIDTH)]
+        low, high = np.min(corners, axis=0), np.max(corners, axis=0)
+        across = 2.0 * float(np.hypot(*(high - low)))  # a stripe spans the whole terrain
+        patches = []
+        last = len(self.sections) - 1
+        for k, section in enumerate(self.sections):
+            begin = -END_MARGIN - 1.0 if k == 0 else section.start_m
+            end = self.length_m + END_MARGIN + 1.0 if k == last else section.end_m
+            ground = "short_grass" if section.type == "tall_grass" else section.type
+            middle = 0.5 * (begin + end) * d
+            patches.append(TerrainPatch(type=ground, center=_List(middle),
+                                        size=[end - begin, across], yaw=self.heading,
+                                        edge_noise=0.25))
+            if section.type == "tall_grass":
+                # The band: from beyond the far edge of the terrain to `grass_gap_m` off the
+                # route on its open side, 0.5 m short of the section's ends.
+                band_width = across
+                offset = section.grass_side * (section.grass_gap_m - band_width / 2)
+                centre = 0.5 * (section.start_m + section.end_m) * d + offset * n
+                patches.append(TerrainPatch(
+                    type="tall_grass", center=_List(centre),
+                    size=[max(section.length_m - 1.0, 1.0), band_width], yaw=self.heading,
+                    edge_noise=0.4))
+        return PatchworkTerrain(
+            size_x=_Round(high[0] - low[0]), size_y=_Round(high[1] - low[1]),
+            center=_List(0.5 * (low + high)), resolution=RESOLUTION, base="short_grass",
+            patches=patches, relief=0.06, relief_wavelength=12.0, flat_center=[0.0, 0.0],
+            flat_radius=1.0, keep_clear=1.5, **_Obstacles({s.type for s in self.sections}))
+
+    def Scenario(self, trial_seed: int) -> ScenarioConfig:
+        """The scenario of one trial on this course."""
+        return ScenarioConfig(terrain=self.Terrain(), start=[0.0, 0.0, _Round(self.start_yaw, 4)],
+                              goal=_List(self.goal), goal_radius=GOAL_RADIUS,
+                              time_limit=_Round(self.time_limit_s), seed=int(trial_seed))
+
+
+def GenerateCourse(seed: int) -> Course:
+    """The course of one generator seed (`GENERATOR_VERSION`)."""
+    rng = np.random.default_rng([int(seed), GENERATOR_VERSION, 0xC0C5E])
+    length = float(rng.uniform(*LENGTH_RANGE))
+    heading = float(rng.uniform(-math.pi, math.pi))
+    start_yaw = _Wrap(heading + float(rng.uniform(-math.pi, math.pi)))
+    count = int(np.clip(round(length / 8.0), 3, 5))
+    spare = length - count * MIN_SECTION_LENGTH
+    lengths = MIN_SECTION_LENGTH + spare * rng.dirichlet(2.0 * np.ones(count))
+    types = rng.choice(len(SECTION_TYPES), size=count, replace=False)
+    ends = np.cumsum(lengths)
+    sections = []
+    for k, type_index in enumerate(types):
+        begin = 0.0 if k == 0 else float(ends[k - 1])
+        section = Section(type=SECTION_TYPES[int(type_index)], start_m=_Round(begin),
+                          end_m=_Round(length if k == count - 1 else float(ends[k])))
+        if section.type == "tall_grass":
+            section = dc.replace(section, grass_side=int(rng.choice([-1, 1])),
+                                 grass_gap_m=_Round(float(rng.uniform(*GRASS_GAP_RANGE))))
+        sections.append(section)
+    return Course(seed=int(seed), version=GENERATOR_VERSION, heading=_Round(heading, 4),
+                  start_yaw=_Round(start_yaw, 4), length_m=_Round(length), sections=tuple(sections))
+
+
+# --- Difficulty (BARN-style) -----------------------------------------------------------------
+
+
+def CourseDifficulty(course: Course, trial_seed: int) -> dict[str, float]:
+    """The difficulty metrics of one (course, seed), from the placed obstacles and ground.
+
+    - length_m: the route's length;
+    - turn_rad: |start yaw - route heading| (pi: the goal straight behind the robot);
+    - obstacle_density: obstacles (trees, logs, rocks >= `OBSTACLE_HEIGHT` tall) per m^2
+      within 2 m of the route;
+    - narrowest_gap_m: the tightest passage near the route: over the obstacles within 2 m of
+      it, the smallest edge-to-edge distance to another obstacle (5 m when none is closer);
+    - rough_fraction, unseen_fraction, grass_fraction: the share of the route's length over
+      `ROUGH_SECTION_TYPES`, `UNSEEN_SECTION_TYPES` and tall grass.
+    """
+    from nauts_drake.world.obstacles import PlaceObstacles
+    from nauts_drake.world.patchwork import MakeTerrainMap
+    from nauts_drake.world.world import KeepClearDiscs
+
+    scenario = course.Scenario(trial_seed)
+    tmap = MakeTerrainMap(scenario.terrain, scenario.seed)
+    layout = PlaceObstacles(scenario.terrain, tmap, scenario.seed, KeepClearDiscs(scenario))
+    discs = ObstacleDiscs(layout)
+    near = np.zeros(0, bool)
+    if len(discs):
+        station = course.Station(discs[:, :2])
+        lateral = np.abs(course.Lateral(discs[:, :2]))
+        near = (station >= 0) & (station <= course.length_m) & (lateral - discs[:, 2] <= 2.0)
+    gap = 5.0
+    for k in np.flatnonzero(near):
+        others = np.delete(discs, k, axis=0)
+        if len(others):
+            edge = np.hypot(*(others[:, :2] - discs[k, :2]).T) - others[:, 2] - discs[k, 2]
+            gap = min(gap, float(max(edge.min(), 0.0)))
+    share = {name: sum(s.length_m for s in course.sections if s.type in types) / course.length_m
+             for name, types in (("rough", ROUGH_SECTION_TYPES), ("unseen", UNSEEN_SECTION_TYPES),
+                                 ("grass", ("tall_grass",)))}
+    return {"length_m": course.length_m,
+            "turn_rad": abs(_Wrap(course.start_yaw - course.heading)),
+            "obstacle_density": float(np.count_nonzero(near)) / (4.0 * course.length_m),
+            "narrowest_gap_m": gap,
+            "rough_fraction": share["rough"], "unseen_fraction": share["unseen"],
+            "grass_fraction": share["grass"]}
+
+
+def ObstacleDiscs(layout) -> np.ndarray:
+    """(K, 3) discs [x, y, radius] of the obstacles that block the robot: trees, logs (each a
+    chain of discs along it), rocks at least `OBSTACLE_HEIGHT` tall."""
+    discs = [(t.position[0], t.position[1], t.radius) for t in layout.trees]
+    for log in layout.logs:
+        half = 0.5 * log.length
+        direction = np.array([math.cos(log.yaw), math.sin(log.yaw)])
+        for f in np.linspace(-1.0, 1.0, max(2, int(log.length / log.radius / 2) + 1)):
+            x, y = np.asarray(log.center[:2]) + f * half * direction
+            discs.append((x, y, log.radius))
+    for rock in layout.rocks:
+        if rock.height_above_ground >= OBSTACLE_HEIGHT:
+            discs.append((rock.center[0], rock.center[1], max(rock.semi_axes[:2])))
+    return np.array(discs, float).reshape(-1, 3)
+
+
+# --- Helpers ---------------------------------------------------------------------------------
+
+
+def _Obstacles(types: set[str]) -> dict[str, list]:
+    """The obstacle fields of the section types present (keyed by their ground type)."""
+    fields: dict[str, list] = {"rocks": [], "trees": [], "logs": [], "branches": [], "grass": []}
+    if "medium_rocks" in types:
+        fields["rocks"].append(RockField(ground="medium_rocks", density=0.5,
+                                         diameter=[0.10, 0.20], buried=0.35, min_spacing=0.5))
+    if "large_rocks" in types:
+        fields["rocks"].append(RockField(ground="large_rocks", density=0.12,
+                                         diameter=[0.20, 0.35], buried=0.4, min_spacing=1.0))
+    if "forest" in types:
+        fields["trees"].append(TreeField(ground="forest", density=0.04,
+                                         trunk_radius=[0.12, 0.25], min_spacing=2.5,
+                                         look="bark_brown"))
+        fields["logs"].append(LogField(ground="forest", density=0.006, length=[1.5, 3.0],
+                                       radius=[0.08, 0.14], look="log_brown"))
+    if "leaf_litter" in types:
+        fields["trees"].append(TreeField(ground="leaf_litter", density=0.045,
+                                         trunk_radius=[0.10, 0.22], min_spacing=2.4,
+                                         look="bark_birch"))
+        fields["logs"].append(LogField(ground="leaf_litter", density=0.006, length=[1.5, 3.0],
+                                       radius=[0.08, 0.14], look="log_mossy"))
+        fields["rocks"].append(RockField(ground="leaf_litter", density=0.03,
+                                         diameter=[0.15, 0.30], buried=0.4, min_spacing=1.0))
+        fields["branches"].append(BranchField(ground="leaf_litter", density=0.02,
+                                              length=[0.6, 1.4], thickness=[0.025, 0.05]))
+    if "tall_grass" in types:
+        fields["rocks"].append(RockField(ground="tall_grass", density=0.03,
+                                         diameter=[0.28, 0.40], buried=0.3, inset=1.5,
+                                         min_spacing=2.0))
+        fields["grass"].append(TallGrassField(ground="tall_grass", density=2.5,
+                                              height=[0.6, 1.2]))
+    return fields
+
+
+def _Wrap(angle: float) -> float:
+    return float((angle + math.pi) % (2 * math.pi) - math.pi)
+
+
+def _Round(value: float, digits: int = 3) -> float:
+    return round(float(value), digits)
+
+
+def _List(point: np.ndarray) -> list[float]:
+    return [_Round(v) for v in point]

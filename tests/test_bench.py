@@ -1,0 +1,207 @@
+"""The benchmark: the course generator, the fixed suites, the section crossings, the statistics
+and the report (nauts_drake.world.courses, nauts_drake.jobs.bench,
+nauts_drake.evaluation.benchmark, nauts_drake.evaluation.sections)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import scipy.stats
+
+from nauts_drake.evaluation.benchmark import InterquartileMean, ReadTrials, Report, Score
+from nauts_drake.evaluation.paired import BootstrapMean, ExactMcNemar, Wilson
+from nauts_drake.evaluation.sections import Qualification, SectionCrossings
+from nauts_drake.jobs.bench import (
+    BenchError,
+    LoadSuites,
+    SuiteTrials,
+    WriteCourseDiagram,
+)
+from nauts_drake.policies.privileged_map import PrivilegedMap
+from nauts_drake.spec.demonstrators import ObstacleAvoidance
+from nauts_drake.spec.diagram import LoadDiagramSpec
+from nauts_drake.world.courses import (
+    LENGTH_RANGE,
+    SECTION_TYPES,
+    CourseDifficulty,
+    GenerateCourse,
+)
+from nauts_drake.world.obstacles import PlaceObstacles
+from nauts_drake.world.patchwork import MakeTerrainMap
+from nauts_drake.world.world import KeepClearDiscs, World
+
+
+def test_a_course_is_a_pure_function_of_its_seed_and_its_sections_tile_the_route():
+    first, again, other = GenerateCourse(1003), GenerateCourse(1003), GenerateCourse(1004)
+    assert first == again and first.Scenario(5) == again.Scenario(5)
+    assert first != other
+    headings, turns = [], []
+    for seed in range(40):
+        course = GenerateCourse(seed)
+        assert LENGTH_RANGE[0] <= course.length_m <= LENGTH_RANGE[1]
+        assert 3 <= len(course.sections) <= 5
+        types = [s.type for s in course.sections]
+        assert len(set(types)) == len(types) and set(types) <= set(SECTION_TYPES)
+        assert course.sections[0].start_m == 0 and course.sections[-1].end_m == course.length_m
+        for a, b in zip(course.sections, course.sections[1:], strict=False):
+            assert a.end_m == b.start_m and a.length_m >= 5.0 - 1e-9
+        scenario = course.Scenario(seed)
+        assert scenario.terrain.Contains(scenario.start[:2])
+        assert scenario.terrain.Contains(scenario.goal)
+        assert math.isclose(np.hypot(*scenario.goal), course.length_m, abs_tol=2e-3)
+        headings.append(course.heading)
+        turns.append(abs(math.remainder(course.start_yaw - course.heading, 2 * math.pi)))
+    # Routes go every way, and the goal is sometimes behind the robot.
+    assert np.ptp(headings) > 5.0 and max(turns) > 2.5 and min(turns) < 0.8
+    # The ground under the route follows the sections.
+    course = GenerateCourse(1003)
+    tmap = MakeTerrainMap(course.Scenario(1003).terrain, 1003)
+    for section in course.sections:
+        middle = 0.5 * (section.start_m + section.end_m) * course.direction
+        expected = "short_grass" if section.type == "tall_grass" else section.type
+        assert tmap.terrain_type_at(*middle) in (expected, "tall_grass")
+
+
+def test_the_suites_are_fixed_disjoint_and_tied_to_the_generator_version(tmp_path):
+    suites = LoadSuites()
+    assert len(suites.dev.courses) >= 24 and len(suites.test.courses) >= 40
+    assert not set(suites.dev.courses) & set(suites.test.courses)
+    trials = SuiteTrials("dev", suites)
+    assert trials[0] == (suites.dev.courses[0], suites.dev.courses[0])
+    # Every section type is on some course of each suite, unseen ones included.
+    for name in ("dev", "test"):
+        seen = {s.type for c in getattr(suites, name).courses for s in GenerateCourse(c).sections}
+        assert seen == set(SECTION_TYPES), name
+    stale = tmp_path / "suites.yaml"
+    stale.write_text("generator_version: 0\ndev: {courses: [1]}\ntest: {courses: [2]}\n")
+    with pytest.raises(BenchError, match="generator version 0"):
+        LoadSuites(stale)
+    overlapping = tmp_path / "overlap.yaml"
+    overlapping.write_text("generator_version: 1\ndev: {courses: [1, 2]}\ntest: {courses: [2]}\n")
+    with pytest.raises(BenchError, match="share courses"):
+        LoadSuites(overlapping)
+
+
+def _CourseIsDrivable(course_seed: int, trial_seed: int) -> bool:
+    """A path around every obstacle ObstacleAvoidance avoids (the most cautious demonstrator:
+    trees, logs, rocks >= 0.2 m, tall grass, with its 0.45 m margin) leads from start to goal."""
+    scenario = GenerateCourse(course_seed).Scenario(trial_seed)
+    tmap = MakeTerrainMap(scenario.terrain, trial_seed)
+    layout = PlaceObstacles(scenario.terrain, tmap, trial_seed, KeepClearDiscs(scenario))
+    world = World(scenario, tmap, layout, [], [], [], [], None)
+    plan = PrivilegedMap(world, ObstacleAvoidance().avoid)
+    cost = plan.CostToGo(np.asarray(scenario.goal))
+    return math.isfinite(cost[plan.Index(0.0, 0.0)])
+
+
+def test_the_first_dev_courses_build_and_a_demonstrator_can_plan_through_them(tmp_path):
+    for course, seed in SuiteTrials("dev")[:3]:
+        spec = LoadDiagramSpec(WriteCourseDiagram(tmp_path, course, seed))
+        assert spec.scenario == GenerateCourse(course).Scenario(seed)
+        assert _CourseIsDrivable(course, seed)
+        difficulty = CourseDifficulty(GenerateCourse(course), seed)
+        assert 0 <= difficulty["unseen_fraction"] <= 1 and difficulty["narrowest_gap_m"] >= 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("suite", ["dev", "test"])
+def test_every_course_of_both_suites_builds_and_is_drivable(tmp_path, suite):
+    for course, seed in SuiteTrials(suite):
+        LoadDiagramSpec(WriteCourseDiagram(tmp_path, course, seed))
+        assert _CourseIsDrivable(course, seed), (course, seed)
+
+
+def test_section_crossings_follow_the_robot_along_the_route():
+    course = GenerateCourse(1003)
+    ends = [s.end_m for s in course.sections]
+    # Straight along the route at 0.5 m/s, stopping (a failure) inside the third section.
+    stop = 0.5 * (course.sections[2].start_m + course.sections[2].end_m)
+    t = np.arange(0.0, 2 * stop, 0.1)
+    s = np.minimum(0.5 * t, stop)
+    xy = s[:, None] * course.direction
+    crossings = SectionCrossings(course, t, xy, reached_goal=False, failure="stuck")
+    assert [c.entered for c in crossings] == [True, True, True, False, False]
+    assert [c.crossed for c in crossings] == [True, True, False, False, False]
+    assert [c.failed for c in crossings] == [False, False, True, False, False]
+    assert crossings[0].time_s == pytest.approx(2 * ends[0], abs=0.11)
+    assert crossings[1].pace_s_per_m == pytest.approx(2.0, abs=0.05)
+    # A run to the goal crosses every section; the last one ends with the goal.
+    t = np.arange(0.0, 2 * course.length_m, 0.1)
+    xy = np.minimum(0.5 * t, course.length_m - 1.0)[:, None] * course.direction
+    crossings = SectionCrossings(course, t, xy, reached_goal=True, failure=None)
+    assert all(c.crossed for c in crossings) and not any(c.failed for c in crossings)
+
+
+def test_the_qualification_rule_is_crossings_first_then_pace():
+    rows = []
+    for method, crossed, time_s in (("demo_a", [True, True], [10, 10]),
+                                    ("demo_b", [True, False], [5, None]),
+                                    ("demo_c", [True, True], [8, 9])):
+        for k in range(2):
+            rows.append({"method": method, "type": "mud", "entered": True,
+                         "crossed": crossed[k], "time_s": time_s[k], "length_m": 5.0})
+    table, best = Qualification(rows)
+    assert best == {"mud": "demo_c"}  # b is fastest but crossed 1 of 2
+    assert table["mud"]["demo_b"].crossed == 1
+    assert table["mud"]["demo_c"].median_pace == pytest.approx(1.7)
+
+
+def test_statistics_match_scipy():
+    for k, n in ((0, 10), (3, 10), (17, 20), (50, 50)):
+        low, high = scipy.stats.binomtest(k, n).proportion_ci(method="wilson")
+        assert Wilson(k, n) == pytest.approx((low, high), abs=1e-9)
+    for a, b in ((0, 5), (2, 9), (7, 7)):
+        assert ExactMcNemar(a, b) == pytest.approx(
+            scipy.stats.binomtest(min(a, b), a + b, 0.5).pvalue, abs=1e-12)
+    rng = np.random.default_rng(3)
+    values = rng.uniform(size=48)
+    assert InterquartileMean(values) == pytest.approx(scipy.stats.trim_mean(values, 0.25))
+    mean, low, high = BootstrapMean(values, np.random.default_rng(0))
+    reference = scipy.stats.bootstrap((values,), np.mean, method="percentile",
+                                      random_state=0).confidence_interval
+    assert mean == pytest.approx(values.mean())
+    assert (low, high) == pytest.approx((reference.low, reference.high), abs=0.01)
+    # The score: time-sensitive between OT and 4 OT, 0 for a failure.
+    assert Score(True, 20.0, 20.0) == 1.0 and Score(True, 40.0, 20.0) == 0.5
+    assert Score(True, 200.0, 20.0) == 0.25 and Score(False, 10.0, 20.0) == 0.0
+
+
+def _HandMadeTrial(out, method, course, seed, reached, time_s, sections):
+    folder = out / "trials" / method / f"c{course}" / f"seed{seed}"
+    folder.mkdir(parents=True)
+    result = {"reached_goal": reached, "failure": None if reached else "stuck",
+              "time_s": time_s, "distance_m": time_s * 0.8, "optimal_time_s": 20.0,
+              "score": Score(reached, time_s, 20.0), "privileged": method.startswith("demo_"),
+              "wall_s": 1.0, "sections": sections}
+    (folder / "result.json").write_text(json.dumps(result))
+
+
+def test_report_on_a_hand_made_run_gives_the_known_table(tmp_path):
+    def Sections(crossed_second: bool, second_time: float | None):
+        return [{"index": 0, "type": "concrete", "length_m": 10.0, "entered": True,
+                 "crossed": True, "failed": False, "time_s": 10.0},
+                {"index": 1, "type": "mud", "length_m": 10.0, "entered": True,
+                 "crossed": crossed_second, "failed": not crossed_second,
+                 "time_s": second_time}]
+
+    # nauts: 4 of 4 at 40 s (score 0.5); demo_x: 2 of 4 at 20 s (score 1 or 0).
+    for k in range(4):
+        _HandMadeTrial(tmp_path, "nauts", 1, k, True, 40.0, Sections(True, 30.0))
+        _HandMadeTrial(tmp_path, "demo_x", 1, k, k < 2, 20.0, Sections(k < 2, 10.0))
+    (tmp_path / "trials" / "demo_x" / "c2" / "seed0").mkdir(parents=True)
+    (tmp_path / "trials" / "demo_x" / "c2" / "seed0" / "error.txt").write_text(
+        "Traceback...\nRuntimeError: boom\n")
+    Report(tmp_path, figures=False)
+    trials, sections = ReadTrials(tmp_path)
+    assert len(trials) == 9 and sum(bool(t["error"]) for t in trials) == 1
+    assert len(sections) == 16
+    text = (tmp_path / "results.md").read_text()
+    assert "| nauts | 4 | 4/4 [51%, 100%] | 0.500 [0.500, 0.500] | 0.500 |" in text
+    assert "| demo_x (privileged) | 4 (1 errors) | 2/4 [15%, 85%] |" in text
+    # Paired: nauts alone succeeded on 2 pairs; McNemar p = 0.5; score difference 0.
+    assert "| demo_x | 4 | 2 / 0 | 0.500 | 0.000 [" in text
+    assert "| mud | 2/4, 1.00 s/m | x |" in text
+    assert "| demo_x | 4/4 | 2/4 |" in text
+    rows = (tmp_path / "results.csv").read_text().splitlines()
+    assert rows[0].startswith("method,course,seed,reached_goal") and len(rows) == 10

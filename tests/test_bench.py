@@ -205,3 +205,77 @@ def test_report_on_a_hand_made_run_gives_the_known_table(tmp_path):
     assert "| demo_x | 4/4 | 2/4 |" in text
     rows = (tmp_path / "results.csv").read_text().splitlines()
     assert rows[0].startswith("method,course,seed,reached_goal") and len(rows) == 10
+
+
+def test_the_oracle_drives_with_the_style_its_table_names_for_the_ground_ahead():
+    from nauts_drake.policies.demonstrators import OracleSwitchPolicy
+    from nauts_drake.spec.demonstrators import OracleSwitch, TerrainChoice
+
+    course = GenerateCourse(1001)  # concrete, short_grass, large_rocks
+    scenario = course.Scenario(1001)
+    tmap = MakeTerrainMap(scenario.terrain, 1001)
+    layout = PlaceObstacles(scenario.terrain, tmap, 1001, KeepClearDiscs(scenario))
+    world = World(scenario, tmap, layout, [], [], [], [], None)
+    oracle = OracleSwitchPolicy(OracleSwitch(), world)
+    goal = np.asarray(scenario.goal)
+    for section, expected in ((course.sections[0], "max_speed"),
+                              (course.sections[2], "obstacle_avoidance")):
+        x, y = 0.5 * (section.start_m + section.end_m) * course.direction
+        state = np.array([x, y, course.heading, 0.5, 0.0])
+        assert oracle.StyleAt(state) == expected
+        np.testing.assert_array_equal(
+            oracle.Twist(1.0, state, goal, np.zeros(2)),
+            oracle.styles[expected].Twist(1.0, state, goal, np.zeros(2)))
+    custom = OracleSwitchPolicy(OracleSwitch(choices=[TerrainChoice("concrete", "min_steering")],
+                                             default="adaptive_maneuvers"), world)
+    x, y = 0.5 * course.sections[0].end_m * course.direction
+    assert custom.StyleAt(np.array([x, y, course.heading, 0.0, 0.0])) == "min_steering"
+    x, y = 0.5 * (course.sections[1].start_m + course.sections[1].end_m) * course.direction
+    assert custom.StyleAt(np.array([x, y, course.heading, 0.0, 0.0])) == "adaptive_maneuvers"
+    with pytest.raises(Exception, match="demonstrator"):
+        LoadDiagramSpec("diagrams/bench/base.yaml",
+                        ["controller=!OracleSwitch {choices: [{type: mud, demonstrator: fast}]}"])
+
+
+def test_bench_run_refuses_bad_settings_before_any_trial(tmp_path):
+    from nauts_drake.jobs.bench import RunBench
+
+    with pytest.raises(BenchError, match="unknown nots"):
+        RunBench("dev", ["nots"], tmp_path / "a")
+    with pytest.raises(BenchError, match="named twice"):
+        RunBench("dev", ["nauts", "nauts"], tmp_path / "a")
+    with pytest.raises(BenchError, match="--suite train"):
+        RunBench("train", ["nauts"], tmp_path / "a")
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "bench.json").write_text(json.dumps({"suite": "test", "generator_version": 1,
+                                                "courses": [2000], "trials": 1}))
+    with pytest.raises(BenchError, match="suite 'test' there, 'dev' here"):
+        RunBench("dev", ["nauts"], out, resume=True, courses=1)
+    (out / "trials" / "nauts" / "c2000" / "seed2000").mkdir(parents=True)
+    (out / "trials" / "nauts" / "c2000" / "seed2000" / "result.json").write_text("{}")
+    with pytest.raises(BenchError, match="already holds trial results"):
+        RunBench("test", ["nauts"], out, courses=1)
+    assert not (out / "courses").exists()
+
+
+@pytest.mark.slow
+def test_bench_run_drives_a_course_end_to_end_and_resumes(tmp_path):
+    from nauts_drake.jobs.bench import RunBench
+
+    out = tmp_path / "run"
+    RunBench("dev", ["demo_max_speed"], out, courses=1, progress=False, command="test")
+    result = json.loads((out / "trials" / "demo_max_speed" / "c1000" / "seed1000"
+                         / "result.json").read_text())
+    assert result["reached_goal"] and result["privileged"]
+    assert [s["crossed"] for s in result["sections"]] == [True, True, True]
+    assert result["score"] == Score(True, result["time_s"], GenerateCourse(1000).optimal_time_s)
+    text = (out / "results.md").read_text()
+    assert "| demo_max_speed (privileged) | 1 | 1/1 [21%, 100%] |" in text
+    assert (out / "scores.png").stat().st_size > 0 and (out / "sections.csv").exists()
+    # Resuming with nothing left to do runs nothing and keeps the result.
+    before = (out / "trials" / "demo_max_speed" / "c1000" / "seed1000" / "result.json"
+              ).stat().st_mtime_ns
+    RunBench("dev", ["demo_max_speed"], out, courses=1, progress=False, resume=True)
+    assert (out / "trials" / "demo_max_speed" / "c1000" / "seed1000" / "result.json"
+            ).stat().st_mtime_ns == before

@@ -22,13 +22,13 @@ def AddParser(commands, groups: OptionGroups) -> None:
     actions = bench.add_subparsers(dest="action", required=True, metavar="ACTION")
     generate = actions.add_parser(
         "generate", parents=[groups.common], help="write a suite's course diagrams, their "
-        "difficulty metrics (courses.csv) and a picture of the first courses")
+        "difficulty metrics (courses.csv) and a picture of a few")
     generate.add_argument("--suite", choices=SUITE_NAMES, required=True)
     generate.add_argument("--out", required=True, metavar="DIR")
     generate.add_argument("--courses", type=int, default=None, metavar="K",
                           help="only the suite's first K courses")
     generate.add_argument("--figure", default=None, metavar="PNG",
-                          help="top views of the first six courses")
+                          help="top views of six courses that show the most section types")
     generate.set_defaults(run=RunGenerate)
 
     run = actions.add_parser(

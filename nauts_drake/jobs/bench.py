@@ -6,9 +6,10 @@
   repeat r runs with scenario seed `TrialSeed(c, r)` (c itself for r = 0).
 - `METHODS` names every row the benchmark runs: a method is overrides on the course's diagram
   (the controller block swapped in, its settings), as `nauts-drake campaign --set` takes them.
-- `Generate(suite, out)` writes each course's diagram (`OUT/courses/c<seed>.yaml`: the shipped
-  `diagrams/bench/base.yaml` with the course's scenario), its difficulty metrics
-  (`OUT/courses.csv`) and, with `figure`, a picture of the first courses.
+- `Generate(suite, out)` writes each course's diagram (`OUT/courses/c<course>_s<seed>.yaml`:
+  the shipped `diagrams/bench/base.yaml` with the course's scenario), its difficulty metrics
+  (`OUT/courses.csv`) and, with `figure`, top views of six courses that together show the
+  most section types.
 - `RunBench(suite, methods, out, ...)` runs every (method, course, seed) trial through the
   campaign's worker (`nauts_drake.jobs.campaign.RunTrial`: the same judge and metrics), adds
   the score and the section crossings to each `result.json`, and writes the report. Trials keep
@@ -168,8 +169,24 @@ def Generate(suite_name: str, out: str | Path, courses: int | None = None,
                      **{k: round(v, 3) for k, v in CourseDifficulty(generated, seed).items()}})
     WriteCsv(out / "courses.csv", rows)
     if figure:
-        PlotCourses([(c, s) for c, s in SuiteTrials(suite_name, courses=courses)][:6], figure)
+        PlotCourses(_Showcase(SuiteTrials(suite_name, courses=courses)), figure)
     return rows
+
+
+def _Showcase(trials: list[tuple[int, int]], count: int = 6) -> list[tuple[int, int]]:
+    """`count` trials that together show the most section types (greedy, in suite order)."""
+    from nauts_drake.world.courses import GenerateCourse
+
+    chosen: list[tuple[int, int]] = []
+    shown: set[str] = set()
+    remaining = list(trials)
+    while remaining and len(chosen) < count:
+        best = max(remaining, key=lambda trial: len(
+            {s.type for s in GenerateCourse(trial[0]).sections} - shown))
+        chosen.append(best)
+        shown |= {s.type for s in GenerateCourse(best[0]).sections}
+        remaining.remove(best)
+    return chosen
 
 
 def RunBenchTrial(task: dict) -> dict:

@@ -161,13 +161,18 @@ ORACLE_STYLES = ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_ma
 """The demonstrators an oracle can switch between (NoBias, a random mix, is not a style)."""
 
 
+ORACLE_DEFAULT_CHOICES: tuple[tuple[str, str], ...] = (
+    ("concrete", "max_speed"), ("short_grass", "max_speed"), ("gravel", "max_speed"),
+    ("medium_rocks", "max_speed"), ("large_rocks", "obstacle_avoidance"),
+    ("forest", "max_speed"), ("tall_grass", "max_speed"), ("leaf_litter", "max_speed"),
+    ("mud", "max_speed"))
+"""The best demonstrator per section type in the benchmark's qualification on `dev`
+(generator version 1, docs/benchmark.md), by ground type: a tall-grass section's band is
+tall_grass ground."""
+
+
 def _DefaultOracleChoices() -> list[TerrainChoice]:
-    # The benchmark's qualification on dev (docs/benchmark.md): the best demonstrator per
-    # section type; the ground of a tall-grass section is tall grass inside its band.
     return [TerrainChoice(name, style) for name, style in ORACLE_DEFAULT_CHOICES]
-
-
-ORACLE_DEFAULT_CHOICES: tuple[tuple[str, str], ...] = ()
 
 
 @RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
@@ -179,8 +184,9 @@ class OracleSwitch:
 
     period: float = 0.1
     choices: list[TerrainChoice] = dc.field(default_factory=_DefaultOracleChoices)
-    default: str = "adaptive_maneuvers"
-    """The demonstrator on a type the table does not name."""
+    default: str = "max_speed"
+    """The demonstrator on a type the table does not name (the qualification's overall
+    best)."""
     preview: float = 1.0
     """The type this far ahead of the robot (m, along its heading) decides."""
     max_speed: MaxSpeed = dc.field(default_factory=MaxSpeed)

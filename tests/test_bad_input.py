@@ -56,6 +56,35 @@ CASES = {
     "goal off the terrain": ("scenario:\n  terrain: !FlatTerrain {size_x: 10, size_y: 10}\n"
                              "  goal: [40, 0]\n", [],
                              ["spec.yaml:3", "scenario.goal", "outside the terrain"]),
+    "unknown terrain type": ("scenario:\n  terrain: !PatchworkTerrain\n    base: leaf_liter\n",
+                             [], ["spec.yaml:3", "scenario.terrain.base", "leaf_litter",
+                                  "'leaf_liter'"]),
+    "patch type typo": ("scenario:\n  terrain: !PatchworkTerrain\n    patches:\n"
+                        "      - {type: woodchips}\n", [],
+                        ["scenario.terrain.patches[0].type", "wood_chips", "'woodchips'"]),
+    "patch shape": ("scenario:\n  terrain: !PatchworkTerrain\n    patches:\n"
+                    "      - {shape: circle}\n", [],
+                    ["scenario.terrain.patches[0].shape", "rectangle, ellipse"]),
+    "tree look": ("scenario:\n  terrain: !PatchworkTerrain\n    trees:\n"
+                  "      - {look: bark_x}\n", [],
+                  ["scenario.terrain.trees[0].look", "bark_brown, bark_birch"]),
+    "rock density": ("scenario:\n  terrain: !PatchworkTerrain\n    rocks:\n"
+                     "      - {density: 1000000}\n", [],
+                     ["scenario.terrain.rocks[0].density", "[0, 5.0] per square metre"]),
+    "grass too many tufts": ("scenario:\n  terrain: !PatchworkTerrain\n    size_x: 100\n"
+                             "    size_y: 100\n    center: [0, 0]\n    grass:\n"
+                             "      - {density: 9}\n", [],
+                             ["scenario.terrain.grass[0].density", "90,000 objects",
+                              "limit is 20,000"]),
+    "negative keep_clear": ("scenario:\n  terrain: !PatchworkTerrain\n    keep_clear: -1\n",
+                            [], ["spec.yaml:3", "scenario.terrain.keep_clear", ">= 0"]),
+    "goal at the start": ("scenario:\n  goal: [0.5, 0]\n", [],
+                          ["spec.yaml:2", "scenario.goal", "within goal_radius"]),
+    "negative cruise speed": (None, ["--set", "controller.cruise_speed=-0.5"],
+                              ["controller.cruise_speed", "must be positive"]),
+    "oracle style": (None, ["--controller", "oracle_switch", "--set",
+                            "controller.default=fastest"],
+                     ["controller.default", "max_speed, obstacle_avoidance"]),
     "camera size": ("sensors:\n  camera: {width: 50}\n", [],
                     ["spec.yaml:2", "sensors.camera.width", "multiple of observation.width"]),
     "camera period": ("sensors:\n  camera: {period: 0}\n", [],
@@ -80,7 +109,7 @@ CASES = {
                            ["--controller", "unknown controller block 'nope'", "GoToGoal"]),
     "unknown negotiation objective": (None, ["--controller", "nauts", "--set",
                                              "controller.objective=best"],
-                                      ["controller.objective", "hedge, simplex_qp"]),
+                                      ["controller.objective", "hedge, uniform, simplex_qp"]),
     "missing policy model": (None, ["--controller", "nauts", "--set",
                                     "controller.policies=[models/policies/Nope.npz]"],
                              ["Nope.npz", "no such model file"]),

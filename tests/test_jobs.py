@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import importlib.util
+import json
 import os
 
 import numpy as np
@@ -233,3 +234,49 @@ def test_blocks_lists_the_demonstrators_as_privileged(capsys):
         assert tag in out
     lines = {line.split()[0]: line for line in out.splitlines()[1:]}
     assert "privileged" in lines["MaxSpeed"] and "privileged" not in lines["GoToGoal"]
+
+
+def test_campaign_refuses_clashing_names_other_settings_and_reruns_a_corrupt_result(
+        tmp_path, capsys):
+    from nauts_drake.cli import main
+
+    flat = str(DIAGRAMS / "flat_goto.yaml")
+    other = tmp_path / "other" / "flat_goto.yaml"
+    other.parent.mkdir()
+    other.write_text((DIAGRAMS / "flat_goto.yaml").read_text().replace("seed: 0", "seed: 5"))
+    (tmp_path / "file").write_text("x")
+    out = tmp_path / "c"
+    cases = [
+        (["--diagram", flat, str(other)], "same name 'flat_goto'"),
+        (["--diagram", flat, flat], "named twice"),
+        (["--diagram", flat, "--controller", "gotogoal", "GoToGoal"],
+         "names the block GoToGoal already named by gotogoal"),
+        (["--diagram", flat, "--out", str(tmp_path / "file")], "is a file"),
+        (["--diagram", flat, "--workers", "512"], "--workers 512"),
+    ]
+    for extra, words in cases:
+        argv = ["campaign", "--trials", "1", "--quiet", *extra]
+        if "--out" not in extra:
+            argv += ["--out", str(out)]
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], (extra, err)
+    assert not out.exists()
+    # A finished campaign of one trial (ScriptedTwist: a few seconds), then a resume with
+    # another trial count or override is refused, naming the difference.
+    base = ["campaign", "--diagram", flat, "--controller", "scriptedtwist", "--quiet",
+            "--out", str(out), "--set", "scenario.time_limit=6"]
+    assert main([*base, "--trials", "1"]) == 0
+    capsys.readouterr()
+    for extra, words in ((["--trials", "2", "--resume"], "trials: 1 there, 2 here"),
+                         (["--trials", "1", "--resume", "--set", "scenario.time_limit=7"],
+                          "overrides")):
+        assert main([*base, *extra]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], (extra, err)
+    # A corrupt result.json is run again on resume, not a traceback.
+    result = out / "trials" / "flat_goto" / "ScriptedTwist" / "seed0" / "result.json"
+    good = json.loads(result.read_text())
+    result.write_text('{"reached_goal": tr')
+    assert main([*base, "--trials", "1", "--resume"]) == 0
+    assert json.loads(result.read_text())["time_s"] == good["time_s"]

@@ -31,6 +31,9 @@ class CampaignRow:
     values: dict[str, list[float]]
     """Metric name -> its values over the trials it averages (`CampaignMetric.successes_only`)."""
     fixed_speed: bool
+    privileged: bool = False
+    """A trial of the row read privileged ground truth (a demonstrator, `!GroundTruthState`):
+    a reference, never a result; the table says so."""
 
     @property
     def failure_rate(self) -> float:
@@ -53,6 +56,7 @@ def SummarizeTrials(records: list[dict]) -> list[CampaignRow]:
             row.errors += 1
             continue
         result = record["result"]
+        row.privileged = row.privileged or bool(result.get("privileged"))
         if result["reached_goal"]:
             row.successes += 1
         elif result["failure"] in row.failures:
@@ -86,7 +90,8 @@ def FormatCampaignTable(rows: list[CampaignRow]) -> str:
         f = row.failures
         cells = ["—" if metric.fixed_speed_dash and row.fixed_speed
                  else metric.show(row.values[metric.name]) for metric in METRICS.values()]
-        lines.append(f"| {row.scenario} | {row.controller} | {row.trials} | "
+        name = f"{row.controller} (privileged)" if row.privileged else row.controller
+        lines.append(f"| {row.scenario} | {name} | {row.trials} | "
                      f"{row.failure_rate:.1f} | {f['flipped']} | {f['stuck']} | {f['timeout']} "
                      f"| {row.errors} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -6,9 +6,12 @@ shipped scenario), the controller swapped in by tag (or the diagram's own), and 
 overrides. Each trial keeps its own folder, `OUT/trials/<diagram>/<controller>/seed<seed>/`:
 `result.json` (the run summary of `nauts-drake simulate` plus AT and `fixed_speed`) and
 `logs.npz`, or `error.txt` (the traceback) for a trial that raised. Results are written
-atomically; `resume` skips trials that have a `result.json`. The same judge as `simulate`
-decides every trial. At the end `OUT/results.csv` (one row per trial) and `OUT/results.md`
-(the metrics table) are written.
+atomically; `resume` skips trials that have a readable `result.json` (an empty or corrupt one
+runs again) and refuses another campaign's settings (`campaign.json`: the diagrams by content,
+the controllers, the trial count, the overrides). Each diagram and controller is named once,
+and two diagrams may not share a file name (the trial folders are keyed by it). The same judge
+as `simulate` decides every trial. At the end `OUT/results.csv` (one row per trial) and
+`OUT/results.md` (the metrics table) are written.
 """
 
 from __future__ import annotations
@@ -116,10 +119,18 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
     if trials < 1:
         raise CampaignError(f"--trials {trials}: must be >= 1")
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise CampaignError(f"--out {out}: is a file, not a folder")
     if (out / "trials").exists() and not resume and any((out / "trials").rglob("result.json")):
         raise CampaignError(f"--out {out}: already holds trial results; pass --resume to "
                             "continue that campaign, or another folder")
+    _CheckNames(diagrams, controllers or [None])
     plans = PlanTrials(diagrams, controllers or [None], trials, list(overrides or []))
+    settings = {"diagrams": {Path(d).stem: _Sha256(d) for d in diagrams},
+                "controllers": [c or "" for c in controllers or [None]], "trials": trials,
+                "overrides": list(overrides or [])}
+    executor_ = Executor(executor, workers, address)
+    _CheckResumedSettings(out, settings, resume)
     tasks, records = [], []
     for plan in plans:
         spec = LoadDiagramSpec(plan.diagram, TrialOverrides(plan))
@@ -129,15 +140,20 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
                   "folder": folder}
         records.append(record)
         if resume and (folder / "result.json").exists():
-            record["result"] = json.loads((folder / "result.json").read_text())
-            continue
+            finished = _ReadResult(folder / "result.json")
+            if finished is not None:
+                record["result"] = finished
+                continue
         (folder / "error.txt").unlink(missing_ok=True)
         tasks.append({"diagram": plan.diagram, "folder": str(folder), "record": len(records) - 1,
                       "spec_yaml": yaml_dump_typed(spec, schema=DiagramSpec)})
+    out.mkdir(parents=True, exist_ok=True)
+    AtomicWriteText(out / "campaign.json", json.dumps({**settings, "command": command},
+                                                      indent=2) + "\n")
     bar = ProgressBar(len(records), "trial", progress, initial=len(records) - len(tasks))
     started = time.perf_counter()
     try:
-        for k, result in Executor(executor, workers, address).Map(RunTrial, tasks):
+        for k, result in executor_.Map(RunTrial, tasks):
             record = records[tasks[k]["record"]]
             if "error" in result:
                 folder = record["folder"]
@@ -155,6 +171,66 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
     rows = SummarizeTrials(records)
     _WriteResults(out, records, rows, command, time.perf_counter() - started)
     return rows
+
+
+def _CheckNames(diagrams: list[str], controllers: list[str | None]) -> None:
+    """Each diagram and controller named once; two diagrams never share a file stem (the trial
+    folders and the table's rows are keyed by it: the second would overwrite the first)."""
+    from nauts_drake.spec.registry import EntryFromTag
+
+    seen: dict[str, str] = {}
+    for diagram in diagrams:
+        stem = Path(diagram).stem
+        if stem in seen:
+            same = Path(seen[stem]).resolve() == Path(diagram).resolve()
+            raise CampaignError(f"--diagram {diagram}: " + (
+                "named twice" if same else f"has the same name {stem!r} as {seen[stem]} (trial "
+                "folders and table rows are keyed by the file name: rename one)"))
+        seen[stem] = diagram
+    tags: dict[str, str] = {}
+    for controller in controllers:
+        if controller is None:
+            continue
+        tag = EntryFromTag("controller", controller).tag
+        if tag in tags:
+            raise CampaignError(f"--controller {controller}: names the block {tag} already "
+                                f"named by {tags[tag]}")
+        tags[tag] = controller
+
+
+def _CheckResumedSettings(out: Path, settings: dict, resume: bool) -> None:
+    """A resumed campaign must be the same campaign: its diagrams (by content), controllers,
+    trial count and overrides, as recorded in campaign.json."""
+    record = out / "campaign.json"
+    if not resume or not record.exists():
+        return
+    try:
+        recorded = json.loads(record.read_text())
+    except (OSError, ValueError) as e:
+        raise CampaignError(f"--resume {out}: campaign.json unreadable ({e})") from e
+    differences = []
+    for key, value in settings.items():
+        if key in recorded and recorded[key] != value:
+            differences.append(f"{key}: {recorded[key]!r} there, {value!r} here")
+    if differences:
+        raise CampaignError(f"--resume {out}: that campaign ran other settings ("
+                            + "; ".join(differences) + "); use another --out")
+
+
+def _ReadResult(path: Path) -> dict | None:
+    """A finished trial's result, or None when the file is empty or corrupt (the trial is run
+    again)."""
+    try:
+        result = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return result if isinstance(result, dict) and "reached_goal" in result else None
+
+
+def _Sha256(path: str) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
 def _WriteResults(out: Path, records: list[dict], rows: list[CampaignRow], command: str,

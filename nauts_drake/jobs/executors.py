@@ -36,6 +36,9 @@ from collections.abc import Callable, Iterator, Sequence
 from nauts_drake.io import UserInputError
 
 EXECUTORS = ("local", "ray")
+MAX_WORKERS_PER_CORE = 2
+"""Local workers are capped at this many per core (measured: 24 collector workers on two
+cores made 26 processes, 4 GB in 40 s, and ran slower than one)."""
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                     "LP_NUM_THREADS")
 """What numpy's BLAS, torch (OpenMP) and Mesa's llvmpipe read for their thread counts."""
@@ -59,6 +62,12 @@ class Executor:
             raise ExecutorError(f"--executor {kind}: unknown; expected one of {EXECUTORS}")
         if workers < 1:
             raise ExecutorError(f"--workers {workers}: must be >= 1")
+        cores = os.cpu_count() or 1
+        if kind == "local" and workers > MAX_WORKERS_PER_CORE * cores:
+            raise ExecutorError(f"--workers {workers}: this machine has {cores} cores; local "
+                                f"workers beyond {MAX_WORKERS_PER_CORE * cores} only slow each "
+                                "other down and each holds a simulation in memory (use "
+                                "--executor ray for a cluster)")
         if worker_threads is not None and worker_threads < 1:
             raise ExecutorError(f"worker_threads {worker_threads}: must be >= 1 (or None: the "
                                 "libraries' defaults)")

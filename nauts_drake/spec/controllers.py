@@ -37,6 +37,15 @@ class GoToGoal:
     stop_radius: float = 0.3
     """Within this distance of the goal the block commands zero twist, metres."""
 
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.Positive(self, "cruise_speed", "heading_gain", "max_yaw_rate",
+                          "turn_in_place_angle")
+        for name in ("slow_radius", "min_speed", "stop_radius"):
+            value = getattr(self, name)
+            problems.Need(value >= 0, name, f"must be >= 0, got {value}")
+        return problems
+
 
 SHIPPED_POLICY_MODELS = [f"models/policies/{name}.npz" for name in (
     "MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")]
@@ -58,8 +67,9 @@ class Nauts:
     """Policy model files (absolute, or relative to the working directory or the project)."""
     objective: str = "paper"
     """A name of `nauts_drake.negotiation.objectives.OBJECTIVES` (paper, paper_normalize,
-    hedge, simplex_qp, terrain_softmax). The default is the ablation's best by fewest
-    failures, then time, over both test scenarios (docs/nauts.md): the paper's own setting.
+    hedge, uniform (w = 1/N: negotiation off), simplex_qp, terrain_softmax). The default is
+    the ablation's best by fewest failures, then time, over both test scenarios
+    (docs/nauts.md): the paper's own setting.
     `objective: hedge, regret: progress` is the one that adapts to the terrain."""
     regret: str = "paper"
     """Eq. 2 variant, a name of `nauts_drake.negotiation.regret.VARIANTS` (paper, progress,

@@ -7,7 +7,9 @@ data and to bracket results as reference rows, never as a result.
 
 import dataclasses as dc
 
+from nauts_drake.spec.checks import Problem, Problems
 from nauts_drake.spec.registry import RegisterBlock
+from nauts_drake.spec.world import TERRAIN_TYPE_NAMES
 
 
 @dc.dataclass
@@ -33,11 +35,33 @@ class Avoidance:
     lookahead: float = 1.5
     """The robot steers at the point this far along its planned path, metres."""
 
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.Positive(self, "cell", "lookahead")
+        problems.Need(self.margin >= 0, "margin", f"must be >= 0, got {self.margin}")
+        for k, name in enumerate(self.terrain_types):
+            problems.Need(name in TERRAIN_TYPE_NAMES, f"terrain_types[{k}]",
+                          f"must be one of {', '.join(TERRAIN_TYPE_NAMES)}, got {name!r}")
+        return problems
+
+
+class _PursuitChecks:
+    """The checks MaxSpeed, ObstacleAvoidance and AdaptiveManeuvers share."""
+
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.Positive(self, "heading_gain", "max_yaw_rate", "turn_in_place_angle")
+        problems.Need(self.slow_radius >= 0, "slow_radius",
+                      f"must be >= 0, got {self.slow_radius}")
+        if hasattr(self, "speed"):
+            problems.Positive(self, "speed")
+        return problems
+
 
 @RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
                privileged=True)
 @dc.dataclass
-class MaxSpeed:
+class MaxSpeed(_PursuitChecks):
     """Demonstrator (privileged): top speed toward the goal, steering only to hold the heading."""
 
     period: float = 0.1
@@ -56,7 +80,7 @@ class MaxSpeed:
 @RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
                privileged=True)
 @dc.dataclass
-class ObstacleAvoidance:
+class ObstacleAvoidance(_PursuitChecks):
     """Demonstrator (privileged): plans around trees, logs, large rocks and tall grass at a
     moderate speed."""
 
@@ -87,6 +111,11 @@ class MinSteering:
     """rad/s: the tightest arc has a radius of speed / max_yaw_rate (2.1 m)."""
     max_yaw_acceleration: float = 0.5
     """The yaw rate changes by at most this much per second, rad/s^2 (smooth turns)."""
+
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.Positive(self, "speed", "heading_gain", "max_yaw_rate", "max_yaw_acceleration")
+        return problems
     avoid: Avoidance = dc.field(default_factory=lambda: Avoidance(margin=0.35, lookahead=3.0))
 
 
@@ -109,7 +138,7 @@ def _DefaultTerrainSpeeds() -> list[TerrainSpeed]:
 @RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
                privileged=True)
 @dc.dataclass
-class AdaptiveManeuvers:
+class AdaptiveManeuvers(_PursuitChecks):
     """Demonstrator (privileged): speed by the terrain ahead (fast on concrete and short grass,
     slower on gravel and medium rocks, slowest on large rocks and forest floor)."""
 
@@ -124,6 +153,18 @@ class AdaptiveManeuvers:
     turn_in_place_angle: float = 1.2
     slow_radius: float = 1.5
     avoid: Avoidance = dc.field(default_factory=Avoidance)
+
+    def Problems(self) -> list[Problem]:
+        problems = Problems(super().Problems())
+        problems.Positive(self, "default_speed")
+        for k, entry in enumerate(self.speeds):
+            problems.Need(entry.type in TERRAIN_TYPE_NAMES, f"speeds[{k}].type",
+                          f"must be one of {', '.join(TERRAIN_TYPE_NAMES)}, got {entry.type!r}")
+            problems.Need(entry.speed > 0, f"speeds[{k}].speed",
+                          f"must be positive, got {entry.speed}")
+        problems.Need(all(d >= 0 for d in self.preview), "preview",
+                      f"distances must be >= 0, got {self.preview}")
+        return problems
 
 
 @RegisterBlock("controller", "nauts_drake.policies.demonstrators:AddDemonstrator",
@@ -194,11 +235,14 @@ class OracleSwitch:
     min_steering: MinSteering = dc.field(default_factory=MinSteering)
     adaptive_maneuvers: AdaptiveManeuvers = dc.field(default_factory=AdaptiveManeuvers)
 
-    def Problems(self) -> list:
-        problems = [("default", f"must be one of {ORACLE_STYLES}, got {self.default!r}")
-                    ] if self.default not in ORACLE_STYLES else []
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.OneOf(self, "default", ORACLE_STYLES)
+        problems.Need(self.preview >= 0, "preview", f"must be >= 0, got {self.preview}")
         for k, choice in enumerate(self.choices):
-            if choice.demonstrator not in ORACLE_STYLES:
-                problems.append((f"choices[{k}].demonstrator", f"must be one of "
-                                 f"{ORACLE_STYLES}, got {choice.demonstrator!r}"))
+            problems.Need(choice.demonstrator in ORACLE_STYLES, f"choices[{k}].demonstrator",
+                          f"must be one of {', '.join(ORACLE_STYLES)}, got "
+                          f"{choice.demonstrator!r}")
+            problems.Need(choice.type in TERRAIN_TYPE_NAMES, f"choices[{k}].type",
+                          f"must be one of {', '.join(TERRAIN_TYPE_NAMES)}, got {choice.type!r}")
         return problems

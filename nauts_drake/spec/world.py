@@ -12,6 +12,27 @@ import math
 from nauts_drake.spec.checks import Problem, Problems
 from nauts_drake.spec.registry import ConfigUnion, RegisterBlock
 
+TERRAIN_TYPE_NAMES = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks",
+                      "forest", "tall_grass", "leaf_litter", "wood_chips", "mud")
+"""Every terrain type a spec may name (`nauts_drake.world.terrain_types.TERRAIN_TYPES` holds
+their physics and looks, and checks at import that it has exactly these)."""
+PATCH_SHAPES = ("rectangle", "ellipse")
+TREE_LOOKS = ("bark_brown", "bark_birch")
+LOG_LOOKS = ("log_brown", "log_mossy")
+
+MAX_OBJECTS_PER_FIELD = 5000
+"""Most objects one field may ask for, estimated as density x the whole terrain's area (the
+ground of its type is at most that). Rigid objects slow the build superlinearly (about 2,000
+collision geometries is a practical world, docs/scenarios.md) and the placement tries about
+40 draws per object; a field of 10 rocks/m^2 over a 40 m square took minutes and placed a
+quarter of them."""
+MAX_TUFTS_PER_FIELD = 20000
+"""Most grass tufts one field may ask for (same estimate): each tuft is a drawn mesh and a
+row of the grass system's state; 1000 tufts/m^2 filled the mesh cache with 1.46 GB."""
+MAX_DENSITY = {"rocks": 5.0, "trees": 0.5, "logs": 0.2, "branches": 2.0, "grass": 10.0}
+"""Upper bounds on each field's density (per m^2): beyond them the placement cannot keep its
+minimum spacings, or the objects overlap into a wall."""
+
 MAX_TERRAIN_TRIANGLES = 1_000_000
 """Most ground-mesh triangles a spec may ask for (40 m x 40 m at 0.08 m). Writing the mesh alone
 takes about 0.43 kB per triangle (measured), Drake's hydroelastic copy more, and the contact
@@ -26,6 +47,8 @@ class _GroundExtent:
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.Positive(self, "size_x", "size_y")
+        if hasattr(self, "terrain_type"):
+            problems.OneOf(self, "terrain_type", TERRAIN_TYPE_NAMES)
         resolution = getattr(self, "resolution", None)
         if resolution is not None:
             problems.Positive(self, "resolution")
@@ -134,6 +157,34 @@ class TerrainPatch:
     count: int = 1
     """Number of copies drawn (each with its own jitter)."""
 
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.OneOf(self, "type", TERRAIN_TYPE_NAMES)
+        problems.OneOf(self, "shape", PATCH_SHAPES)
+        for name in ("center", "size", "center_jitter", "size_jitter"):
+            problems.Need(len(getattr(self, name)) == 2, name,
+                          f"must be [x, y] (2 values), got {len(getattr(self, name))} values")
+        problems.Need(len(self.size) != 2 or min(self.size) > 0, "size",
+                      f"extents must be positive, got {self.size}")
+        problems.Need(self.edge_noise >= 0, "edge_noise", f"must be >= 0, got {self.edge_noise}")
+        problems.Need(0 <= self.count <= 1000, "count", f"must be in [0, 1000], got {self.count}")
+        return problems
+
+
+def _FieldProblems(field, kind: str, ranges: tuple[str, ...]) -> Problems:
+    """What every scattered field shares: its ground named from the list, a density in
+    [0, MAX_DENSITY[kind]], each [min, max] range positive and ordered."""
+    problems = Problems()
+    problems.OneOf(field, "ground", TERRAIN_TYPE_NAMES)
+    bound = MAX_DENSITY[kind]
+    problems.Need(0 <= field.density <= bound, "density",
+                  f"must be in [0, {bound}] per square metre, got {field.density}")
+    for name in ranges:
+        value = getattr(field, name)
+        problems.Need(len(value) == 2 and 0 < value[0] <= value[1], name,
+                      f"must be [min, max] with 0 < min <= max, got {value}")
+    return problems
+
 
 @dc.dataclass
 class RockField:
@@ -158,6 +209,14 @@ class RockField:
     min_spacing: float = 0.3
     """Smallest centre-to-centre distance between rocks of this field, metres."""
 
+    def Problems(self) -> list[Problem]:
+        problems = _FieldProblems(self, "rocks", ("diameter",))
+        problems.Need(0 <= self.buried < 1, "buried", f"must be in [0, 1), got {self.buried}")
+        problems.Need(self.inset >= 0, "inset", f"must be >= 0, got {self.inset}")
+        problems.Need(self.min_spacing >= 0, "min_spacing",
+                      f"must be >= 0, got {self.min_spacing}")
+        return problems
+
 
 @dc.dataclass
 class TreeField:
@@ -175,6 +234,13 @@ class TreeField:
     look: str = "bark_brown"
     """Bark texture: "bark_brown" (training forest) or "bark_birch" (unseen forest)."""
 
+    def Problems(self) -> list[Problem]:
+        problems = _FieldProblems(self, "trees", ("trunk_radius", "height"))
+        problems.OneOf(self, "look", TREE_LOOKS)
+        problems.Need(self.min_spacing >= 0, "min_spacing",
+                      f"must be >= 0, got {self.min_spacing}")
+        return problems
+
 
 @dc.dataclass
 class LogField:
@@ -189,6 +255,12 @@ class LogField:
     """Fraction of the diameter below the ground."""
     look: str = "log_brown"
     """Texture: "log_brown" or "log_mossy"."""
+
+    def Problems(self) -> list[Problem]:
+        problems = _FieldProblems(self, "logs", ("length", "radius"))
+        problems.OneOf(self, "look", LOG_LOOKS)
+        problems.Need(0 <= self.buried < 1, "buried", f"must be in [0, 1), got {self.buried}")
+        return problems
 
 
 @dc.dataclass
@@ -206,6 +278,11 @@ class BranchField:
     wood_density: float = 500.0
     """kg/m^3 (a 1 m x 4 cm branch weighs 0.8 kg); used by free branches."""
     free: bool = False
+
+    def Problems(self) -> list[Problem]:
+        problems = _FieldProblems(self, "branches", ("length", "thickness"))
+        problems.Positive(self, "wood_density")
+        return problems
 
 
 @dc.dataclass
@@ -250,6 +327,18 @@ class TallGrassField:
     """Size of the pool of individually drawn tufts. Every drawn grass object costs about 4 us
     per plant step once a camera renders the scene (measured), so this bounds the cost."""
 
+    def Problems(self) -> list[Problem]:
+        problems = _FieldProblems(self, "grass", ("height",))
+        problems.Positive(self, "blades_per_tuft", "tuft_radius", "blade_width", "stiffness",
+                          "yield_angle", "natural_frequency", "cell_size")
+        problems.Need(self.blades_per_tuft <= 200, "blades_per_tuft",
+                      f"must be at most 200, got {self.blades_per_tuft}")
+        problems.Need(self.damping_ratio >= 0, "damping_ratio",
+                      f"must be >= 0, got {self.damping_ratio}")
+        problems.Need(self.max_awake_tufts >= 0, "max_awake_tufts",
+                      f"must be >= 0, got {self.max_awake_tufts}")
+        return problems
+
 
 @RegisterBlock("terrain", "nauts_drake.world.world:AddPatchworkWorld")
 @dc.dataclass
@@ -290,6 +379,27 @@ class PatchworkTerrain(_GroundExtent):
     branches: list[BranchField] = dc.field(default_factory=list)
     grass: list[TallGrassField] = dc.field(default_factory=list)
 
+    def Problems(self) -> list[Problem]:
+        problems = Problems(super().Problems())
+        problems.OneOf(self, "base", TERRAIN_TYPE_NAMES)
+        for name in ("blend", "relief", "flat_radius", "keep_clear"):
+            value = getattr(self, name)
+            problems.Need(value >= 0, name, f"must be >= 0, got {value}")
+        problems.Positive(self, "relief_wavelength")
+        if problems or len(self.center) != 2:
+            return problems
+        area = self.size_x * self.size_y
+        for kind in ("rocks", "trees", "logs", "branches", "grass"):
+            limit = MAX_TUFTS_PER_FIELD if kind == "grass" else MAX_OBJECTS_PER_FIELD
+            for k, field in enumerate(getattr(self, kind)):
+                if 0 <= field.density <= MAX_DENSITY[kind]:
+                    estimate = field.density * area
+                    problems.Need(estimate <= limit, f"{kind}[{k}].density",
+                                  f"{field.density}/m^2 over up to {area:.0f} m^2 of "
+                                  f"{field.ground} asks for up to {estimate:,.0f} objects; the "
+                                  f"limit is {limit:,} per field")
+        return problems
+
 
 TerrainConfig = ConfigUnion("terrain")
 """Tagged variant in the diagram YAML: `terrain: !FlatTerrain {}`, `!RoughTerrain {...}` or
@@ -322,6 +432,11 @@ class ScenarioConfig:
         problems.Need(len(self.goal) == 2, "goal",
                       f"must be [x, y] (2 values), got {len(self.goal)} values")
         problems.Positive(self, "goal_radius", "time_limit")
+        if len(self.start) == 3 and len(self.goal) == 2 and self.goal_radius > 0:
+            distance = math.hypot(self.goal[0] - self.start[0], self.goal[1] - self.start[1])
+            problems.Need(distance > self.goal_radius, "goal",
+                          f"({self.goal[0]}, {self.goal[1]}) is {distance:.2f} m from the start, "
+                          f"within goal_radius {self.goal_radius} m: the trial would end at t = 0")
         t = self.terrain
         if t.Problems():  # judged on its own; the extent below needs it sound
             return problems

@@ -48,7 +48,15 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
 
-from nauts_drake.spec.world import BranchField, LogField, PatchworkTerrain, RockField, TreeField
+from nauts_drake.spec.world import (
+    LOG_LOOKS,
+    TREE_LOOKS,
+    BranchField,
+    LogField,
+    PatchworkTerrain,
+    RockField,
+    TreeField,
+)
 from nauts_drake.world.meshes import (
     BoxMesh,
     CylinderMesh,
@@ -71,8 +79,6 @@ SOFT_BRANCH_MODULUS = 2e5
 TREE_COLLISION_HEIGHT = 2.0
 """Only the lowest 2 m of a trunk has collision geometry (the robot is 0.4 m tall)."""
 CANOPY_COLOR = Rgba(0.20, 0.36, 0.14, 1.0)
-TREE_LOOKS = ("bark_brown", "bark_birch")
-LOG_LOOKS = ("log_brown", "log_mossy")
 
 
 @dc.dataclass(frozen=True)

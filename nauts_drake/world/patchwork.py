@@ -45,7 +45,13 @@ from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from scipy import ndimage
 
 from nauts_drake.io import AtomicWriteText
-from nauts_drake.spec.world import FlatTerrain, PatchworkTerrain, RoughTerrain, TerrainPatch
+from nauts_drake.spec.world import (
+    PATCH_SHAPES,
+    FlatTerrain,
+    PatchworkTerrain,
+    RoughTerrain,
+    TerrainPatch,
+)
 from nauts_drake.world.meshes import ObjBuilder, WorldCacheDir, WriteObj
 from nauts_drake.world.terrain import Heightfield, MakeHeightfield
 from nauts_drake.world.terrain_types import GetTerrainType
@@ -171,8 +177,8 @@ def DrawPatches(patches: list[TerrainPatch], seed: int) -> list[PatchDraw]:
     draws = []
     for patch in patches:
         GetTerrainType(patch.type)
-        if patch.shape not in ("rectangle", "ellipse"):
-            raise ValueError(f"patch shape must be 'rectangle' or 'ellipse', got {patch.shape!r}")
+        if patch.shape not in PATCH_SHAPES:
+            raise ValueError(f"patch shape must be one of {PATCH_SHAPES}, got {patch.shape!r}")
         if len(patch.center) != 2 or len(patch.size) != 2:
             raise ValueError("patch center and size must be [x, y]")
         for _ in range(max(patch.count, 0)):

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 
+from nauts_drake.spec.world import TERRAIN_TYPE_NAMES
 from nauts_drake.world.textures import MeanColor
 
 TYRE_FRICTION = 0.8
@@ -119,6 +120,9 @@ TERRAIN_TYPES: dict[str, TerrainType] = {t.name: t for t in (
                             "the tyres) and the softest ground (rolling resistance 0.2)"),
 )}
 """Every terrain type, by name."""
+if tuple(TERRAIN_TYPES) != TERRAIN_TYPE_NAMES:  # the schema's list and this table are one list
+    raise ImportError(f"terrain types {tuple(TERRAIN_TYPES)} differ from the schema's "
+                      f"TERRAIN_TYPE_NAMES {TERRAIN_TYPE_NAMES}")
 
 TRAINING_TYPES = tuple(t.name for t in TERRAIN_TYPES.values() if t.in_training)
 """The ground types the training scenarios teach; every other type is *unseen* (tall_grass,

@@ -56,6 +56,10 @@ CASES = {
     "goal off the terrain": ("scenario:\n  terrain: !FlatTerrain {size_x: 10, size_y: 10}\n"
                              "  goal: [40, 0]\n", [],
                              ["spec.yaml:3", "scenario.goal", "outside the terrain"]),
+    "YAML alias bomb": ("a: &a [1, 1]\nb: &b [*a, *a]\nc: &c [*b, *b]\nd: [*c, *c]\n", [],
+                        ["spec.yaml:2", "alias", "not supported"]),
+    "anchor reused in a block": ("scenario: &s\n  seed: 1\nestimator: !Ekf {}\nx: *s\n", [],
+                                 ["spec.yaml:4", "alias"]),
     "unknown terrain type": ("scenario:\n  terrain: !PatchworkTerrain\n    base: leaf_liter\n",
                              [], ["spec.yaml:3", "scenario.terrain.base", "leaf_litter",
                                   "'leaf_liter'"]),
@@ -164,6 +168,19 @@ def test_unwritable_folder_as_a_user(tmp_path, capsys):
                  str(locked / "x.npz")]) == 2
     assert "cannot create files in" in capsys.readouterr().err
     assert list(locked.iterdir()) == []
+
+
+def test_endless_and_huge_inputs_are_refused_fast(tmp_path, capsys):
+    import time
+
+    big = tmp_path / "big.yaml"
+    big.write_text("scenario:\n  goal: [" + "1, " * 600_000 + "1]\n")
+    for path in ("/dev/zero", str(big)):
+        started = time.perf_counter()
+        assert main(["simulate", path, "--quiet"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "larger than 1,000,000 bytes" in err[0], err
+        assert time.perf_counter() - started < 5.0
 
 
 def test_diagram_subcommand_checks_the_spec_too(tmp_path, capsys):

@@ -38,6 +38,7 @@ from nauts_drake.spec.yaml_document import (
     DumpDocument,
     FieldLocations,
     Overrides,
+    ReadSpecBytes,
     ReadYamlDocument,
     SpecError,
 )
@@ -121,10 +122,7 @@ def LoadDiagramSpec(path: str | Path,
     """
     path = Path(path)
     filename = str(path)
-    try:
-        data = path.read_bytes()
-    except OSError as e:
-        raise SpecError(f"{path}: cannot read diagram spec: {e.strerror}") from e
+    data = ReadSpecBytes(path)
     root = ApplyOverrides(ReadYamlDocument(data, filename), overrides)
     CheckAgainstSchema(root, DiagramSpec, filename)
     try:

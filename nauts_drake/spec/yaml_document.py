@@ -36,9 +36,30 @@ class SpecError(ValueError):
 
 # --- 1. Reading ----------------------------------------------------------------------------
 
+MAX_SPEC_BYTES = 1_000_000
+"""Largest spec file read (the shipped ones are under 3 kB; PyYAML composes in pure Python, and
+a 50 MB file of list items took over 300 s and 1.4 GB)."""
+
+
+def ReadSpecBytes(path, what: str = "diagram spec") -> bytes:
+    """A spec file's bytes, at most `MAX_SPEC_BYTES` (an endless input such as /dev/zero is
+    refused after reading that much, not read until memory runs out)."""
+    try:
+        with open(path, "rb") as f:
+            data = f.read(MAX_SPEC_BYTES + 1)
+    except OSError as e:
+        raise SpecError(f"{path}: cannot read {what}: {e.strerror}") from e
+    if len(data) > MAX_SPEC_BYTES:
+        raise SpecError(f"{path}: larger than {MAX_SPEC_BYTES:,} bytes; not a {what}")
+    return data
+
 
 def ReadYamlDocument(data: bytes, filename: str, what: str = "diagram spec") -> yaml.Node:
-    """The composed node tree of one YAML document held in `data` (a file's bytes)."""
+    """The composed node tree of one YAML document held in `data` (a file's bytes). Anchors and
+    aliases are refused: a spec says each value where it applies (and an alias bomb of a
+    kilobyte expands exponentially)."""
+    if len(data) > MAX_SPEC_BYTES:
+        raise SpecError(f"{filename}: larger than {MAX_SPEC_BYTES:,} bytes; not a {what}")
     nul = data.find(b"\0")
     if nul >= 0:
         raise SpecError(f"{filename}: not a YAML text file (binary content at byte {nul})")
@@ -53,11 +74,14 @@ def ReadYamlDocument(data: bytes, filename: str, what: str = "diagram spec") -> 
     if root is None:
         raise SpecError(f"{filename}: empty {what} (no fields; the file holds only comments or "
                         "whitespace)")
-    _CheckDuplicateKeys(root, "", filename)
+    _CheckDuplicateKeys(root, "", filename, set())
     return root
 
 
-def _CheckDuplicateKeys(node: yaml.Node, path: str, filename: str) -> None:
+def _CheckDuplicateKeys(node: yaml.Node, path: str, filename: str, seen: set[int]) -> None:
+    # Each node is visited once: a node met twice is an alias, refused where it is used (so the
+    # walk stays linear in the file).
+    seen.add(id(node))
     if isinstance(node, yaml.MappingNode):
         first: dict[str, yaml.Node] = {}
         for key, child in node.value:
@@ -68,10 +92,19 @@ def _CheckDuplicateKeys(node: yaml.Node, path: str, filename: str) -> None:
                       f"duplicate key (first at {Where(first[name], filename)}, again at "
                       f"{Where(key, filename)}); a key may appear once")
             first[name] = key
-            _CheckDuplicateKeys(child, child_path, filename)
+            _RefuseAlias(child, key, child_path, filename, seen)
+            _CheckDuplicateKeys(child, child_path, filename, seen)
     elif isinstance(node, yaml.SequenceNode):
         for k, child in enumerate(node.value):
-            _CheckDuplicateKeys(child, f"{path}[{k}]", filename)
+            _RefuseAlias(child, node, f"{path}[{k}]", filename, seen)
+            _CheckDuplicateKeys(child, f"{path}[{k}]", filename, seen)
+
+
+def _RefuseAlias(node: yaml.Node, where: yaml.Node, path: str, filename: str,
+                 seen: set[int]) -> None:
+    if id(node) in seen:
+        _Fail(where, path, filename, "a YAML alias (*name) repeats a node; aliases and anchors "
+              "are not supported in a spec: write the value out")
 
 
 # --- 2. Overrides ---------------------------------------------------------------------------
@@ -122,7 +155,7 @@ def ApplyOverrides(root: yaml.Node, overrides: Overrides) -> yaml.Node:
         if value is None:
             value = yaml.ScalarNode("tag:yaml.org,2002:null", "")
         _Mark(value, label)
-        _CheckDuplicateKeys(value, field, "")
+        _CheckDuplicateKeys(value, field, "", set())
         _Put(root, _SplitField(field, label), value, label)
     return root
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses as dc
 import json
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -224,3 +225,64 @@ def test_collector_resumes_to_the_same_dataset(tmp_path, monkeypatch):
     assert sum(ReadShard(p).meta.samples for p in whole) >= 100
     manifest = json.loads((tmp_path / "whole" / "collection.json").read_text())
     assert manifest["samples"]["MaxSpeed"] >= 100
+
+
+def _FlipOneByte(path: Path) -> None:
+    """Flips a byte inside the observation array's stored data (a bit rot the CRC catches)."""
+    data = bytearray(path.read_bytes())
+    at = data.find(b"observation.npy") + 400
+    data[at] ^= 0xFF
+    path.write_bytes(bytes(data))
+
+
+def test_datasets_name_a_corrupt_shard_and_refuse_mixed_horizons(tmp_path):
+    """`data summary` / `split` / `train` read every shard whole and refuse one kind of sample
+    mixed with another (horizon T, step dt, observation shape), naming both files; `merge`
+    checks everything before the first copy and refuses --out a file."""
+    from nauts_drake.data.dataset import DatasetError, Merge
+    from nauts_drake.jobs.train import TrainError, TrainPolicies
+
+    rotten = tmp_path / "rotten"
+    for episode in range(3):
+        WriteShard(rotten / "MaxSpeed" / f"concrete_e{episode:05d}.npz", _Shard(episode=episode))
+    _FlipOneByte(rotten / "MaxSpeed" / "concrete_e00001.npz")
+    for check in (lambda: Summarize([rotten]), lambda: WriteSplit(rotten, 0.2, 0)):
+        with pytest.raises(ShardError, match=r"concrete_e00001\.npz: corrupted shard"):
+            check()
+    mixed = tmp_path / "mixed"
+    WriteShard(mixed / "MaxSpeed" / "concrete_e00000.npz", _Shard(episode=0))
+    other = _Shard(episode=1)
+    other = Shard(dc.replace(other.meta, horizon=5), {
+        k: (v[:, :5] if k in ("actions", "states", "true_states") else v)
+        for k, v in other.arrays.items()})
+    WriteShard(mixed / "MaxSpeed" / "concrete_e00001.npz", other)
+    for check in (lambda: Summarize([mixed]), lambda: WriteSplit(mixed, 0.2, 0),
+                  lambda: LoadPolicySamples(mixed, "MaxSpeed")):
+        with pytest.raises(DatasetError, match=r"e00001\.npz: horizon T 5.*e00000\.npz has T 9"):
+            check()
+    # Merge: a clash found after some shards would have been copied leaves --out untouched.
+    a, b, out = tmp_path / "a", tmp_path / "b", tmp_path / "out"
+    WriteShard(a / "MaxSpeed" / "concrete_e00000.npz", _Shard(episode=0))
+    WriteShard(b / "MaxSpeed" / "concrete_e00001.npz", _Shard(episode=1))
+    WriteShard(b / "MaxSpeed" / "concrete_e00000.npz", _Shard(episode=7))  # same name, other
+    with pytest.raises(DatasetError, match="holds a different shard of the same name"):
+        Merge([a, b], out)
+    assert not list(out.rglob("*.npz"))
+    (tmp_path / "file").write_text("")
+    with pytest.raises(DatasetError, match="is a file"):
+        Merge([a], tmp_path / "file")
+    assert Merge([a], out) == 1 and Merge([a], out) == 0
+    # Training bounds are checked before any data is read or any step is taken.
+    for steps, inducing, words in ((0, 8, "--steps 0"), (5, 0, "--inducing 0"),
+                                   (5, 100000, "--inducing 100000")):
+        with pytest.raises(TrainError, match=words):
+            TrainPolicies(a, ["max_speed"], tmp_path / "models", "adam", steps, inducing, 0,
+                          progress=False)
+    two = tmp_path / "two"
+    for episode in range(2):
+        WriteShard(two / "MaxSpeed" / f"concrete_e{episode:05d}.npz", _Shard(episode=episode))
+    WriteSplit(two, 0.5, 0)
+    with pytest.raises(TrainError, match="more than the 12 training samples"):
+        TrainPolicies(two, ["max_speed"], tmp_path / "models", "adam", 5, 64, 0,
+                      progress=False)
+    assert not (tmp_path / "models").exists()

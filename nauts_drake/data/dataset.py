@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.data.shards import ReadShard, ReadShardMeta, Shard, ShardError, ShardMeta
+from nauts_drake.data.shards import ReadShard, Shard, ShardError, ShardMeta
 from nauts_drake.io import AtomicWriteText, UserInputError
 
 
@@ -47,18 +47,42 @@ class Summary:
     bytes: int
 
 
+def CheckShards(paths: list[Path]) -> list[ShardMeta]:
+    """Reads every shard whole (a byte flipped anywhere fails the archive's CRC, naming the
+    file) and checks that they all share one horizon T, step dt and observation shape, naming
+    two shards that differ; returns their metadata."""
+    metas: list[ShardMeta] = []
+    first: tuple[Path, tuple] | None = None
+    for path in paths:
+        shard = ReadShard(path)
+        first = _SameKind(first, path, shard)
+        metas.append(shard.meta)
+    return metas
+
+
+def _SameKind(first: tuple[Path, tuple] | None, path: Path, shard: Shard
+              ) -> tuple[Path, tuple]:
+    """The first shard's (path, kind), after checking that `shard` is of the same kind."""
+    kind = (shard.meta.horizon, shard.meta.dt, shard.arrays["observation"].shape[1:])
+    if first is not None and kind != first[1]:
+        raise DatasetError(
+            f"{path}: horizon T {kind[0]}, dt {kind[1]} s, observation {kind[2]}, but "
+            f"{first[0]} has T {first[1][0]}, dt {first[1][1]} s, observation {first[1][2]}: "
+            "one dataset holds one kind of sample")
+    return first or (path, kind)
+
+
 def Summarize(directories: list[Path]) -> Summary:
     summary = Summary({}, {}, {}, {}, 0)
-    for directory in directories:
-        for path in ShardPaths(directory):
-            meta = ReadShardMeta(path)
-            key = (meta.policy, meta.terrain)
-            summary.samples[key] = summary.samples.get(key, 0) + meta.samples
-            summary.episodes[key] = summary.episodes.get(key, 0) + 1
-            summary.seconds[key] = summary.seconds.get(key, 0.0) + meta.sim_time
-            verdicts = summary.verdicts.setdefault(meta.policy, {})
-            verdicts[meta.verdict] = verdicts.get(meta.verdict, 0) + 1
-            summary.bytes += path.stat().st_size
+    paths = [path for directory in directories for path in ShardPaths(directory)]
+    for path, meta in zip(paths, CheckShards(paths), strict=True):
+        key = (meta.policy, meta.terrain)
+        summary.samples[key] = summary.samples.get(key, 0) + meta.samples
+        summary.episodes[key] = summary.episodes.get(key, 0) + 1
+        summary.seconds[key] = summary.seconds.get(key, 0.0) + meta.sim_time
+        verdicts = summary.verdicts.setdefault(meta.policy, {})
+        verdicts[meta.verdict] = verdicts.get(meta.verdict, 0) + 1
+        summary.bytes += path.stat().st_size
     return summary
 
 
@@ -86,23 +110,31 @@ def FormatSummary(summary: Summary) -> str:
 
 def Merge(directories: list[Path], out: Path) -> int:
     """Copies every shard into `out` (same layout); refuses two shards of one name that differ
-    (two collections with the same seed give the same shards: those are skipped)."""
-    count = 0
-    for directory in directories:
-        for path in ShardPaths(directory):
-            ReadShard(path)  # only whole, valid shards go in
-            target = Path(out) / path.parent.name / path.name
-            if target.exists():
-                if target.read_bytes() == path.read_bytes():
-                    continue
-                raise DatasetError(f"{path}: {target} already holds a different shard of the "
-                                   "same name (a collection with another seed? merge into "
-                                   "separate folders)")
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(path, target.with_suffix(".npz.part"))
-            target.with_suffix(".npz.part").replace(target)
-            count += 1
-    return count
+    (two collections with the same seed give the same shards: those are skipped). Everything
+    is checked before the first copy: a refusal leaves `out` as it was."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise DatasetError(f"--out {out}: is a file, not a dataset folder")
+    sources = [path for directory in directories for path in ShardPaths(directory)]
+    existing = sorted(out.glob("*/*.npz")) if out.is_dir() else []
+    CheckShards(sources + existing)
+    copies: list[tuple[Path, Path]] = []
+    planned: dict[Path, Path] = {}
+    for path in sources:
+        target = out / path.parent.name / path.name
+        twin = planned.get(target) or (target if target.exists() else None)
+        if twin is not None:
+            if twin.read_bytes() == path.read_bytes():
+                continue
+            raise DatasetError(f"{path}: {twin} holds a different shard of the same name (a "
+                               "collection with another seed? merge into separate folders)")
+        planned[target] = path
+        copies.append((path, target))
+    for path, target in copies:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(path, target.with_suffix(".npz.part"))
+        target.with_suffix(".npz.part").replace(target)
+    return len(copies)
 
 
 def SplitEpisodes(metas: list[ShardMeta], validation: float, seed: int
@@ -126,7 +158,7 @@ def SplitEpisodes(metas: list[ShardMeta], validation: float, seed: int
 
 
 def WriteSplit(directory: Path, validation: float, seed: int) -> Path:
-    metas = [ReadShardMeta(p) for p in ShardPaths(directory)]
+    metas = CheckShards(ShardPaths(directory))
     held = SplitEpisodes(metas, validation, seed)
     path = Path(directory) / "split.json"
     AtomicWriteText(path, json.dumps({"validation_fraction": validation, "seed": seed,
@@ -152,8 +184,10 @@ def LoadPolicySamples(directory: Path, policy: str, part: str = "all",
                                f"{directory})")
         held = set(json.loads(split_path.read_text())["validation"].get(policy, []))
     parts: dict[str, list[np.ndarray]] = {}
+    first: tuple[Path, tuple] | None = None
     for path in paths:
         shard = ReadShard(path)
+        first = _SameKind(first, path, shard)
         is_validation = f"{shard.meta.terrain}/{shard.meta.episode}" in held
         if (part == "train" and is_validation) or (part == "validation" and not is_validation):
             continue
@@ -167,5 +201,5 @@ def LoadPolicySamples(directory: Path, policy: str, part: str = "all",
     return {key: np.concatenate(arrays) for key, arrays in parts.items()}
 
 
-__all__ = ["DatasetError", "FormatSummary", "LoadPolicySamples", "Merge", "ShardError",
-           "ShardPaths", "SplitEpisodes", "Summarize", "WriteSplit"]
+__all__ = ["CheckShards", "DatasetError", "FormatSummary", "LoadPolicySamples", "Merge",
+           "ShardError", "ShardPaths", "SplitEpisodes", "Summarize", "WriteSplit"]

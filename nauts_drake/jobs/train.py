@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from nauts_drake.data.dataset import LoadPolicySamples
-from nauts_drake.io import AtomicWriteText
+from nauts_drake.io import AtomicWriteText, UserInputError
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.prediction.evaluate import HeldOutMetrics, OutputNoise
 from nauts_drake.prediction.model_file import ModelFile, ReadModelFile, WriteModelFile
@@ -25,14 +25,33 @@ from nauts_drake.prediction.predictor import PredictorCore
 from nauts_drake.prediction.train import ToModelFile, Train, TrainConfig
 from nauts_drake.spec.registry import EntryFromTag
 
+MAX_INDUCING = 4096
+"""Most inducing inputs m: the kernel matrix K(Z, Z) is m x m per output and K(x, Z) a map per
+inducing input (at m = 256 a forecast already takes about 1 ms per policy)."""
+
+
+class TrainError(UserInputError):
+    """Training settings that cannot run (the message names the argument)."""
+
 
 def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, steps: int,
                   inducing: int, seed: int, progress: bool = True, command: str = "") -> dict:
-    report = {}
-    for name in policies:
+    if steps < 1:
+        raise TrainError(f"--steps {steps}: must be >= 1")
+    if not 1 <= inducing <= MAX_INDUCING:
+        raise TrainError(f"--inducing {inducing}: must be in [1, {MAX_INDUCING}]")
+    if Path(out).exists() and not Path(out).is_dir():
+        raise TrainError(f"--out {out}: is a file, not a folder for the model files")
+    samples = {}
+    for name in policies:  # every policy's data read and checked before any training
         tag = EntryFromTag("controller", name).tag
-        train = LoadPolicySamples(data, tag, "train")
-        held = LoadPolicySamples(data, tag, "validation")
+        samples[tag] = (LoadPolicySamples(data, tag, "train"),
+                        LoadPolicySamples(data, tag, "validation"))
+        if inducing > len(samples[tag][0]["goal"]):
+            raise TrainError(f"--inducing {inducing}: more than the {len(samples[tag][0]['goal'])}"
+                             f" training samples of {tag} in {data}")
+    report = {}
+    for tag, (train, held) in samples.items():
         config = TrainConfig(optimizer=optimizer, steps=steps, inducing=inducing, seed=seed)
         bar = ProgressBar(steps, "step", progress, label=f"{tag} ({optimizer})")
         start = time.perf_counter()

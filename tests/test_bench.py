@@ -22,6 +22,7 @@ from nauts_drake.policies.privileged_map import PrivilegedMap
 from nauts_drake.spec.demonstrators import ObstacleAvoidance
 from nauts_drake.spec.diagram import LoadDiagramSpec
 from nauts_drake.world.courses import (
+    GENERATOR_VERSION,
     LENGTH_RANGE,
     SECTION_TYPES,
     CourseDifficulty,
@@ -78,7 +79,8 @@ def test_the_suites_are_fixed_disjoint_and_tied_to_the_generator_version(tmp_pat
     with pytest.raises(BenchError, match="generator version 0"):
         LoadSuites(stale)
     overlapping = tmp_path / "overlap.yaml"
-    overlapping.write_text("generator_version: 1\ndev: {courses: [1, 2]}\ntest: {courses: [2]}\n")
+    overlapping.write_text(f"generator_version: {GENERATOR_VERSION}\ndev: {{courses: [1, 2]}}\n"
+                           "test: {courses: [2]}\n")
     with pytest.raises(BenchError, match="share courses"):
         LoadSuites(overlapping)
 

@@ -46,7 +46,9 @@ from nauts_drake.spec.world import (
     TreeField,
 )
 
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
+"""1: the first design (docs/benchmark.md); 2: wider margins around the route (the learned
+controllers drove off version 1's terrain behind the start when the goal lay behind them)."""
 
 SECTION_TYPES = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks", "forest",
                  "tall_grass", "leaf_litter", "mud")
@@ -60,10 +62,16 @@ ROUGH_SECTION_TYPES = ("gravel", "medium_rocks", "large_rocks", "forest", "leaf_
 LENGTH_RANGE = (20.0, 40.0)
 """Route length, start to goal, metres."""
 MIN_SECTION_LENGTH = 5.0
-HALF_WIDTH = 7.0
-"""The terrain reaches at least this far either side of the route, metres."""
-END_MARGIN = 3.0
-"""... and this far behind the start and beyond the goal, metres."""
+ROUTE_STREAM = 1
+"""The random stream of the route and its sections (unchanged since version 1: version 2 has
+the same routes and sections for the same seeds)."""
+HALF_WIDTH = 8.0
+"""The terrain reaches at least this far either side of the route, metres (version 1: 7)."""
+START_MARGIN = 8.0
+"""... this far behind the start (version 1: 3; a robot whose goal lies behind it may drive
+several metres away before it turns), metres ..."""
+GOAL_MARGIN = 4.0
+"""... and this far beyond the goal (version 1: 3), metres."""
 RESOLUTION = 0.2
 """Ground mesh grid, metres (gravel's shortest bumps, 0.3 m, are cut at this grid)."""
 TOP_SPEED = 1.0
@@ -146,15 +154,15 @@ class Course:
     def Terrain(self) -> PatchworkTerrain:
         """The ground and its obstacles as a `PatchworkTerrain` (the layout has no jitter)."""
         d, n = self.direction, np.array([-self.direction[1], self.direction[0]])
-        corners = [s * d + w * n for s in (-END_MARGIN, self.length_m + END_MARGIN)
+        corners = [s * d + w * n for s in (-START_MARGIN, self.length_m + GOAL_MARGIN)
                    for w in (-HALF_WIDTH, HALF_WIDTH)]
         low, high = np.min(corners, axis=0), np.max(corners, axis=0)
         across = 2.0 * float(np.hypot(*(high - low)))  # a stripe spans the whole terrain
         patches = []
         last = len(self.sections) - 1
         for k, section in enumerate(self.sections):
-            begin = -END_MARGIN - 1.0 if k == 0 else section.start_m
-            end = self.length_m + END_MARGIN + 1.0 if k == last else section.end_m
+            begin = -START_MARGIN - 1.0 if k == 0 else section.start_m
+            end = self.length_m + GOAL_MARGIN + 1.0 if k == last else section.end_m
             ground = "short_grass" if section.type == "tall_grass" else section.type
             middle = 0.5 * (begin + end) * d
             patches.append(TerrainPatch(type=ground, center=_List(middle),
@@ -185,7 +193,7 @@ class Course:
 
 def GenerateCourse(seed: int) -> Course:
     """The course of one generator seed (`GENERATOR_VERSION`)."""
-    rng = np.random.default_rng([int(seed), GENERATOR_VERSION, 0xC0C5E])
+    rng = np.random.default_rng([int(seed), ROUTE_STREAM, 0xC0C5E])
     length = float(rng.uniform(*LENGTH_RANGE))
     heading = float(rng.uniform(-math.pi, math.pi))
     start_yaw = _Wrap(heading + float(rng.uniform(-math.pi, math.pi)))

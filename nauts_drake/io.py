@@ -32,6 +32,18 @@ def _TempBeside(path: Path) -> tuple[int, str]:
     return fd, tmp_name
 
 
+def RemoveStaleTemps(folder: str | Path) -> int:
+    """Deletes the hidden temp files that atomic writes under `folder` left when their process
+    was killed (SIGKILL, power loss: no `finally` ran); returns how many. Only for a job's own
+    output folder, when it resumes and no other process writes there."""
+    removed = 0
+    for path in Path(folder).rglob(".*.tmp"):
+        if path.is_file() and path.name.count(".") >= 3:  # .<name>.<random>.tmp
+            path.unlink(missing_ok=True)
+            removed += 1
+    return removed
+
+
 @contextlib.contextmanager
 def AtomicWriter(path: str | Path, mode: str = "w") -> Iterator[IO]:
     """Yields a file object; on a clean exit the data lands at `path`, on an error nowhere."""

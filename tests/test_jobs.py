@@ -274,9 +274,45 @@ def test_campaign_refuses_clashing_names_other_settings_and_reruns_a_corrupt_res
         assert main([*base, *extra]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and words in err[0], (extra, err)
-    # A corrupt result.json is run again on resume, not a traceback.
+    # A corrupt result.json is run again on resume, not a traceback; the temp file a killed
+    # run left beside it is removed.
     result = out / "trials" / "flat_goto" / "ScriptedTwist" / "seed0" / "result.json"
     good = json.loads(result.read_text())
     result.write_text('{"reached_goal": tr')
+    stale = result.parent / ".logs.npz.k2j4xq.tmp"
+    stale.write_bytes(b"half a file")
     assert main([*base, "--trials", "1", "--resume"]) == 0
     assert json.loads(result.read_text())["time_s"] == good["time_s"]
+    assert not stale.exists()
+
+
+@pytest.mark.slow
+def test_sigterm_to_a_campaign_stops_its_queue_and_keeps_what_finished(tmp_path):
+    """SIGTERM to a campaign's main process: exit 143 with one line; no trial finishes after
+    the signal (the workers are stopped, the queue cancelled); the finished trials stay and a
+    resume completes the campaign."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "c"
+    argv = [sys.executable, "-m", "nauts_drake.cli", "campaign", "--diagram",
+            str(DIAGRAMS / "flat_goto.yaml"), "--trials", "8", "--workers", "2", "--quiet",
+            "--out", str(out)]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 300
+    while (not list(out.glob("trials/*/*/*/result.json")) and proc.poll() is None
+           and time.monotonic() < deadline):
+        time.sleep(0.2)
+    assert proc.poll() is None, "the campaign ended before it could be stopped"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    kept = sorted(out.glob("trials/*/*/*/result.json"))
+    assert proc.returncode == 143, err
+    assert err.decode().strip().splitlines()[-1].startswith("nauts-drake: terminated"), err
+    assert 1 <= len(kept) < 8
+    time.sleep(3.0)  # nothing still running writes later
+    assert sorted(out.glob("trials/*/*/*/result.json")) == kept
+    subprocess.run([*argv, "--resume"], check=True, capture_output=True, timeout=600)
+    assert len(list(out.glob("trials/*/*/*/result.json"))) == 8

@@ -77,6 +77,10 @@ def BuildParser() -> argparse.ArgumentParser:
     return parser
 
 
+_KEPT = ("nothing is left half-written: a run writes no output, a job keeps the runs it "
+         "finished before the signal (--resume continues it)")
+
+
 class Terminated(BaseException):
     """SIGTERM, raised in the main thread so that `finally` blocks and temp-file cleanup run."""
 
@@ -92,10 +96,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"nauts-drake: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("\nnauts-drake: interrupted (Ctrl-C); no output was written", file=sys.stderr)
+        print(f"\nnauts-drake: interrupted (Ctrl-C); {_KEPT}", file=sys.stderr)
         return 130
     except Terminated:
-        print("\nnauts-drake: terminated (SIGTERM); no output was written", file=sys.stderr)
+        print(f"\nnauts-drake: terminated (SIGTERM); {_KEPT}", file=sys.stderr)
         return 143
     finally:
         with contextlib.suppress(ValueError):  # not the main thread (e.g. under a test runner)

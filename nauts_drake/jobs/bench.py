@@ -25,7 +25,7 @@ import json
 import time
 from pathlib import Path
 
-from nauts_drake.io import AtomicWriteText, UserInputError
+from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.collect import DEMONSTRATORS
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
@@ -234,6 +234,8 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
                 "courses": sorted({c for c, _ in trials}), "trials": len(trials)}
     _CheckSettings(out, settings, resume)
     executor_ = Executor(executor, workers, address)
+    if resume:
+        RemoveStaleTemps(out)
     recorded = json.loads((out / "bench.json").read_text()) if resume else {}
     settings["methods"] = list(dict.fromkeys([*recorded.get("methods", []), *methods]))
     settings["commands"] = [*recorded.get("commands", []), command]

@@ -31,7 +31,7 @@ from nauts_drake.evaluation.report import (
     FormatPaperTable,
     SummarizeTrials,
 )
-from nauts_drake.io import AtomicWriteText, UserInputError
+from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
 
@@ -131,6 +131,8 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
                 "overrides": list(overrides or [])}
     executor_ = Executor(executor, workers, address)
     _CheckResumedSettings(out, settings, resume)
+    if resume:
+        RemoveStaleTemps(out)
     tasks, records = [], []
     for plan in plans:
         spec = LoadDiagramSpec(plan.diagram, TrialOverrides(plan))

@@ -34,7 +34,7 @@ import numpy as np
 from nauts_drake.data.labels import FootprintTouches
 from nauts_drake.data.samples import MakeSamples, PlanarTruth, SampleRows
 from nauts_drake.data.shards import ReadShardMeta, Shard, ShardError, ShardMeta, WriteShard
-from nauts_drake.io import AtomicWriteText, UserInputError
+from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.spec.registry import EntryFromTag
@@ -218,6 +218,7 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
                 "seed": seed, "dt": dt, "horizon": horizon, "overrides": list(overrides)}
     if resume:
         _CheckResumedSettings(out / "collection.json", settings)
+        RemoveStaleTemps(out)
     terrain_tuple = tuple(terrains)
     done: dict[str, dict[int, int]] = {tag: {} for tag in tags}  # policy -> episode -> samples
     for tag in tags:

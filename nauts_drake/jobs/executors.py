@@ -12,7 +12,8 @@ task comes back as an `{"error": ..., "traceback": ...}` result, so a job goes o
   (measured: a collector worker reached 12 GB after about 80 episodes and was killed for
   memory), a fresh one does not. If a worker dies anyway, every task that was in flight in that
   pool is tried once more, alone on a fresh worker, so that only the task that kills its worker
-  again comes back as an error.
+  again comes back as an error. On Ctrl-C or SIGTERM the queued tasks are cancelled and the
+  workers stopped at once: no task finishes after the signal.
 - `ray`: `ray.init()` on this machine (or `address` for a cluster), one Ray task per task,
   `num_cpus=1` each. Ray is an optional extra: `pip install -e ".[ray]"`.
 
@@ -125,8 +126,12 @@ class Executor:
                         result = None
                     yield futures[future], result
             except BaseException:
-                for future in futures:
-                    future.cancel()
+                # Ctrl-C or SIGTERM: no task may start or finish after it. Stop the workers: the
+                # broken pool then fails every queued task (a task cut short leaves only temp
+                # files, which a resume removes). Futures are not cancelled first: Python 3.11's
+                # pool thread then raises InvalidStateError marking them broken.
+                for process in list(getattr(pool, "_processes", {}).values()):
+                    process.terminate()
                 raise
 
     def _MapRay(self, function, tasks):

@@ -19,7 +19,7 @@ from nauts_drake.jobs.bench import (
     WriteCourseDiagram,
 )
 from nauts_drake.policies.privileged_map import PrivilegedMap
-from nauts_drake.spec.demonstrators import ObstacleAvoidance
+from nauts_drake.spec.demonstrators import MaxSpeed, ObstacleAvoidance
 from nauts_drake.spec.diagram import LoadDiagramSpec
 from nauts_drake.world.courses import (
     GENERATOR_VERSION,
@@ -86,15 +86,18 @@ def test_the_suites_are_fixed_disjoint_and_tied_to_the_generator_version(tmp_pat
 
 
 def _CourseIsDrivable(course_seed: int, trial_seed: int) -> bool:
-    """A path around every obstacle ObstacleAvoidance avoids (the most cautious demonstrator:
-    trees, logs, rocks >= 0.2 m, tall grass, with its 0.45 m margin) leads from start to goal."""
+    """Some demonstrator has a path from start to goal around every obstacle it avoids: the
+    most cautious first (ObstacleAvoidance: trees, logs, rocks >= 0.2 m, tall grass, with a
+    0.45 m margin), else MaxSpeed (trees, logs, rocks taller than 12 cm)."""
     scenario = GenerateCourse(course_seed).Scenario(trial_seed)
     tmap = MakeTerrainMap(scenario.terrain, trial_seed)
     layout = PlaceObstacles(scenario.terrain, tmap, trial_seed, KeepClearDiscs(scenario))
     world = World(scenario, tmap, layout, [], [], [], [], None)
-    plan = PrivilegedMap(world, ObstacleAvoidance().avoid)
-    cost = plan.CostToGo(np.asarray(scenario.goal))
-    return math.isfinite(cost[plan.Index(0.0, 0.0)])
+    for avoid in (ObstacleAvoidance().avoid, MaxSpeed().avoid):
+        plan = PrivilegedMap(world, avoid)
+        if math.isfinite(plan.CostToGo(np.asarray(scenario.goal))[plan.Index(0.0, 0.0)]):
+            return True
+    return False
 
 
 def test_the_first_dev_courses_build_and_a_demonstrator_can_plan_through_them(tmp_path):

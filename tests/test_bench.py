@@ -210,6 +210,10 @@ def test_report_on_a_hand_made_run_gives_the_known_table(tmp_path):
     assert "| demo_x | 4/4 | 2/4 |" in text
     rows = (tmp_path / "results.csv").read_text().splitlines()
     assert rows[0].startswith("method,course,seed,reached_goal") and len(rows) == 10
+    page = (tmp_path / "report.html").read_text()
+    assert page.count("<table>") == 5  # methods, paired, qualification, sections, trials
+    assert '<a href="trials/demo_x/c2/seed0/error.txt">error</a>' in page
+    assert "http" not in page and "<script" not in page  # self-contained, no code
 
 
 def test_the_oracle_drives_with_the_style_its_table_names_for_the_ground_ahead():
@@ -284,3 +288,25 @@ def test_bench_run_drives_a_course_end_to_end_and_resumes(tmp_path):
     RunBench("dev", ["demo_max_speed"], out, courses=1, progress=False, resume=True)
     assert (out / "trials" / "demo_max_speed" / "c1000" / "seed1000" / "result.json"
             ).stat().st_mtime_ns == before
+
+
+@pytest.mark.slow
+def test_the_html_report_opens_in_headless_chromium(tmp_path):
+    """report.html with its figures, from disk with no network: the tables are in the DOM,
+    the page is not blank, the console has no error."""
+    from matplotlib.image import imread
+
+    from tests.conftest import HeadlessChromium
+
+    for k in range(4):
+        _HandMadeTrial(tmp_path, "nauts", 1, k, k != 3, 30.0 + k, [])
+        _HandMadeTrial(tmp_path, "gotogoal", 1, k, k < 2, 25.0 + k, [])
+    Report(tmp_path)
+    page = tmp_path / "report.html"
+    dom = HeadlessChromium(page, tmp_path, "--dump-dom")
+    assert dom.stdout.count("<table>") >= 3 and "data:image/png;base64," in dom.stdout
+    assert "Uncaught" not in dom.stderr and ":CONSOLE" not in dom.stderr, dom.stderr[-2000:]
+    shot = tmp_path / "shot.png"
+    HeadlessChromium(page, tmp_path, f"--screenshot={shot}")
+    image = imread(shot)[..., :3]
+    assert image.std() > 0.05

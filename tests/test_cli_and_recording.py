@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import re
 import shutil
 import subprocess
@@ -20,7 +19,7 @@ from nauts_drake.cli import main
 from nauts_drake.recording import MeshcatRecorder
 from nauts_drake.run import SUMMARY_KEYS
 from nauts_drake.spec.run import RecordingConfig
-from tests.conftest import DIAGRAMS, REPO
+from tests.conftest import DIAGRAMS, REPO, HeadlessChromium
 
 
 def _last_json(text: str) -> dict:
@@ -134,32 +133,10 @@ def test_failed_export_leaves_no_partial_file(tmp_path, monkeypatch):
 @pytest.mark.slow
 def test_recording_renders_in_headless_chromium(recorded_run, tmp_path):
     """A real browser opens the HTML from disk with no network; the screenshot shows a scene."""
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None:
-        if os.environ.get("CI"):
-            pytest.fail("chromium is not installed; .ci/run must install it")
-        pytest.skip("chromium not installed (apt-get install chromium)")
     _, files = recorded_run
     shot = tmp_path / "shot.png"
-    # Headless Chromium now and then hangs on a WebGL page with only a virtual-time budget;
-    # `--timeout` bounds the page's load, and a hung browser is retried in a fresh profile.
-    log = ""
-    for attempt in range(3):
-        try:
-            proc = subprocess.run(
-                [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync", f"--user-data-dir={tmp_path / f'profile{attempt}'}",
-                 "--window-size=640,480", "--virtual-time-budget=10000", "--timeout=20000",
-                 f"--screenshot={shot}", files["html"].as_uri()],
-                capture_output=True, text=True, timeout=90)
-            log = proc.stderr
-        except subprocess.TimeoutExpired:
-            log = f"attempt {attempt + 1}: chromium did not finish in 90 s"
-            continue
-        if shot.exists():
-            break
-    assert shot.exists(), log[-2000:]
+    proc = HeadlessChromium(files["html"], tmp_path, f"--screenshot={shot}")
+    assert shot.exists(), proc.stderr[-2000:]
     image = imread(shot)[..., :3]
     assert image.std() > 0.05  # not a uniform page
     # The scene: many distinct colours (terrain shading, robot), not a blank canvas + text.

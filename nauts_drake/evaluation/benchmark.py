@@ -1,4 +1,6 @@
-"""The benchmark's statistics and report (docs/benchmark.md), from a bench run's trial folders.
+"""The benchmark's statistics and report (docs/benchmark.md), from a bench run's trial folders:
+results.csv, sections.csv, results.md, the figures and report.html (the same, self-contained,
+each trial linked to its files).
 
 Per method over its (course, seed) trials:
 - success rate with a Wilson 95 % interval;
@@ -28,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nauts_drake.evaluation.html_report import WriteHtmlReport
 from nauts_drake.evaluation.paired import BootstrapMean, DetectableDifference, ExactMcNemar, Wilson
 from nauts_drake.evaluation.sections import Qualification
 from nauts_drake.io import AtomicWriteBytes, AtomicWriteText
@@ -203,13 +206,31 @@ def Report(out: str | Path, reference: str = "nauts", wall_s: float | None = Non
             lines.append(f"| {method} | " + " | ".join(cells) + " |")
     if figures and rows:
         PlotScores(rows, out / "scores.png")
-        PlotSectionRates(rates, out / "sections.png")
+        if rates:
+            PlotSectionRates(rates, out / "sections.png")
         PlotProfile(trials, out / "profile.png")
         lines += ["", "Figures: `scores.png` (score per method, 95 % intervals), `sections.png` "
                   "(sections crossed by type), `profile.png` (performance profile)."]
     path = out / "results.md"
     AtomicWriteText(path, "\n".join(lines) + "\n")
+    WriteHtmlReport("\n".join(lines), out / "report.html",
+                    [out / "scores.png", out / "sections.png", out / "profile.png"] if figures
+                    else [], [_TrialLink(t) for t in trials],
+                    title=f"nauts-drake benchmark: {settings.get('suite', '?')}")
     return path
+
+
+def _TrialLink(trial: dict) -> dict:
+    folder = f"trials/{trial['method']}/c{trial['course']}/seed{trial['seed']}"
+    verdict = ("error" if trial["error"] else "goal" if trial["reached_goal"]
+               else trial["failure"])
+    files = ({"error": f"{folder}/error.txt"} if trial["error"] else
+             {"result": f"{folder}/result.json", "logs": f"{folder}/logs.npz"})
+    return {"label": {"method": trial["method"], "course": trial["course"],
+                      "seed": trial["seed"], "verdict": verdict,
+                      "time (s)": "" if trial["error"] else f"{float(trial['time_s']):.1f}",
+                      "score": "" if trial["error"] else f"{float(trial['score']):.3f}"},
+            "files": files}
 
 
 def FormatMethodTable(rows: list[MethodRow]) -> str:

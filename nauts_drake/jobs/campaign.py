@@ -11,7 +11,8 @@ runs again) and refuses another campaign's settings (`campaign.json`: the diagra
 the controllers, the trial count, the overrides). Each diagram and controller is named once,
 and two diagrams may not share a file name (the trial folders are keyed by it). The same judge
 as `simulate` decides every trial. At the end `OUT/results.csv` (one row per trial) and
-`OUT/results.md` (the metrics table) are written.
+`OUT/results.md` (the metrics table) are written, and `OUT/report.html`: the same page,
+self-contained, each trial linked to its files.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import json
 import time
 from pathlib import Path
 
+from nauts_drake.evaluation.html_report import WriteHtmlReport
 from nauts_drake.evaluation.metrics import METRICS, TrialRun
 from nauts_drake.evaluation.report import (
     PAPER_RESULTS,
@@ -253,5 +255,20 @@ def _WriteResults(out: Path, records: list[dict], rows: list[CampaignRow], comma
     paper = [f"\n\n{scenario}: the paper's layout, ours (the paper's Table "
              f"{'I' if scenario == 'tall_grass' else 'II'})\n\n" + FormatPaperTable(rows, scenario)
              for scenario in PAPER_RESULTS if any(row.scenario == scenario for row in rows)]
-    AtomicWriteText(out / "results.md",
-                    "\n".join(header) + FormatCampaignTable(rows) + "".join(paper) + "\n")
+    markdown = "\n".join(header) + FormatCampaignTable(rows) + "".join(paper) + "\n"
+    AtomicWriteText(out / "results.md", markdown)
+    WriteHtmlReport(markdown, out / "report.html", trials=[_TrialLink(out, r) for r in records],
+                    title="nauts-drake campaign")
+
+
+def _TrialLink(out: Path, record: dict) -> dict:
+    folder = Path(record["folder"]).relative_to(out).as_posix()
+    result = record.get("result", {})
+    verdict = ("error" if "error" in record else "goal" if result.get("reached_goal")
+               else result.get("failure") or result.get("stopped"))
+    files = ({"error": f"{folder}/error.txt"} if "error" in record else
+             {"result": f"{folder}/result.json", "logs": f"{folder}/logs.npz"})
+    return {"label": {"diagram": record["diagram"], "controller": record["controller"],
+                      "seed": record["seed"], "verdict": verdict,
+                      "time (s)": f"{result['time_s']:.1f}" if "time_s" in result else ""},
+            "files": files}

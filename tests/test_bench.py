@@ -220,27 +220,27 @@ def test_the_oracle_drives_with_the_style_its_table_names_for_the_ground_ahead()
     from nauts_drake.policies.demonstrators import OracleSwitchPolicy
     from nauts_drake.spec.demonstrators import OracleSwitch, TerrainChoice
 
-    course = GenerateCourse(1001)  # concrete, short_grass, large_rocks
-    scenario = course.Scenario(1001)
-    tmap = MakeTerrainMap(scenario.terrain, 1001)
-    layout = PlaceObstacles(scenario.terrain, tmap, 1001, KeepClearDiscs(scenario))
+    course = GenerateCourse(1000)  # leaf_litter, concrete, medium_rocks
+    scenario = course.Scenario(1000)
+    tmap = MakeTerrainMap(scenario.terrain, 1000)
+    layout = PlaceObstacles(scenario.terrain, tmap, 1000, KeepClearDiscs(scenario))
     world = World(scenario, tmap, layout, [], [], [], [], None)
-    oracle = OracleSwitchPolicy(OracleSwitch(), world)
     goal = np.asarray(scenario.goal)
-    for section, expected in ((course.sections[0], "max_speed"),
-                              (course.sections[2], "obstacle_avoidance")):
-        x, y = 0.5 * (section.start_m + section.end_m) * course.direction
-        state = np.array([x, y, course.heading, 0.5, 0.0])
-        assert oracle.StyleAt(state) == expected
+
+    def Middle(k: int) -> np.ndarray:
+        x, y = 0.5 * (course.sections[k].start_m + course.sections[k].end_m) * course.direction
+        return np.array([x, y, course.heading, 0.5, 0.0])
+
+    oracle = OracleSwitchPolicy(OracleSwitch(), world)  # the qualification's table
+    for k, expected in ((0, "min_steering"), (1, "max_speed")):
+        assert oracle.StyleAt(Middle(k)) == expected
         np.testing.assert_array_equal(
-            oracle.Twist(1.0, state, goal, np.zeros(2)),
-            oracle.styles[expected].Twist(1.0, state, goal, np.zeros(2)))
+            oracle.Twist(1.0, Middle(k), goal, np.zeros(2)),
+            oracle.styles[expected].Twist(1.0, Middle(k), goal, np.zeros(2)))
     custom = OracleSwitchPolicy(OracleSwitch(choices=[TerrainChoice("concrete", "min_steering")],
                                              default="adaptive_maneuvers"), world)
-    x, y = 0.5 * course.sections[0].end_m * course.direction
-    assert custom.StyleAt(np.array([x, y, course.heading, 0.0, 0.0])) == "min_steering"
-    x, y = 0.5 * (course.sections[1].start_m + course.sections[1].end_m) * course.direction
-    assert custom.StyleAt(np.array([x, y, course.heading, 0.0, 0.0])) == "adaptive_maneuvers"
+    assert custom.StyleAt(Middle(1)) == "min_steering"
+    assert custom.StyleAt(Middle(2)) == "adaptive_maneuvers"
     with pytest.raises(Exception, match="demonstrator"):
         LoadDiagramSpec("diagrams/bench/base.yaml",
                         ["controller=!OracleSwitch {choices: [{type: mud, demonstrator: fast}]}"])

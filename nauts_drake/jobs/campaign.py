@@ -257,12 +257,12 @@ def _WriteResults(out: Path, records: list[dict], rows: list[CampaignRow], comma
              for scenario in PAPER_RESULTS if any(row.scenario == scenario for row in rows)]
     markdown = "\n".join(header) + FormatCampaignTable(rows) + "".join(paper) + "\n"
     AtomicWriteText(out / "results.md", markdown)
-    WriteHtmlReport(markdown, out / "report.html", trials=[_TrialLink(out, r) for r in records],
+    WriteHtmlReport(markdown, out / "report.html", trials=[_TrialLink(r) for r in records],
                     title="nauts-drake campaign")
 
 
-def _TrialLink(out: Path, record: dict) -> dict:
-    folder = Path(record["folder"]).relative_to(out).as_posix()
+def _TrialLink(record: dict) -> dict:
+    folder = f"trials/{record['diagram']}/{record['controller']}/seed{record['seed']}"
     result = record.get("result", {})
     verdict = ("error" if "error" in record else "goal" if result.get("reached_goal")
                else result.get("failure") or result.get("stopped"))

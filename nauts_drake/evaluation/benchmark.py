@@ -32,7 +32,8 @@ import numpy as np
 
 from nauts_drake.evaluation.html_report import WriteHtmlReport
 from nauts_drake.evaluation.paired import BootstrapMean, DetectableDifference, ExactMcNemar, Wilson
-from nauts_drake.evaluation.sections import Qualification
+from nauts_drake.evaluation.report import ReadTrialResult
+from nauts_drake.evaluation.sections import IsTrue, Qualification
 from nauts_drake.io import AtomicWriteBytes, AtomicWriteText
 
 SCORE_FULL = 1.0
@@ -98,8 +99,8 @@ def ReadTrials(out: str | Path) -> tuple[list[dict], list[dict]]:
     for folder in sorted(Path(out).glob("trials/*/c*/seed*")):
         method, course, seed = folder.parts[-3], int(folder.parts[-2][1:]), int(folder.name[4:])
         row = {"method": method, "course": course, "seed": seed}
-        if (folder / "result.json").exists():
-            result = json.loads((folder / "result.json").read_text())
+        result = ReadTrialResult(folder / "result.json")
+        if result is not None:
             row.update({k: result.get(k) for k in TRIAL_FIELDS if k not in row})
             row["error"] = ""
             for crossing in result.get("sections", []):
@@ -155,10 +156,10 @@ def SectionRates(sections: list[dict]) -> dict[str, dict[str, tuple[int, int]]]:
     """method -> section type -> (crossed, attempts)."""
     rates: dict[str, dict[str, tuple[int, int]]] = {}
     for row in sections:
-        if not _Truth(row["entered"]):
+        if not IsTrue(row["entered"]):
             continue
         crossed, attempts = rates.setdefault(row["method"], {}).get(row["type"], (0, 0))
-        rates[row["method"]][row["type"]] = (crossed + _Truth(row["crossed"]), attempts + 1)
+        rates[row["method"]][row["type"]] = (crossed + IsTrue(row["crossed"]), attempts + 1)
     return rates
 
 
@@ -411,6 +412,3 @@ def _Interval(t: tuple[float, float, float], digits: int = 3) -> str:
         return "—"
     return f"{t[0]:.{digits}f} [{t[1]:.{digits}f}, {t[2]:.{digits}f}]"
 
-
-def _Truth(value) -> bool:
-    return value is True or str(value) == "True"

@@ -13,6 +13,8 @@
 from __future__ import annotations
 
 import dataclasses as dc
+import json
+from pathlib import Path
 
 import numpy as np
 
@@ -68,6 +70,16 @@ def SummarizeTrials(records: list[dict]) -> list[CampaignRow]:
     for row in rows.values():
         row.fixed_speed = _IsFixedSpeed(row.controller)
     return list(rows.values())
+
+
+def ReadTrialResult(path: Path) -> dict | None:
+    """A finished trial's result, or None when the file is empty or corrupt (the trial is run
+    again)."""
+    try:
+        result = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return result if isinstance(result, dict) and "reached_goal" in result else None
 
 
 def _IsFixedSpeed(tag: str) -> bool:

@@ -87,7 +87,7 @@ def Qualification(crossings: list[dict]) -> tuple[dict[str, dict[str, Qualificat
     "length_m" (rows of sections.csv)."""
     groups: dict[str, dict[str, list[dict]]] = {}
     for row in crossings:
-        if _Truth(row["entered"]):
+        if IsTrue(row["entered"]):
             groups.setdefault(row["type"], {}).setdefault(row["method"], []).append(row)
     table: dict[str, dict[str, QualificationCell]] = {}
     best: dict[str, str] = {}
@@ -95,7 +95,7 @@ def Qualification(crossings: list[dict]) -> tuple[dict[str, dict[str, Qualificat
         cells = {}
         for method, rows in by_method.items():
             paces = [float(r["time_s"]) / float(r["length_m"]) for r in rows
-                     if _Truth(r["crossed"])]
+                     if IsTrue(r["crossed"])]
             cells[method] = QualificationCell(len(rows), len(paces),
                                               float(np.median(paces)) if paces else math.nan)
         table[section_type] = cells
@@ -109,7 +109,8 @@ def _FirstAtLeast(values: np.ndarray, threshold: float, begin: int) -> int | Non
     return int(begin + hits[0]) if len(hits) else None
 
 
-def _Truth(value) -> bool:
+def IsTrue(value) -> bool:
+    """A flag read from a result (True) or from a CSV row ("True")."""
     return value is True or str(value) == "True"
 
 

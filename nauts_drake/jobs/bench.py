@@ -25,6 +25,7 @@ import json
 import time
 from pathlib import Path
 
+from nauts_drake.evaluation.report import ReadTrialResult
 from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.collect import DEMONSTRATORS
 from nauts_drake.jobs.executors import Executor
@@ -191,25 +192,23 @@ def _Showcase(trials: list[tuple[int, int]], count: int = 6) -> list[tuple[int, 
 
 def RunBenchTrial(task: dict) -> dict:
     """Worker: one trial (the campaign's), plus its score and section crossings."""
-    import numpy as np
-
     from nauts_drake.evaluation.benchmark import Score
     from nauts_drake.evaluation.sections import SectionCrossings
     from nauts_drake.jobs.campaign import RunTrial
     from nauts_drake.world.courses import GenerateCourse
 
-    folder = Path(task["folder"])
-    summary = RunTrial(task, write=False)
     course = GenerateCourse(task["course"])
-    with np.load(folder / "logs.npz") as logs:
-        crossings = SectionCrossings(course, logs["t"], logs["true_pose"][:, :2],
+
+    def Measure(run, summary: dict) -> dict:
+        crossings = SectionCrossings(course, run.logs["t"], run.logs["true_pose"][:, :2],
                                      summary["reached_goal"], summary["failure"])
-    summary.update(method=task["method"], course=task["course"], seed=task["seed"],
-                   optimal_time_s=course.optimal_time_s,
-                   score=Score(summary["reached_goal"], summary["time_s"], course.optimal_time_s),
-                   sections=[dc.asdict(c) for c in crossings])
-    AtomicWriteText(folder / "result.json", json.dumps(summary, indent=2) + "\n")
-    return summary
+        return {"method": task["method"], "course": task["course"], "seed": task["seed"],
+                "optimal_time_s": course.optimal_time_s,
+                "score": Score(summary["reached_goal"], summary["time_s"],
+                               course.optimal_time_s),
+                "sections": [dc.asdict(c) for c in crossings]}
+
+    return RunTrial(task, Measure)
 
 
 def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int = 1,
@@ -236,7 +235,8 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
     executor_ = Executor(executor, workers, address)
     if resume:
         RemoveStaleTemps(out)
-    recorded = json.loads((out / "bench.json").read_text()) if resume else {}
+    recorded = json.loads((out / "bench.json").read_text()) if (
+        resume and (out / "bench.json").exists()) else {}
     settings["methods"] = list(dict.fromkeys([*recorded.get("methods", []), *methods]))
     settings["commands"] = [*recorded.get("commands", []), command]
     out.mkdir(parents=True, exist_ok=True)
@@ -245,7 +245,7 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
     for course, seed in trials:  # course by course: a stopped run has every method alike
         for method in methods:
             folder = out / "trials" / method / f"c{course}" / f"seed{seed}"
-            if (folder / "result.json").exists():
+            if ReadTrialResult(folder / "result.json") is not None:
                 done += 1
                 continue
             (folder / "error.txt").unlink(missing_ok=True)
@@ -286,7 +286,10 @@ def _CheckSettings(out: Path, settings: dict, resume: bool) -> None:
         if (out / "trials").exists():
             raise BenchError(f"--out {out}: has trials but no bench.json; not a bench run")
         return
-    recorded = json.loads(record.read_text())
+    try:
+        recorded = json.loads(record.read_text())
+    except (OSError, ValueError) as e:
+        raise BenchError(f"--resume {out}: bench.json unreadable ({e})") from e
     differences = [f"{key} {recorded.get(key)!r} there, {value!r} here"
                    for key, value in settings.items() if recorded.get(key) != value]
     if differences:

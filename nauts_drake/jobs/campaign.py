@@ -22,7 +22,9 @@ import dataclasses as dc
 import io
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from nauts_drake.evaluation.html_report import WriteHtmlReport
 from nauts_drake.evaluation.metrics import METRICS, TrialRun
@@ -31,11 +33,15 @@ from nauts_drake.evaluation.report import (
     CampaignRow,
     FormatCampaignTable,
     FormatPaperTable,
+    ReadTrialResult,
     SummarizeTrials,
 )
 from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
+
+if TYPE_CHECKING:
+    from nauts_drake.run import RunResult
 
 
 def CsvFields() -> tuple[str, ...]:
@@ -86,9 +92,10 @@ def TrialOverrides(plan: TrialPlan) -> list[str]:
     return [*swap, *plan.overrides, f"scenario.seed={plan.seed}"]
 
 
-def RunTrial(task: dict, write: bool = True) -> dict:
-    """Worker: one trial, its logs and (with `write`) result.json in task["folder"]; returns
-    the result."""
+def RunTrial(task: dict, measure: Callable[[RunResult, dict], dict] | None = None) -> dict:
+    """Worker: one trial, its logs and result.json in task["folder"]; returns the result.
+    `measure(run, summary)` adds a job's own fields to the result (the benchmark's score and
+    section crossings) before it is written."""
     from pydrake.common.yaml import yaml_load_typed
 
     from nauts_drake.run import Simulate
@@ -103,8 +110,9 @@ def RunTrial(task: dict, write: bool = True) -> dict:
     for metric in METRICS.values():
         summary[metric.name] = metric.compute(run)
     summary["fixed_speed"] = EntryFor(spec.controller).fixed_speed
-    if write:
-        AtomicWriteText(folder / "result.json", json.dumps(summary, indent=2) + "\n")
+    if measure is not None:
+        summary.update(measure(result, summary))
+    AtomicWriteText(folder / "result.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 
@@ -144,7 +152,7 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
                   "folder": folder}
         records.append(record)
         if resume and (folder / "result.json").exists():
-            finished = _ReadResult(folder / "result.json")
+            finished = ReadTrialResult(folder / "result.json")
             if finished is not None:
                 record["result"] = finished
                 continue
@@ -219,16 +227,6 @@ def _CheckResumedSettings(out: Path, settings: dict, resume: bool) -> None:
     if differences:
         raise CampaignError(f"--resume {out}: that campaign ran other settings ("
                             + "; ".join(differences) + "); use another --out")
-
-
-def _ReadResult(path: Path) -> dict | None:
-    """A finished trial's result, or None when the file is empty or corrupt (the trial is run
-    again)."""
-    try:
-        result = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    return result if isinstance(result, dict) and "reached_goal" in result else None
 
 
 def _Sha256(path: str) -> str:

@@ -12,8 +12,8 @@ task comes back as an `{"error": ..., "traceback": ...}` result, so a job goes o
   (measured: a collector worker reached 12 GB after about 80 episodes and was killed for
   memory), a fresh one does not. If a worker dies anyway, every task that was in flight in that
   pool is tried once more, alone on a fresh worker, so that only the task that kills its worker
-  again comes back as an error. On Ctrl-C or SIGTERM the queued tasks are cancelled and the
-  workers stopped at once: no task finishes after the signal.
+  again comes back as an error. On Ctrl-C or SIGTERM the workers are stopped at once, which
+  fails every queued task with the pool: no task starts or finishes after the signal.
 - `ray`: `ray.init()` on this machine (or `address` for a cluster), one Ray task per task,
   `num_cpus=1` each. Ray is an optional extra: `pip install -e ".[ray]"`.
 

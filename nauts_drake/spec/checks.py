@@ -35,10 +35,17 @@ class Problems(list):
             value = getattr(config, name)
             self.Need(value > 0, name, f"must be positive, got {value}")
 
+    def NonNegative(self, config: Any, *names: str) -> None:
+        for name in names:
+            value = getattr(config, name)
+            self.Need(value >= 0, name, f"must be >= 0, got {value}")
+
     def OneOf(self, config: Any, name: str, allowed: tuple[str, ...] | list[str]) -> None:
-        value = getattr(config, name)
-        self.Need(value in allowed, name,
-                  f"must be one of {', '.join(allowed)}, got {value!r}")
+        self.InList(name, getattr(config, name), allowed)
+
+    def InList(self, field: str, value: Any, allowed: tuple[str, ...] | list[str]) -> None:
+        """`value` (of `field`, e.g. a list item "speeds[2].type") is one of `allowed`."""
+        self.Need(value in allowed, field, f"must be one of {', '.join(allowed)}, got {value!r}")
 
     def Inside(self, prefix: str, problems: list[Problem]) -> None:
         """Adds a child's problems under `prefix` (`"avoid"` -> `"avoid.margin"`)."""

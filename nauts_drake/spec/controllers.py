@@ -41,9 +41,7 @@ class GoToGoal:
         problems = Problems()
         problems.Positive(self, "cruise_speed", "heading_gain", "max_yaw_rate",
                           "turn_in_place_angle")
-        for name in ("slow_radius", "min_speed", "stop_radius"):
-            value = getattr(self, name)
-            problems.Need(value >= 0, name, f"must be >= 0, got {value}")
+        problems.NonNegative(self, "slow_radius", "min_speed", "stop_radius")
         return problems
 
 

@@ -38,10 +38,9 @@ class Avoidance:
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.Positive(self, "cell", "lookahead")
-        problems.Need(self.margin >= 0, "margin", f"must be >= 0, got {self.margin}")
+        problems.NonNegative(self, "margin")
         for k, name in enumerate(self.terrain_types):
-            problems.Need(name in TERRAIN_TYPE_NAMES, f"terrain_types[{k}]",
-                          f"must be one of {', '.join(TERRAIN_TYPE_NAMES)}, got {name!r}")
+            problems.InList(f"terrain_types[{k}]", name, TERRAIN_TYPE_NAMES)
         return problems
 
 
@@ -51,8 +50,7 @@ class _PursuitChecks:
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.Positive(self, "heading_gain", "max_yaw_rate", "turn_in_place_angle")
-        problems.Need(self.slow_radius >= 0, "slow_radius",
-                      f"must be >= 0, got {self.slow_radius}")
+        problems.NonNegative(self, "slow_radius")
         if hasattr(self, "speed"):
             problems.Positive(self, "speed")
         return problems
@@ -111,12 +109,12 @@ class MinSteering:
     """rad/s: the tightest arc has a radius of speed / max_yaw_rate (2.1 m)."""
     max_yaw_acceleration: float = 0.5
     """The yaw rate changes by at most this much per second, rad/s^2 (smooth turns)."""
+    avoid: Avoidance = dc.field(default_factory=lambda: Avoidance(margin=0.35, lookahead=3.0))
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.Positive(self, "speed", "heading_gain", "max_yaw_rate", "max_yaw_acceleration")
         return problems
-    avoid: Avoidance = dc.field(default_factory=lambda: Avoidance(margin=0.35, lookahead=3.0))
 
 
 @dc.dataclass
@@ -158,8 +156,7 @@ class AdaptiveManeuvers(_PursuitChecks):
         problems = Problems(super().Problems())
         problems.Positive(self, "default_speed")
         for k, entry in enumerate(self.speeds):
-            problems.Need(entry.type in TERRAIN_TYPE_NAMES, f"speeds[{k}].type",
-                          f"must be one of {', '.join(TERRAIN_TYPE_NAMES)}, got {entry.type!r}")
+            problems.InList(f"speeds[{k}].type", entry.type, TERRAIN_TYPE_NAMES)
             problems.Need(entry.speed > 0, f"speeds[{k}].speed",
                           f"must be positive, got {entry.speed}")
         problems.Need(all(d >= 0 for d in self.preview), "preview",
@@ -238,11 +235,8 @@ class OracleSwitch:
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.OneOf(self, "default", ORACLE_STYLES)
-        problems.Need(self.preview >= 0, "preview", f"must be >= 0, got {self.preview}")
+        problems.NonNegative(self, "preview")
         for k, choice in enumerate(self.choices):
-            problems.Need(choice.demonstrator in ORACLE_STYLES, f"choices[{k}].demonstrator",
-                          f"must be one of {', '.join(ORACLE_STYLES)}, got "
-                          f"{choice.demonstrator!r}")
-            problems.Need(choice.type in TERRAIN_TYPE_NAMES, f"choices[{k}].type",
-                          f"must be one of {', '.join(TERRAIN_TYPE_NAMES)}, got {choice.type!r}")
+            problems.InList(f"choices[{k}].demonstrator", choice.demonstrator, ORACLE_STYLES)
+            problems.InList(f"choices[{k}].type", choice.type, TERRAIN_TYPE_NAMES)
         return problems

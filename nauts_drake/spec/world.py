@@ -166,7 +166,7 @@ class TerrainPatch:
                           f"must be [x, y] (2 values), got {len(getattr(self, name))} values")
         problems.Need(len(self.size) != 2 or min(self.size) > 0, "size",
                       f"extents must be positive, got {self.size}")
-        problems.Need(self.edge_noise >= 0, "edge_noise", f"must be >= 0, got {self.edge_noise}")
+        problems.NonNegative(self, "edge_noise")
         problems.Need(0 <= self.count <= 1000, "count", f"must be in [0, 1000], got {self.count}")
         return problems
 
@@ -212,9 +212,7 @@ class RockField:
     def Problems(self) -> list[Problem]:
         problems = _FieldProblems(self, "rocks", ("diameter",))
         problems.Need(0 <= self.buried < 1, "buried", f"must be in [0, 1), got {self.buried}")
-        problems.Need(self.inset >= 0, "inset", f"must be >= 0, got {self.inset}")
-        problems.Need(self.min_spacing >= 0, "min_spacing",
-                      f"must be >= 0, got {self.min_spacing}")
+        problems.NonNegative(self, "inset", "min_spacing")
         return problems
 
 
@@ -237,8 +235,7 @@ class TreeField:
     def Problems(self) -> list[Problem]:
         problems = _FieldProblems(self, "trees", ("trunk_radius", "height"))
         problems.OneOf(self, "look", TREE_LOOKS)
-        problems.Need(self.min_spacing >= 0, "min_spacing",
-                      f"must be >= 0, got {self.min_spacing}")
+        problems.NonNegative(self, "min_spacing")
         return problems
 
 
@@ -333,10 +330,7 @@ class TallGrassField:
                           "yield_angle", "natural_frequency", "cell_size")
         problems.Need(self.blades_per_tuft <= 200, "blades_per_tuft",
                       f"must be at most 200, got {self.blades_per_tuft}")
-        problems.Need(self.damping_ratio >= 0, "damping_ratio",
-                      f"must be >= 0, got {self.damping_ratio}")
-        problems.Need(self.max_awake_tufts >= 0, "max_awake_tufts",
-                      f"must be >= 0, got {self.max_awake_tufts}")
+        problems.NonNegative(self, "damping_ratio", "max_awake_tufts")
         return problems
 
 
@@ -382,9 +376,7 @@ class PatchworkTerrain(_GroundExtent):
     def Problems(self) -> list[Problem]:
         problems = Problems(super().Problems())
         problems.OneOf(self, "base", TERRAIN_TYPE_NAMES)
-        for name in ("blend", "relief", "flat_radius", "keep_clear"):
-            value = getattr(self, name)
-            problems.Need(value >= 0, name, f"must be >= 0, got {value}")
+        problems.NonNegative(self, "blend", "relief", "flat_radius", "keep_clear")
         problems.Positive(self, "relief_wavelength")
         if problems or len(self.center) != 2:
             return problems

@@ -41,7 +41,7 @@ SUMMARY_KEYS = ("diagram", "seed", "controller", "estimator", "privileged", "rea
 class RunResult:
     reached_goal: bool
     failure: str | None
-    """None on success or when stopped early; else "flipped", "stuck" or "timeout"."""
+    """None on success or when stopped early; else "flipped", "stuck", "timeout" or "shock"."""
     stopped: str | None
     """"duration" when `duration` ended the run before any verdict, else None."""
     time_s: float

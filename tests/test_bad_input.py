@@ -84,6 +84,8 @@ CASES = {
                             [], ["spec.yaml:3", "scenario.terrain.keep_clear", ">= 0"]),
     "goal at the start": ("scenario:\n  goal: [0.5, 0]\n", [],
                           ["spec.yaml:2", "scenario.goal", "within goal_radius"]),
+    "negative ride limit": (None, ["--set", "failure.max_vertical_acceleration=-1"],
+                            ["failure.max_vertical_acceleration", "positive"]),
     "negative cruise speed": (None, ["--set", "controller.cruise_speed=-0.5"],
                               ["controller.cruise_speed", "must be positive"]),
     "oracle style": (None, ["--controller", "oracle_switch", "--set",

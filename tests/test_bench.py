@@ -10,6 +10,7 @@ import pytest
 import scipy.stats
 
 from nauts_drake.evaluation.benchmark import InterquartileMean, ReadTrials, Report, Score
+from nauts_drake.evaluation.metrics import EvaluateTrial, TrialJudge
 from nauts_drake.evaluation.paired import BootstrapMean, ExactMcNemar, Wilson
 from nauts_drake.evaluation.sections import Qualification, SectionCrossings
 from nauts_drake.jobs.bench import (
@@ -21,9 +22,11 @@ from nauts_drake.jobs.bench import (
 from nauts_drake.policies.privileged_map import PrivilegedMap
 from nauts_drake.spec.demonstrators import MaxSpeed, ObstacleAvoidance
 from nauts_drake.spec.diagram import LoadDiagramSpec
+from nauts_drake.spec.run import FailureConfig
 from nauts_drake.world.courses import (
     GENERATOR_VERSION,
     LENGTH_RANGE,
+    RIDE_LIMIT,
     SECTION_TYPES,
     CourseDifficulty,
     GenerateCourse,
@@ -104,6 +107,7 @@ def test_the_first_dev_courses_build_and_a_demonstrator_can_plan_through_them(tm
     for course, seed in SuiteTrials("dev")[:3]:
         spec = LoadDiagramSpec(WriteCourseDiagram(tmp_path, course, seed))
         assert spec.scenario == GenerateCourse(course).Scenario(seed)
+        assert spec.failure.max_vertical_acceleration == RIDE_LIMIT
         assert _CourseIsDrivable(course, seed)
         difficulty = CourseDifficulty(GenerateCourse(course), seed)
         assert 0 <= difficulty["unseen_fraction"] <= 1 and difficulty["narrowest_gap_m"] >= 0
@@ -115,6 +119,35 @@ def test_every_course_of_both_suites_builds_and_is_drivable(tmp_path, suite):
     for course, seed in SuiteTrials(suite):
         LoadDiagramSpec(WriteCourseDiagram(tmp_path, course, seed))
         assert _CourseIsDrivable(course, seed), (course, seed)
+
+
+def _Ride(heights: np.ndarray, dt: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """Poses [x, y, z, roll, pitch, yaw] driving along +x at 0.5 m/s with these heights."""
+    t = dt * np.arange(len(heights))
+    pose = np.zeros((len(t), 6))
+    pose[:, 0], pose[:, 2] = 0.5 * t, heights
+    return t, pose
+
+
+def test_the_ride_limit_fails_a_hard_landing_and_not_a_bumpy_ride():
+    t = 0.05 * np.arange(200)
+    bumpy = 0.2 + 0.05 * np.sin(2 * np.pi * 1.0 * t)  # 5 cm at 1 Hz: 2.0 m/s^2 at most
+    ledge = np.where(t < 3.0, 0.2, 0.0)  # off a 20 cm ledge within one sample: a landing
+    ride = FailureConfig(max_vertical_acceleration=RIDE_LIMIT)
+    for heights, limit, verdict in ((bumpy, ride, None), (ledge, ride, "shock"),
+                                    (ledge, FailureConfig(), None)):
+        summary = EvaluateTrial(*_Ride(heights), goal=np.array([50.0, 0.0]), goal_radius=1.0,
+                                time_limit=100.0, failure=limit, end_time=5.0)
+        assert summary.failure == verdict, (verdict, summary)
+        if verdict == "shock":  # judged on the sample after the drop, and the trial ends there
+            assert summary.time_s == pytest.approx(3.0)
+    # Falling at 0.98 g is within the limit; then a pull 10 % beyond g is not.
+    judge = TrialJudge(np.array([50.0, 0.0]), 1.0, 100.0, ride)
+    a = 0.98 * 9.81 * 0.05 ** 2
+    for k, z in enumerate([1.0, 1.0 - 0.5 * a, 1.0 - 2 * a]):
+        assert judge.Observe(0.05 * k, np.array([0.0, 0.0, z, 0.0, 0.0, 0.0])) is None
+    z3 = 2 * (1.0 - 2 * a) - (1.0 - 0.5 * a) - 1.1 * 9.81 * 0.05 ** 2
+    assert judge.Observe(0.15, np.array([0.0, 0.0, z3, 0.0, 0.0, 0.0])) == "shock"
 
 
 def test_section_crossings_follow_the_robot_along_the_route():

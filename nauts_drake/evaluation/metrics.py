@@ -2,10 +2,11 @@
 
 A trial ends at the first of: the goal reached (planar distance <= goal radius), "flipped"
 (|roll| or |pitch| > `FailureConfig.flip_angle`), "stuck" (planar displacement over the last
-`stuck_window` seconds below `stuck_distance`, judged once a full window has passed), or
-"timeout" (time limit reached). `TrialJudge` is fed poses one at a time -- the simulator's monitor
-uses it to stop a run early, and `EvaluateTrial` replays a log through the very same judge, so
-online and offline verdicts agree.
+`stuck_window` seconds below `stuck_distance`, judged once a full window has passed), "shock"
+(the chassis' vertical acceleration beyond `max_vertical_acceleration`, where a ride limit is
+set: the benchmark's courses), or "timeout" (time limit reached). `TrialJudge` is fed poses one
+at a time -- the simulator's monitor uses it to stop a run early, and `EvaluateTrial` replays
+a log through the very same judge, so online and offline verdicts agree.
 
 A run that ends before any of these (cut short by `--duration`) is not a failure: its summary
 says `failure: None, stopped: "duration"`, and FR does not count it.
@@ -33,14 +34,14 @@ import numpy as np
 from nauts_drake.spec.run import FailureConfig
 from nauts_drake.world.terrain_types import TRAINING_TYPES
 
-FAILURES = ("flipped", "stuck", "timeout")
+FAILURES = ("flipped", "stuck", "timeout", "shock")
 
 
 @dc.dataclass
 class TrialSummary:
     reached_goal: bool
     failure: str | None
-    """None on success or when stopped early, else one of "flipped", "stuck", "timeout"."""
+    """None on success or when stopped early, else one of `FAILURES`."""
     time_s: float
     """Sim time at which the trial ended (goal reached, failure, or the end of the run)."""
     distance_m: float
@@ -60,6 +61,7 @@ class TrialJudge:
         self._failure = failure
         self._history: collections.deque[tuple[float, np.ndarray]] = collections.deque()
         self._last_xy: np.ndarray | None = None
+        self._heights: collections.deque[tuple[float, float]] = collections.deque(maxlen=3)
         self._t0: float | None = None
         self.distance = 0.0
         self.time = 0.0
@@ -80,11 +82,27 @@ class TrialJudge:
             self.verdict = "goal"
         elif max(abs(pose[3]), abs(pose[4])) > self._failure.flip_angle:
             self.verdict = "flipped"
+        elif self._IsShock(t, float(pose[2])):
+            self.verdict = "shock"
         elif self._IsStuck(t, xy):
             self.verdict = "stuck"
         elif t >= self._time_limit:
             self.verdict = "timeout"
         return self.verdict
+
+    def _IsShock(self, t: float, z: float) -> bool:
+        """The chassis' vertical acceleration over the last three samples beyond the limit."""
+        limit = self._failure.max_vertical_acceleration
+        if limit is None:
+            return False
+        self._heights.append((t, z))
+        if len(self._heights) < 3:
+            return False
+        (t0, z0), (t1, z1), (t2, z2) = self._heights
+        if t1 - t0 <= 0 or t2 - t1 <= 0:
+            return False
+        acceleration = ((z2 - z1) / (t2 - t1) - (z1 - z0) / (t1 - t0)) / (0.5 * (t2 - t0))
+        return abs(acceleration) > limit
 
     def _IsStuck(self, t: float, xy: np.ndarray) -> bool:
         self._history.append((t, xy))

@@ -142,7 +142,8 @@ def WriteCourseDiagram(out: Path, course: int, trial_seed: int) -> Path:
     from nauts_drake.world.courses import GENERATOR_VERSION, GenerateCourse
 
     generated = GenerateCourse(course)
-    spec = dc.replace(LoadDiagramSpec(BASE_DIAGRAM), scenario=generated.Scenario(trial_seed))
+    spec = dc.replace(LoadDiagramSpec(BASE_DIAGRAM), scenario=generated.Scenario(trial_seed),
+                      failure=generated.Failure())
     path = CourseDiagramPath(out, course, trial_seed)
     path.parent.mkdir(parents=True, exist_ok=True)
     header = (f"# Benchmark course c{course} (generator version {GENERATOR_VERSION}), scenario "

@@ -2,6 +2,8 @@
 
 import dataclasses as dc
 
+from nauts_drake.spec.checks import Problem, Problems
+
 
 @dc.dataclass
 class DriverConfig:
@@ -31,6 +33,20 @@ class FailureConfig:
     """Seconds over which progress is measured for "stuck"."""
     stuck_distance: float = 0.3
     """Less planar displacement than this (m) over the window is "stuck"."""
+    max_vertical_acceleration: float | None = None
+    """The ride limit, m/s^2 (None: no limit, as in the paper's scenarios). "shock" is a
+    chassis whose vertical acceleration exceeds it in size: the second difference of the true
+    chassis height over the judge's samples (every 0.05 s), so the mean over about 0.1 s, as
+    a ride accelerometer would read it. The benchmark's courses set g: a chassis in free fall
+    (the wheels left the ground) or pushed up at twice its weight (a hard landing, a strike)."""
+
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.Positive(self, "flip_angle", "stuck_window")
+        problems.NonNegative(self, "stuck_distance")
+        if self.max_vertical_acceleration is not None:
+            problems.Positive(self, "max_vertical_acceleration")
+        return problems
 
 
 @dc.dataclass

@@ -17,6 +17,9 @@ A section of type
 - tall_grass: short grass with a band of deformable tall grass across the route hiding rocks,
   open on one side (the way around is 2.5-5 m off the route).
 
+`Course.Failure()` adds the ride limit (`RIDE_LIMIT`) to the usual failures: the course's task
+is to reach the goal without a shock beyond it.
+
 `CourseDifficulty(course, seed)` gives the BARN-style difficulty metrics of one (course, seed)
 from its placed obstacles (no Drake plant is built).
 
@@ -35,6 +38,7 @@ import math
 
 import numpy as np
 
+from nauts_drake.spec.run import FailureConfig
 from nauts_drake.spec.world import (
     BranchField,
     LogField,
@@ -46,9 +50,18 @@ from nauts_drake.spec.world import (
     TreeField,
 )
 
-GENERATOR_VERSION = 2
+GENERATOR_VERSION = 3
 """1: the first design (docs/benchmark.md); 2: wider margins around the route (the learned
-controllers drove off version 1's terrain behind the start when the goal lay behind them)."""
+controllers drove off version 1's terrain behind the start when the goal lay behind them);
+3: version 2's courses with a ride limit (`RIDE_LIMIT`: on version 2 speed cost nothing, so
+the fastest demonstrator was best on 7 of 9 section types)."""
+
+RIDE_LIMIT = 9.81
+"""m/s^2 (1 g): a trial fails with "shock" when the chassis' vertical acceleration exceeds it
+(`FailureConfig.max_vertical_acceleration`): the chassis fell freely (the wheels left the
+ground) or was pushed up at twice its weight (a hard landing, a strike). The paper's expert
+slows on rugged ground "to reduce the jerkiness of the robot"; this is that cost, judged the
+same for every method."""
 
 SECTION_TYPES = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks", "forest",
                  "tall_grass", "leaf_litter", "mud")
@@ -183,6 +196,10 @@ class Course:
             center=_List(0.5 * (low + high)), resolution=RESOLUTION, base="short_grass",
             patches=patches, relief=0.06, relief_wavelength=12.0, flat_center=[0.0, 0.0],
             flat_radius=1.0, keep_clear=1.5, **_Obstacles({s.type for s in self.sections}))
+
+    def Failure(self) -> FailureConfig:
+        """When a trial on this course fails: the default rules and the ride limit."""
+        return FailureConfig(max_vertical_acceleration=RIDE_LIMIT)
 
     def Scenario(self, trial_seed: int) -> ScenarioConfig:
         """The scenario of one trial on this course."""

@@ -15,6 +15,7 @@ from nauts_drake.control.contract import CheckControllerPorts, ControllerSetup
 from nauts_drake.control.nauts import AddNautsController, PlanFollower
 from nauts_drake.control.negotiator import Negotiator
 from nauts_drake.negotiation.objectives import ObjectiveConfig
+from nauts_drake.negotiation.outcome import OutcomeConfig
 from nauts_drake.negotiation.regret import RegretConfig
 from nauts_drake.signals import FORECAST_PORTS
 from nauts_drake.spec.controllers import SHIPPED_POLICY_MODELS, Nauts
@@ -64,9 +65,11 @@ def test_model_files_that_do_not_fit_are_refused_with_their_name(tmp_path):
                            ControllerSetup(observation_size=4 * 24 * 32))
 
 
-def _Negotiator(objective: str = "hedge") -> tuple[Negotiator, object]:
+def _Negotiator(objective: str = "hedge", outcome: OutcomeConfig | None = None
+                ) -> tuple[Negotiator, object]:
     negotiator = Negotiator(["fast", "slow"], T, 6, 0.2, 0.2, ObjectiveConfig(name=objective),
-                            RegretConfig(variant="progress", progress_weight=40.0), 1.8)
+                            RegretConfig(variant="progress", progress_weight=40.0), 1.8,
+                            outcome)
     context = negotiator.CreateDefaultContext()
     negotiator.GetInputPort("observation").FixValue(context, np.ones(6))
     negotiator.GetInputPort("relative_goal").FixValue(context, [20.0, 0.0])
@@ -113,6 +116,44 @@ def test_negotiator_weighs_by_regret_blends_the_plan_and_holds_on_nan():
     np.testing.assert_array_equal(weights.Eval(context), w)
     np.testing.assert_array_equal(negotiator.GetOutputPort("local_plan").Eval(context),
                                   plan.ravel())
+
+
+def _DriveWithOutcomes(moves: bool, outcome_weight: float = 40.0, nan_after: float = np.inf,
+                      ticks: int = 21) -> tuple[np.ndarray, np.ndarray]:
+    """Forecasts of a fast (1 m/s) and a slow (0.3 m/s) policy for 4 s; the estimated robot
+    moves as the plan says (`moves`) or stays put (stalled in grass). Returns (weights, the
+    regrets' first step) at the end."""
+    negotiator, context = _Negotiator(outcome=OutcomeConfig(outcome_weight=outcome_weight))
+    pose, x = negotiator.GetInputPort("estimated_state"), 0.0
+    for k in range(ticks):
+        t = 0.2 * k
+        pose.FixValue(context, [np.nan if t > nan_after else x, 0.0, 0.0, 0.0, 0.0])
+        _Forecast(negotiator, context, "fast", 1.0, t - 0.2 if k else -1.0)
+        _Forecast(negotiator, context, "slow", 0.3, t - 0.2 if k else -1.0)
+        _Step(negotiator, context, t)
+        if moves:
+            x += 0.2 * negotiator.GetOutputPort("local_plan").Eval(context)[0]
+    regrets = negotiator.GetOutputPort("regrets").Eval(context).reshape(2, T)
+    return negotiator.GetOutputPort("policy_weights").Eval(context), regrets[:, 0]
+
+
+def test_the_outcome_regret_makes_a_contradicted_forecast_pay():
+    base_w, base_r = _DriveWithOutcomes(moves=False, outcome_weight=0.0)
+    # The robot goes as the plan says: no forecast was contradicted, nothing changes.
+    w, r = _DriveWithOutcomes(moves=True)
+    np.testing.assert_allclose(r, base_r, atol=0.5)
+    assert w[0] > 0.9
+    # Stalled: the fast policy, whose plan was followed and which promised 1 m/s, pays; the
+    # weights move to the slow one, which pays less (it promised less, and it is judged only
+    # once the plan follows it).
+    w, r = _DriveWithOutcomes(moves=False)
+    assert r[0] - base_r[0] > 10.0 and r[0] - base_r[0] > 2 * (r[1] - base_r[1])
+    assert w[0] < base_w[0] - 0.3
+    # A NaN pose is no outcome: the outcome regret stays where it was before the NaNs.
+    w_nan, r_nan = _DriveWithOutcomes(moves=False, nan_after=2.0)
+    _, r_then = _DriveWithOutcomes(moves=False, ticks=11)  # the last finite pose: t = 2.0 s
+    assert np.all(np.isfinite(w_nan)) and r_nan[0] > base_r[0] + 5.0
+    np.testing.assert_allclose(r_nan, r_then, rtol=1e-12)
 
 
 def test_plan_follower_steps_through_the_plan_and_stops_on_a_stale_one():

@@ -19,7 +19,8 @@ DiagramBuilder, the contract's inputs exported with `ExportInput` (`estimated_st
   model files in one evaluation, on ports `<policy>.predicted_actions`, ... (`forecasts:
   batched`, the default); or, with `forecasts: separate`, one `GpPredictor`
   (nauts_drake.prediction.predictor) per model file, `nauts.predictor.<policy>`.
-- `Negotiator` (nauts_drake.control.negotiator): regrets, weights, the blended plan.
+- `Negotiator` (nauts_drake.control.negotiator): regrets, weights, the blended plan (it also
+  reads `estimated_state`, for the outcome regret when that is on).
 - `PlanFollower`: every `period`, the blended plan's command for the current time (step
   floor((t - t_p) / dt) + 1 of the plan made from forecasts at t_p), clipped to the Husky limits;
   zero before the first plan, for a non-finite plan, or for a plan older than the horizon. It is
@@ -39,6 +40,7 @@ from nauts_drake.control.contract import ClipTwist, ControllerSetup
 from nauts_drake.control.negotiator import Negotiator
 from nauts_drake.io import ResolveModelPath, UserInputError
 from nauts_drake.negotiation.objectives import ObjectiveConfig
+from nauts_drake.negotiation.outcome import OutcomeConfig
 from nauts_drake.negotiation.regret import RegretConfig
 from nauts_drake.prediction.batched import PRECISIONS, BatchedGpPredictor
 from nauts_drake.prediction.model_file import ReadModelFile
@@ -144,14 +146,17 @@ def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: Controller
     relative_goal = inner.AddNamedSystem("nauts.relative_goal", RelativeGoal())
     objective = _SameNamedFields(ObjectiveConfig, config, name=config.objective)
     regret = _SameNamedFields(RegretConfig, config, variant=config.regret)
+    outcome = _SameNamedFields(OutcomeConfig, config)
     reach = max(float(m.header["goal_reach"]) for m in models)
     negotiator = inner.AddNamedSystem("nauts.negotiator", Negotiator(
         names, config.horizon, setup.observation_size, config.dt, config.negotiation_period,
-        objective, regret, reach))
+        objective, regret, reach, outcome))
     follower = inner.AddNamedSystem("nauts.plan_follower",
                                     PlanFollower(config.horizon, config.dt, config.period))
 
-    inner.ExportInput(relative_goal.GetInputPort(ESTIMATED_STATE), ESTIMATED_STATE)
+    estimated_state = inner.ExportInput(relative_goal.GetInputPort(ESTIMATED_STATE),
+                                        ESTIMATED_STATE)
+    inner.ConnectInput(estimated_state, negotiator.GetInputPort(ESTIMATED_STATE))
     inner.ExportInput(relative_goal.GetInputPort(GOAL), GOAL)
     observation = inner.ExportInput(negotiator.GetInputPort(OBSERVATION), OBSERVATION)
     inner.Connect(relative_goal.GetOutputPort(RELATIVE_GOAL),

@@ -105,6 +105,17 @@ class Nauts:
     slowest policy always wins (docs/nauts.md)."""
     uncertainty_weight: float = 1.0
     """Eq. 2 uncertainty variants: weight of the planar variance, 1/m^2."""
+    outcome_weight: float = 0.0
+    """The outcome regret (nauts_drake.negotiation.outcome): what the ground yielded after each
+    plan, held against the progress each followed forecast promised, added to Eq. 2 at this
+    scale (0: off, the paper; 40: the progress variant's scale)."""
+    outcome_steps: int = 5
+    """Outcome regret: a plan is checked this many forecast steps after it was made (1 .. T)."""
+    outcome_decay: float = 0.8
+    """Outcome regret: memory of its running average, per check (in [0, 1))."""
+    outcome_similarity: float = 0.3
+    """Outcome regret: command distance (m/s, rad/s) at which a policy counts as followed by
+    exp(-1)."""
     forecasts: str = "batched"
     """"batched": the N policies' forecasts in one evaluation of one system (`nauts.predictors`,
     nauts_drake.prediction.batched; 12x faster than separate in float32); "separate": one
@@ -130,6 +141,12 @@ class Nauts:
                       f"must lie in (0, 1], got {self.discount}")
         problems.Need(0 <= self.uniform_mix < 1, "uniform_mix",
                       f"must lie in [0, 1), got {self.uniform_mix}")
+        problems.NonNegative(self, "outcome_weight")
+        problems.Positive(self, "outcome_similarity")
+        problems.Need(1 <= self.outcome_steps <= self.horizon, "outcome_steps",
+                      f"must lie in 1 .. horizon = {self.horizon}, got {self.outcome_steps}")
+        problems.Need(0 <= self.outcome_decay < 1, "outcome_decay",
+                      f"must lie in [0, 1), got {self.outcome_decay}")
         n = len(self.policies)
         problems.Need(0 <= self.w_min < 1 / max(n, 1), "w_min",
                       f"must lie in [0, 1/N) for N = {n} policies, got {self.w_min}")

@@ -343,3 +343,34 @@ def test_the_html_report_opens_in_headless_chromium(tmp_path):
     HeadlessChromium(page, tmp_path, f"--screenshot={shot}")
     image = imread(shot)[..., :3]
     assert image.std() > 0.05
+
+
+def test_the_adaptation_statistic_sees_a_leader_chosen_by_the_ground():
+    from collections import Counter
+
+    from nauts_drake.evaluation.adaptation import Adaptation, UncertaintyCoefficient
+
+    # Known cases: independent -> 0; the section decides the leader -> 1; one leader -> 0.
+    assert UncertaintyCoefficient(Counter({("a", "x"): 5, ("a", "y"): 5, ("b", "x"): 5,
+                                           ("b", "y"): 5})) == pytest.approx(0.0)
+    assert UncertaintyCoefficient(Counter({("a", "x"): 7, ("b", "y"): 3})) == pytest.approx(1.0)
+    assert UncertaintyCoefficient(Counter({("a", "x"): 7, ("b", "x"): 3})) == 0.0
+    # Half-determined: leader x on a, a fair coin on b (H(L), I by hand, in nats).
+    pairs = Counter({("a", "x"): 2, ("b", "x"): 1, ("b", "y"): 1})
+    h = -(0.75 * math.log(0.75) + 0.25 * math.log(0.25))
+    i = 0.5 * math.log(0.5 / (0.5 * 0.75)) + 0.25 * math.log(0.25 / (0.5 * 0.75)) + 0.25 * \
+        math.log(0.25 / (0.5 * 0.25))
+    assert UncertaintyCoefficient(pairs) == pytest.approx(i / h)
+
+    rng = np.random.default_rng(3)
+    sections = [["gravel"] * 40 + ["mud"] * 40 + ["concrete"] * 40 for _ in range(12)]
+    follows = [{"section": s, "leader": ["slow" if x != "concrete" else "fast" for x in s],
+                "margin": [0.5] * len(s)} for s in sections]
+    ignores = [{"section": s, "leader": list(rng.choice(["slow", "fast"], len(s))),
+                "margin": [0.5] * len(s)} for s in sections]
+    by_a_hair = [dict(f, margin=[0.01] * len(f["section"])) for f in follows]
+    assert Adaptation("follows", follows).adapts
+    assert not Adaptation("ignores", ignores).adapts
+    assert not Adaptation("by a hair", by_a_hair).adapts  # U = 1, but the lead is 0.01
+    row = Adaptation("follows", follows)
+    assert row.u == pytest.approx(1.0) and row.leaders["concrete"] == {"fast": 1.0}

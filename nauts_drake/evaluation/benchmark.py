@@ -30,6 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
+from nauts_drake.evaluation.adaptation import (
+    MIN_ADAPTATION,
+    MIN_LEAD,
+    Adaptation,
+    FormatAdaptation,
+)
 from nauts_drake.evaluation.html_report import WriteHtmlReport
 from nauts_drake.evaluation.paired import BootstrapMean, DetectableDifference, ExactMcNemar, Wilson
 from nauts_drake.evaluation.report import ReadTrialResult
@@ -115,6 +121,30 @@ def ReadTrials(out: str | Path) -> tuple[list[dict], list[dict]]:
     return trials, sections
 
 
+def ReadLeaderSequences(out: str | Path) -> dict[str, list[dict]]:
+    """Per method, the `LeaderSequence` of each NAUTS trial: from its result, or recomputed
+    from its logs (a run made before results kept them)."""
+    from nauts_drake.evaluation.adaptation import LeaderSequence
+    from nauts_drake.world.courses import GenerateCourse
+
+    found: dict[str, list[dict]] = {}
+    for folder in sorted(Path(out).glob("trials/*/c*/seed*")):
+        result = ReadTrialResult(folder / "result.json")
+        if result is None:
+            continue
+        sequence = result.get("leaders")
+        if sequence is None and (folder / "logs.npz").exists():
+            with np.load(folder / "logs.npz") as logs:
+                if "policy_weights" in logs.files and "policy_names" in logs.files:
+                    sequence = LeaderSequence(
+                        GenerateCourse(int(folder.parts[-2][1:])), logs["t"],
+                        logs["true_pose"], logs["policy_weights"],
+                        [str(n) for n in logs["policy_names"]])
+        if sequence is not None:
+            found.setdefault(folder.parts[-3], []).append(sequence)
+    return found
+
+
 def MethodRows(trials: list[dict]) -> list[MethodRow]:
     rng = np.random.default_rng(0)
     rows = []
@@ -196,6 +226,14 @@ def Report(out: str | Path, reference: str = "nauts", wall_s: float | None = Non
     if qualifiers:
         lines += ["", "## Qualification: the demonstrators by section type", "",
                   FormatQualification(qualifiers)]
+    leaders = ReadLeaderSequences(out)
+    if leaders:
+        lines += ["", "## Do the weights follow the terrain? (leading policy by section type)",
+                  "", "U = I(leader; section) / H(leader), pooled over the method's trials "
+                  "(nauts_drake.evaluation.adaptation): a method adapts when U beats the "
+                  f"circular-shift chance level, U >= {MIN_ADAPTATION} and the median lead "
+                  f"(largest weight less the second) >= {MIN_LEAD}.", "",
+                  FormatAdaptation([Adaptation(m, s) for m, s in leaders.items()])]
     rates = SectionRates(sections)
     if rates:
         types = [t for t in SECTION_TYPES if any(t in v for v in rates.values())]

@@ -192,7 +192,9 @@ def _Showcase(trials: list[tuple[int, int]], count: int = 6) -> list[tuple[int, 
 
 
 def RunBenchTrial(task: dict) -> dict:
-    """Worker: one trial (the campaign's), plus its score and section crossings."""
+    """Worker: one trial (the campaign's), plus its score, section crossings and, for NAUTS,
+    the leading policy by section (`nauts_drake.evaluation.adaptation`)."""
+    from nauts_drake.evaluation.adaptation import LeaderSequence
     from nauts_drake.evaluation.benchmark import Score
     from nauts_drake.evaluation.sections import SectionCrossings
     from nauts_drake.jobs.campaign import RunTrial
@@ -203,11 +205,16 @@ def RunBenchTrial(task: dict) -> dict:
     def Measure(run, summary: dict) -> dict:
         crossings = SectionCrossings(course, run.logs["t"], run.logs["true_pose"][:, :2],
                                      summary["reached_goal"], summary["failure"])
-        return {"method": task["method"], "course": task["course"], "seed": task["seed"],
-                "optimal_time_s": course.optimal_time_s,
-                "score": Score(summary["reached_goal"], summary["time_s"],
-                               course.optimal_time_s),
-                "sections": [dc.asdict(c) for c in crossings]}
+        measured = {"method": task["method"], "course": task["course"], "seed": task["seed"],
+                    "optimal_time_s": course.optimal_time_s,
+                    "score": Score(summary["reached_goal"], summary["time_s"],
+                                   course.optimal_time_s),
+                    "sections": [dc.asdict(c) for c in crossings]}
+        if "policy_weights" in run.logs and "policy_names" in run.logs:
+            measured["leaders"] = LeaderSequence(
+                course, run.logs["t"], run.logs["true_pose"], run.logs["policy_weights"],
+                [str(n) for n in run.logs["policy_names"]])
+        return measured
 
     return RunTrial(task, Measure)
 

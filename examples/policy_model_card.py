@@ -22,7 +22,8 @@ ORDER = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "N
 
 
 def Card(folder: Path) -> str:
-    models = {p.stem: ReadModelFile(p) for p in sorted(folder.glob("*.npz"))}
+    models = {p.stem: ReadModelFile(p) for p in sorted(folder.glob("*.npz"))
+              if p.name != "negotiation.npz"}
     names = [n for n in ORDER if n in models] + sorted(set(models) - set(ORDER))
     first = models[names[0]].header
     lines = [
@@ -91,7 +92,30 @@ def Card(folder: Path) -> str:
               "control time the goal is clipped to the policy's goal reach. Limits: trained on "
               "the six training terrains only (no tall grass, no forest test textures); "
               "MinSteering's speed is constant by design (RMSE v = 0).", ""]
+    negotiation = folder / "negotiation.npz"
+    if negotiation.exists():
+        lines += NegotiationCard(negotiation)
     return "\n".join(lines)
+
+
+def NegotiationCard(path: Path) -> list[str]:
+    """The section on V* (`nauts-drake train-negotiation`, `!Nauts v_start: trained`)."""
+    from nauts_drake.negotiation.training import ReadNegotiationFile
+
+    h, v = ReadNegotiationFile(path)
+    names = h["policies"]
+    lines = ["## Negotiation weights V* (`negotiation.npz`)", "",
+             f"V* of Eq. 3 (its V terms, the models above fixed), {v.shape[0]} x {v.shape[1]}, "
+             f"fitted on {h['samples']} training samples of `{h['data']}` "
+             f"({', '.join(h['data_policies'])}'s episodes), regret `{h['regret']}`, lambda3 = "
+             f"{h['lambda3']}, lambda4 = {h['lambda4']}; {h['iterations']} reweighting "
+             f"iterations. Command: `{h['command']}`. `!Nauts v_start: trained` starts the "
+             "negotiator from it (docs/nauts.md).", "",
+             f"Mean weights w = V* o on the {h['weights_by_terrain_on']} samples, by terrain:",
+             "", "| terrain | " + " | ".join(names) + " |", "|---|" + "---:|" * len(names)]
+    for terrain, weights in h["weights_by_terrain"].items():
+        lines.append(f"| {terrain} | " + " | ".join(f"{weights[n]:.3f}" for n in names) + " |")
+    return lines + [""]
 
 
 def main() -> int:

@@ -51,6 +51,31 @@ def test_the_sub_diagram_exports_the_contract_and_names_its_blocks(count, foreca
     assert nauts.GetOutputPort("policy_weights").size() == count
 
 
+def test_a_trained_start_loads_the_shipped_v_star_and_refuses_one_that_does_not_fit(tmp_path):
+    from nauts_drake.io import UserInputError
+    from nauts_drake.negotiation.training import ReadNegotiationFile, WriteNegotiationFile
+
+    size = 4 * 24 * 32
+    nauts = AddNautsController(DiagramBuilder(), Nauts(v_start="trained"),
+                               ControllerSetup(observation_size=size))
+    negotiator = nauts.GetSubsystemByName("nauts.negotiator")
+    _, v_star = ReadNegotiationFile(REPO / "models/policies/negotiation.npz")
+    context = negotiator.CreateDefaultContext()
+    np.testing.assert_array_equal(context.get_discrete_state(1).value(), v_star.ravel())
+    # Four policies against a file trained for five: refused, naming the file.
+    with pytest.raises(UserInputError, match="negotiation.npz.*trained for policies"):
+        AddNautsController(DiagramBuilder(), Nauts(policies=SHIPPED_POLICY_MODELS[:4],
+                                                   v_start="trained"),
+                           ControllerSetup(observation_size=size))
+    other = tmp_path / "small.npz"
+    WriteNegotiationFile(other, {"policies": ["max_speed", "obstacle_avoidance", "min_steering",
+                                              "adaptive_maneuvers", "no_bias"]}, v_star[:, :8])
+    with pytest.raises(UserInputError, match="small.npz.*size 8"):
+        AddNautsController(DiagramBuilder(), Nauts(v_start="trained", v_file=str(other)),
+                           ControllerSetup(observation_size=size))
+    assert Nauts(v_start="trained", objective="hedge").Problems()[0][0] == "v_start"
+
+
 def test_model_files_that_do_not_fit_are_refused_with_their_name(tmp_path):
     from nauts_drake.io import UserInputError
 
@@ -206,3 +231,26 @@ def test_nauts_reaches_the_goal_on_the_test_and_a_training_terrain(diagram, caps
                  "nauts"])
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert code == 0 and summary["reached_goal"], summary
+
+
+@pytest.mark.slow
+def test_train_negotiation_from_collected_demonstrations_to_a_trained_start(tmp_path, capsys):
+    """collect -> data split -> train-negotiation -> a NAUTS diagram that starts from V*."""
+    from nauts_drake.jobs.collect import Collect
+    from nauts_drake.negotiation.training import ReadNegotiationFile
+
+    Collect(["max_speed"], ["concrete", "gravel"], samples=60, out=tmp_path / "data", seed=1,
+            progress=False)
+    assert main(["data", "split", str(tmp_path / "data"), "--validation", "0.5"]) == 0
+    out = tmp_path / "negotiation.npz"
+    assert main(["train-negotiation", "--data", str(tmp_path / "data"), "--out", str(out),
+                 "--samples", "20"]) == 0
+    printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert printed["converged"] and set(printed["weights_by_terrain"]) <= {
+        "concrete", "gravel"}
+    header, v = ReadNegotiationFile(out, observation_size=4 * 24 * 32)
+    assert header["samples"] == 20 and header["data_policies"] == ["MaxSpeed"]
+    result = main(["simulate", str(REPO / "diagrams/flat_goto.yaml"), "--controller", "nauts",
+                   "--set", "controller.v_start=trained", "--set",
+                   f"controller.v_file={out}", "--duration", "2"])
+    assert result == 0

@@ -4,7 +4,8 @@
                          [--duration S] [--record HTML] [--logs NPZ] [--graph SVG|PNG|DOT]
     nauts-drake diagram DIAGRAM --graph SVG|PNG|DOT [--set FIELD=VALUE]... [--controller TAG]
     nauts-drake blocks [--kind controller|estimator|terrain]
-    nauts-drake collect | data | campaign | compare | bench | train | train-baseline | plot ...
+    nauts-drake collect | data | campaign | compare | bench | train | train-baseline |
+                train-negotiation | plot ...
                 (--help each)
 
 `simulate` prints progress on stderr and, as its last line of stdout, one JSON object (see
@@ -36,6 +37,7 @@ from nauts_drake.cli import (
     simulate,
     train,
     train_baseline,
+    train_negotiation,
 )
 from nauts_drake.cli.common import MakeOptionGroups
 from nauts_drake.control.contract import PortContractError
@@ -44,7 +46,7 @@ from nauts_drake.spec.registry import KINDS, Entries, UnknownBlockError
 from nauts_drake.spec.yaml_document import SpecError
 
 SUBCOMMANDS = (simulate, diagram, collect, data, campaign, compare, bench, train, train_baseline,
-               plot, blocks)
+               train_negotiation, plot, blocks)
 """The subcommands' modules, in the order `nauts-drake --help` lists them."""
 
 DESCRIPTION = """\

@@ -148,9 +148,15 @@ def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: Controller
     regret = _SameNamedFields(RegretConfig, config, variant=config.regret)
     outcome = _SameNamedFields(OutcomeConfig, config)
     reach = max(float(m.header["goal_reach"]) for m in models)
+    initial_v = None
+    if config.v_start == "trained":
+        from nauts_drake.negotiation.training import ReadNegotiationFile
+
+        _, initial_v = ReadNegotiationFile(ResolveModelPath(config.v_file), names,
+                                           setup.observation_size)
     negotiator = inner.AddNamedSystem("nauts.negotiator", Negotiator(
         names, config.horizon, setup.observation_size, config.dt, config.negotiation_period,
-        objective, regret, reach, outcome))
+        objective, regret, reach, outcome, initial_v))
     follower = inner.AddNamedSystem("nauts.plan_follower",
                                     PlanFollower(config.horizon, config.dt, config.period))
 

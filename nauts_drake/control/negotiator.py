@@ -25,11 +25,11 @@ estimated progress made since, and the running outcome regret O (N) is added to 
 each policy's regret before the negotiation.
 
 State (discrete, in the Context, warm-started across updates): the weights (N, 1/N at first),
-V (N x q, zeros at first), the regrets (N x T), the plan (2 T), the plan's time t_p (-1 before
-the first) and the last negotiation's time; with the outcome regret, also O (N), the
-pending checks (`outcome_steps` slots of [t_f, x, y, yaw, u_x, u_y, the plan's commanded
-distance, promised (N), followed (N), commanded (N)], t_f = -1 when empty) and the pose at
-the previous tick ([t, x, y, yaw]).
+V (N x q, zeros at first, or the trained V* of `initial_v`), the regrets (N x T), the plan
+(2 T), the plan's time t_p (-1 before the first) and the last negotiation's time. With the
+outcome regret, also O (N), the pending checks (`outcome_steps` slots of [t_f, x, y, yaw, u_x,
+u_y, the plan's commanded distance, promised (N), followed (N), commanded (N)], t_f = -1 when
+empty) and the pose at the previous tick ([t, x, y, yaw]).
 Outputs (all from state): `policy_weights` (N), `regrets` (N T, row-major), `local_plan`
 (2 T: [v, omega] for steps 1..T from t_p, row-major) and `plan_time` (1: t_p, seconds).
 """
@@ -69,7 +69,8 @@ from nauts_drake.signals import (
 class Negotiator(LeafSystem):
     def __init__(self, policies: list[str], horizon: int, observation_size: int, dt: float,
                  negotiation_period: float, objective: ObjectiveConfig, regret: RegretConfig,
-                 goal_reach: float, outcome: OutcomeConfig | None = None):
+                 goal_reach: float, outcome: OutcomeConfig | None = None,
+                 initial_v: np.ndarray | None = None):
         super().__init__()
         if not policies:
             raise ValueError("the negotiator needs at least one policy")
@@ -93,7 +94,11 @@ class Negotiator(LeafSystem):
         self._goal = self.DeclareVectorInputPort(RELATIVE_GOAL, 2)
         self._pose = self.DeclareVectorInputPort(ESTIMATED_STATE, ESTIMATED_STATE_SIZE)
         self._weights = self.DeclareDiscreteState(np.full(n, 1.0 / n))
-        self._v = self.DeclareDiscreteState(np.zeros(n * observation_size))
+        if initial_v is not None and np.shape(initial_v) != (n, observation_size):
+            raise ValueError(f"initial_v must be ({n}, {observation_size}), got "
+                             f"{np.shape(initial_v)}")
+        self._v = self.DeclareDiscreteState(np.zeros(n * observation_size) if initial_v is None
+                                            else np.asarray(initial_v, float).ravel())
         self._regrets = self.DeclareDiscreteState(np.zeros(n * t))
         self._plan = self.DeclareDiscreteState(np.zeros(2 * t))
         self._plan_time = self.DeclareDiscreteState([-1.0])

@@ -50,6 +50,7 @@ SHIPPED_POLICY_MODELS = [f"models/policies/{name}.npz" for name in (
 
 
 FORECASTS = ("batched", "separate")
+V_STARTS = ("zero", "trained")
 PRECISIONS = ("float32", "float64")
 
 
@@ -105,6 +106,13 @@ class Nauts:
     slowest policy always wins (docs/nauts.md)."""
     uncertainty_weight: float = 1.0
     """Eq. 2 uncertainty variants: weight of the planar variance, 1/m^2."""
+    v_start: str = "zero"
+    """The negotiator's V before the first negotiation: "zero" (V = 0, the first negotiation
+    starts cold from w = 1/N) or "trained" (V* of Eq. 3 from `v_file`, `nauts-drake
+    train-negotiation`). Only the objectives that keep V (paper, paper_normalize) read it."""
+    v_file: str = "models/policies/negotiation.npz"
+    """The negotiation file of `v_start: trained` (absolute, or relative to the working
+    directory or the project); its policies must be `policies`, in that order."""
     outcome_weight: float = 0.0
     """The outcome regret (nauts_drake.negotiation.outcome): what the ground yielded after each
     plan, held against the progress each followed forecast promised, added to Eq. 2 at this
@@ -141,6 +149,10 @@ class Nauts:
                       f"must lie in (0, 1], got {self.discount}")
         problems.Need(0 <= self.uniform_mix < 1, "uniform_mix",
                       f"must lie in [0, 1), got {self.uniform_mix}")
+        problems.OneOf(self, "v_start", V_STARTS)
+        problems.Need(self.v_start == "zero" or self.objective in ("paper", "paper_normalize"),
+                      "v_start", f"trained needs objective paper or paper_normalize (the ones "
+                      f"that keep V), got objective {self.objective}")
         problems.NonNegative(self, "outcome_weight")
         problems.Positive(self, "outcome_similarity")
         problems.Need(1 <= self.outcome_steps <= self.horizon, "outcome_steps",

@@ -374,3 +374,54 @@ def test_the_adaptation_statistic_sees_a_leader_chosen_by_the_ground():
     assert not Adaptation("by a hair", by_a_hair).adapts  # U = 1, but the lead is 0.01
     row = Adaptation("follows", follows)
     assert row.u == pytest.approx(1.0) and row.leaders["concrete"] == {"fast": 1.0}
+
+
+def test_rejudge_cuts_a_trial_at_a_shock_the_new_rules_see_and_copies_the_rest(tmp_path):
+    import dataclasses as dc
+
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from nauts_drake.io import NpzBytes
+    from nauts_drake.jobs.bench import Rejudge
+    from nauts_drake.spec.diagram import DiagramSpec
+
+    course, seed = SuiteTrials("dev")[0]
+    generated = GenerateCourse(course)
+    source = tmp_path / "v2"
+    path = WriteCourseDiagram(source, course, seed)
+    older = dc.replace(LoadDiagramSpec(path), failure=FailureConfig())  # no ride limit
+    path.write_text(yaml_dump_typed(older, schema=DiagramSpec))
+    (source / "bench.json").write_text(json.dumps({"suite": "dev", "generator_version": 2}))
+    t = 0.05 * np.arange(int(generated.length_m / 0.5 / 0.05) + 1)
+    pose = np.zeros((len(t), 6))
+    pose[:, :2] = (0.5 * t)[:, None] * generated.direction[None]
+    pose[:, 5] = generated.heading
+    for method, ledge in (("bumped", True), ("smooth", False)):
+        folder = source / "trials" / method / f"c{course}" / f"seed{seed}"
+        folder.mkdir(parents=True)
+        heights = pose.copy()
+        heights[:, 2] = np.where(t < 3.0, 0.2, 0.0) if ledge else 0.2
+        (folder / "logs.npz").write_bytes(NpzBytes({"t": t, "true_pose": heights,
+                                                    "twist_command": np.zeros((len(t), 2))}))
+        result = {"reached_goal": True, "failure": None, "stopped": None,
+                  "time_s": float(t[-1]), "sim_time_s": float(t[-1]), "distance_m": 1.0,
+                  "score": 0.5, "method": method, "course": course, "seed": seed}
+        (folder / "result.json").write_text(json.dumps(result))
+    Rejudge(source, tmp_path / "v3")
+    bumped = json.loads((tmp_path / "v3/trials/bumped" / f"c{course}/seed{seed}/result.json"
+                         ).read_text())
+    assert (bumped["reached_goal"], bumped["failure"], bumped["score"]) == (False, "shock", 0.0)
+    assert bumped["time_s"] == pytest.approx(3.0) and bumped["sections"][0]["failed"]
+    with np.load(tmp_path / "v3/trials/bumped" / f"c{course}/seed{seed}/logs.npz") as logs:
+        assert logs["t"][-1] == pytest.approx(3.0)
+    smooth = json.loads((tmp_path / "v3/trials/smooth" / f"c{course}/seed{seed}/result.json"
+                         ).read_text())
+    assert smooth["reached_goal"] and smooth["score"] == 0.5  # copied as it was
+    recorded = json.loads((tmp_path / "v3/bench.json").read_text())
+    assert recorded["generator_version"] == GENERATOR_VERSION
+    assert recorded["rejudged_from"]["verdicts_changed"] == 1
+    # A source whose course differs in more than its failure rules is refused.
+    path.write_text(yaml_dump_typed(dc.replace(older, scenario=dc.replace(
+        older.scenario, time_limit=1.0)), schema=DiagramSpec))
+    with pytest.raises(BenchError, match="more than its failure rules"):
+        Rejudge(source, tmp_path / "v3b")

@@ -1,4 +1,4 @@
-"""`nauts-drake bench generate|run|report`: the benchmark of generated courses
+"""`nauts-drake bench generate|run|report|rejudge`: the benchmark of generated courses
 (docs/benchmark.md)."""
 
 from __future__ import annotations
@@ -49,6 +49,17 @@ def AddParser(commands, groups: OptionGroups) -> None:
                         help="the method every other is paired against (default nauts)")
     report.set_defaults(run=RunReport)
 
+    rejudge = actions.add_parser(
+        "rejudge", parents=[groups.common],
+        help="judge a run of an older generator version by this version's failure rules",
+        description="Replay every logged trial of a finished run through this generator "
+        "version's judge, when the two versions differ only in their failure rules (every "
+        "course diagram is checked): a trial the new rules end earlier is cut there and "
+        "rescored, the others are copied. Writes a new run folder and its report.")
+    rejudge.add_argument("source", metavar="DIR", help="the finished run")
+    rejudge.add_argument("--out", required=True, metavar="DIR", help="the rejudged run")
+    rejudge.set_defaults(run=RunRejudge)
+
 
 def RunGenerate(args: argparse.Namespace) -> int:
     from nauts_drake.jobs.bench import Generate
@@ -78,4 +89,15 @@ def RunReport(args: argparse.Namespace) -> int:
     if not (Path(args.folder) / "trials").is_dir():
         raise BenchError(f"{args.folder}: no trials folder (not a `bench run --out` folder)")
     print(Report(args.folder, reference=args.reference).read_text())
+    return 0
+
+
+def RunRejudge(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from nauts_drake.jobs.bench import BenchError, Rejudge
+
+    if not (Path(args.source) / "bench.json").is_file():
+        raise BenchError(f"{args.source}: no bench.json (not a `bench run --out` folder)")
+    print(Rejudge(args.source, args.out).read_text())
     return 0

@@ -18,6 +18,9 @@
   trial that raises is recorded in `error.txt` and the run goes on.
 - The report (`nauts_drake.evaluation.benchmark`) is rebuilt from the trial folders alone by
   `Report(out)`.
+- `Rejudge(source, out)` carries a finished run of an older generator version over to this
+  one when the two differ only in their failure rules (version 2 -> 3: the ride limit): each
+  logged trial replays through this version's judge.
 """
 
 import dataclasses as dc
@@ -25,8 +28,10 @@ import json
 import time
 from pathlib import Path
 
+import numpy as np
+
 from nauts_drake.evaluation.report import ReadTrialResult
-from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
+from nauts_drake.io import AtomicWriteBytes, AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.collect import DEMONSTRATORS
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
@@ -194,29 +199,108 @@ def _Showcase(trials: list[tuple[int, int]], count: int = 6) -> list[tuple[int, 
 def RunBenchTrial(task: dict) -> dict:
     """Worker: one trial (the campaign's), plus its score, section crossings and, for NAUTS,
     the leading policy by section (`nauts_drake.evaluation.adaptation`)."""
+    from nauts_drake.jobs.campaign import RunTrial
+
+    return RunTrial(task, lambda run, summary: MeasureBenchTrial(task, run.logs, summary))
+
+
+def MeasureBenchTrial(task: dict, logs: dict, summary: dict) -> dict:
+    """The benchmark's own fields of a finished trial: its keys, OT, the score, the section
+    crossings and, for NAUTS (logs with `policy_weights`), the leader sequence."""
     from nauts_drake.evaluation.adaptation import LeaderSequence
     from nauts_drake.evaluation.benchmark import Score
     from nauts_drake.evaluation.sections import SectionCrossings
-    from nauts_drake.jobs.campaign import RunTrial
     from nauts_drake.world.courses import GenerateCourse
 
     course = GenerateCourse(task["course"])
+    crossings = SectionCrossings(course, logs["t"], logs["true_pose"][:, :2],
+                                 summary["reached_goal"], summary["failure"])
+    measured = {"method": task["method"], "course": task["course"], "seed": task["seed"],
+                "optimal_time_s": course.optimal_time_s,
+                "score": Score(summary["reached_goal"], summary["time_s"],
+                               course.optimal_time_s),
+                "sections": [dc.asdict(c) for c in crossings]}
+    if "policy_weights" in logs and "policy_names" in logs:
+        measured["leaders"] = LeaderSequence(course, logs["t"], logs["true_pose"],
+                                             logs["policy_weights"],
+                                             [str(n) for n in logs["policy_names"]])
+    return measured
 
-    def Measure(run, summary: dict) -> dict:
-        crossings = SectionCrossings(course, run.logs["t"], run.logs["true_pose"][:, :2],
-                                     summary["reached_goal"], summary["failure"])
-        measured = {"method": task["method"], "course": task["course"], "seed": task["seed"],
-                    "optimal_time_s": course.optimal_time_s,
-                    "score": Score(summary["reached_goal"], summary["time_s"],
-                                   course.optimal_time_s),
-                    "sections": [dc.asdict(c) for c in crossings]}
-        if "policy_weights" in run.logs and "policy_names" in run.logs:
-            measured["leaders"] = LeaderSequence(
-                course, run.logs["t"], run.logs["true_pose"], run.logs["policy_weights"],
-                [str(n) for n in run.logs["policy_names"]])
-        return measured
 
-    return RunTrial(task, Measure)
+def Rejudge(source: str | Path, out: str | Path) -> Path:
+    """A finished bench run of an older generator version judged by this version's rules,
+    where only the rules differ: every course diagram of `source` must equal this version's
+    but for `failure`. Each trial's logs replay through `TrialJudge` with this version's
+    failure rules (the trajectory up to a verdict does not depend on the judge: the judge
+    only stops the simulation), so a trial the new rules end earlier is cut there, and its
+    result, metrics, score and crossings are recomputed; the others are copied. Writes a bench
+    run folder (bench.json records the source); returns results.md's path."""
+    import shutil
+
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from nauts_drake.evaluation.benchmark import Report
+    from nauts_drake.evaluation.metrics import METRICS, EvaluateTrial, TrialRun
+    from nauts_drake.io import NpzBytes
+    from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+    from nauts_drake.world.courses import GENERATOR_VERSION
+    from nauts_drake.world.patchwork import MakeTerrainMap
+
+    def Dump(spec) -> str:
+        return yaml_dump_typed(spec, schema=DiagramSpec)
+
+    source, out = Path(source), Path(out)
+    recorded = json.loads((source / "bench.json").read_text())
+    if (out / "trials").exists():
+        raise BenchError(f"--out {out}: already holds trials")
+    changed = 0
+    folders = sorted(source.glob("trials/*/c*/seed*"))
+    for folder in folders:
+        result = ReadTrialResult(folder / "result.json")
+        if result is None or not (folder / "logs.npz").exists():
+            continue
+        method, course, seed = folder.parts[-3], int(folder.parts[-2][1:]), int(folder.name[4:])
+        old = LoadDiagramSpec(CourseDiagramPath(source, course, seed))
+        new = LoadDiagramSpec(CourseDiagramPath(out, course, seed) if CourseDiagramPath(
+            out, course, seed).exists() else WriteCourseDiagram(out, course, seed))
+        if Dump(dc.replace(old, failure=new.failure)) != Dump(new):  # (some configs hold NaN)
+            raise BenchError(f"{source}: course c{course} seed {seed} differs from this "
+                             "version's in more than its failure rules; run it again")
+        with np.load(folder / "logs.npz") as stored:
+            logs = {key: stored[key] for key in stored.files}
+        scenario = new.scenario
+        verdict = EvaluateTrial(logs["t"], logs["true_pose"], np.asarray(scenario.goal),
+                                scenario.goal_radius, scenario.time_limit, new.failure,
+                                end_time=float(result["sim_time_s"]))
+        target = out / "trials" / method / f"c{course}" / f"seed{seed}"
+        target.mkdir(parents=True, exist_ok=True)
+        if (verdict.reached_goal, verdict.failure) == (result["reached_goal"],
+                                                        result["failure"]):
+            shutil.copy2(folder / "logs.npz", target / "logs.npz")
+            AtomicWriteText(target / "result.json", json.dumps(result, indent=2) + "\n")
+            continue
+        changed += 1
+        keep = logs["t"] <= verdict.time_s + 1e-9
+        logs = {key: value[keep] if value.shape[:1] == keep.shape else value
+                for key, value in logs.items()}
+        summary = {**result, "reached_goal": verdict.reached_goal, "failure": verdict.failure,
+                   "stopped": verdict.stopped, "time_s": verdict.time_s,
+                   "distance_m": verdict.distance_m, "sim_time_s": verdict.time_s,
+                   "rejudged_from": str(folder)}
+        terrain = MakeTerrainMap(scenario.terrain, scenario.seed)
+        run = TrialRun(summary, logs, terrain.terrain_type_at)
+        for metric in METRICS.values():
+            summary[metric.name] = metric.compute(run)
+        summary.update(MeasureBenchTrial({"method": method, "course": course, "seed": seed},
+                                         logs, summary))
+        AtomicWriteBytes(target / "logs.npz", NpzBytes(logs))
+        AtomicWriteText(target / "result.json", json.dumps(summary, indent=2) + "\n")
+    settings = {**recorded, "generator_version": GENERATOR_VERSION,
+                "rejudged_from": {"folder": str(source),
+                                  "generator_version": recorded.get("generator_version"),
+                                  "trials": len(folders), "verdicts_changed": changed}}
+    AtomicWriteText(out / "bench.json", json.dumps(settings, indent=2) + "\n")
+    return Report(out)
 
 
 def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int = 1,

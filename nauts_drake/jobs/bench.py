@@ -78,6 +78,18 @@ def _Methods() -> dict[str, Method]:
         Method("nauts_hedge_progress",
                ("controller=!Nauts {objective: hedge, regret: progress}",),
                "NAUTS with exponential weights over the progress regret"),
+        Method("nauts_outcome", ("controller=!Nauts {outcome_weight: 40}",),
+               "NAUTS, the paper's regret plus the outcome regret"),
+        Method("nauts_hedge_progress_outcome",
+               ("controller=!Nauts {objective: hedge, regret: progress, outcome_weight: 40}",),
+               "hedge over the progress regret plus the outcome regret"),
+        Method("nauts_hedge_risk",
+               ("controller=!Nauts {objective: hedge, regret: progress_uncertainty, "
+                "uncertainty_weight: 500}",),
+               "hedge over the progress regret plus the GP's predicted variance (risk; 500/m^2 "
+               "puts the policies' usual spread of 0.016 m^2 at 8, the progress term's scale)"),
+        Method("nauts_trained", ("controller=!Nauts {v_start: trained}",),
+               "NAUTS started from V* trained per Eq. 3 (models/policies/negotiation.npz)"),
         Method("uniform_blend", ("controller=!Nauts {objective: uniform}",),
                "the five forecasts blended with w = 1/N (negotiation off)"),
         *(Method(f"alone_{p}", (f"controller=!Nauts {{policies: [models/policies/{p}.npz]}}",),

@@ -207,6 +207,11 @@ def Report(out: str | Path, reference: str = "nauts", wall_s: float | None = Non
     lines = [f"# Benchmark: suite `{settings.get('suite', '?')}`", ""]
     for command in settings.get("commands", []):
         lines.append(f"- `{command}`")
+    source = settings.get("rejudged_from")
+    if source:
+        lines.append(f"- rejudged (`nauts-drake bench rejudge`) from `{source['folder']}` "
+                     f"(generator version {source['generator_version']}): "
+                     f"{source['verdicts_changed']} of {source['trials']} verdicts changed")
     keys = {(t["course"], t["seed"]) for t in trials}
     lines += ["", f"{len(trials)} trials on {len(keys)} (course, seed) pairs"
               + (f"; this run's wall time {wall_s:.0f} s" if wall_s is not None else "") + ".",

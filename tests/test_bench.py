@@ -396,16 +396,17 @@ def test_rejudge_cuts_a_trial_at_a_shock_the_new_rules_see_and_copies_the_rest(t
     pose = np.zeros((len(t), 6))
     pose[:, :2] = (0.5 * t)[:, None] * generated.direction[None]
     pose[:, 5] = generated.heading
-    for method, ledge in (("bumped", True), ("smooth", False)):
+    for method, ledge in (("bumped", True), ("smooth", False), ("stuck", False)):
         folder = source / "trials" / method / f"c{course}" / f"seed{seed}"
         folder.mkdir(parents=True)
         heights = pose.copy()
         heights[:, 2] = np.where(t < 3.0, 0.2, 0.0) if ledge else 0.2
         (folder / "logs.npz").write_bytes(NpzBytes({"t": t, "true_pose": heights,
                                                     "twist_command": np.zeros((len(t), 2))}))
-        result = {"reached_goal": True, "failure": None, "stopped": None,
-                  "time_s": float(t[-1]), "sim_time_s": float(t[-1]), "distance_m": 1.0,
-                  "score": 0.5, "method": method, "course": course, "seed": seed}
+        result = {"reached_goal": method != "stuck", "failure": "stuck" if method == "stuck"
+                  else None, "stopped": None, "time_s": float(t[-1]),
+                  "sim_time_s": float(t[-1]), "distance_m": 1.0, "score": 0.5,
+                  "method": method, "course": course, "seed": seed}
         (folder / "result.json").write_text(json.dumps(result))
     Rejudge(source, tmp_path / "v3")
     bumped = json.loads((tmp_path / "v3/trials/bumped" / f"c{course}/seed{seed}/result.json"
@@ -417,6 +418,11 @@ def test_rejudge_cuts_a_trial_at_a_shock_the_new_rules_see_and_copies_the_rest(t
     smooth = json.loads((tmp_path / "v3/trials/smooth" / f"c{course}/seed{seed}/result.json"
                          ).read_text())
     assert smooth["reached_goal"] and smooth["score"] == 0.5  # copied as it was
+    # A recorded "stuck" that the replay does not see again (the monitor judged it on its own
+    # samples) stands: only the new rule's verdict replaces an old one.
+    stuck = json.loads((tmp_path / "v3/trials/stuck" / f"c{course}/seed{seed}/result.json"
+                        ).read_text())
+    assert stuck["failure"] == "stuck"
     recorded = json.loads((tmp_path / "v3/bench.json").read_text())
     assert recorded["generator_version"] == GENERATOR_VERSION
     assert recorded["rejudged_from"]["verdicts_changed"] == 1

@@ -244,9 +244,10 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
     where only the rules differ: every course diagram of `source` must equal this version's
     but for `failure`. Each trial's logs replay through `TrialJudge` with this version's
     failure rules (the trajectory up to a verdict does not depend on the judge: the judge
-    only stops the simulation), so a trial the new rules end earlier is cut there, and its
-    result, metrics, score and crossings are recomputed; the others are copied. Writes a bench
-    run folder (bench.json records the source); returns results.md's path."""
+    only stops the simulation). A trial that a rule the old version did not have ends before
+    its recorded end (`NewVerdict`) is cut there, and its result, metrics, score and crossings
+    are recomputed; the others are copied as they were. Writes a bench run folder (bench.json
+    records the source); returns results.md's path."""
     import shutil
 
     from pydrake.common.yaml import yaml_dump_typed
@@ -286,8 +287,7 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
                                 end_time=float(result["sim_time_s"]))
         target = out / "trials" / method / f"c{course}" / f"seed{seed}"
         target.mkdir(parents=True, exist_ok=True)
-        if (verdict.reached_goal, verdict.failure) == (result["reached_goal"],
-                                                        result["failure"]):
+        if not NewVerdict(verdict, result):
             shutil.copy2(folder / "logs.npz", target / "logs.npz")
             AtomicWriteText(target / "result.json", json.dumps(result, indent=2) + "\n")
             continue
@@ -375,6 +375,18 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
     finally:
         bar.Close()
     return Report(out, wall_s=time.perf_counter() - started)
+
+
+NEW_FAILURES = ("shock",)
+"""The verdicts a newer generator version's rules can add (version 3: the ride limit)."""
+
+
+def NewVerdict(replayed, recorded: dict) -> bool:
+    """Whether a replay under the new rules ends the trial with a new failure, no later than
+    it ended. Other differences are not the rules': the monitor judged "stuck" on its own
+    samples, which the logs' need not match, so a replay may miss a borderline window."""
+    return (replayed.failure in NEW_FAILURES and recorded.get("failure") != replayed.failure
+            and replayed.time_s <= float(recorded["time_s"]) + 1e-9)
 
 
 def _CheckSettings(out: Path, settings: dict, resume: bool) -> None:

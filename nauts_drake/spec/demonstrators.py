@@ -201,11 +201,12 @@ ORACLE_STYLES = ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_ma
 
 ORACLE_DEFAULT_CHOICES: tuple[tuple[str, str], ...] = (
     ("concrete", "max_speed"), ("short_grass", "max_speed"), ("gravel", "max_speed"),
-    ("medium_rocks", "max_speed"), ("large_rocks", "max_speed"), ("forest", "max_speed"),
-    ("tall_grass", "obstacle_avoidance"), ("leaf_litter", "min_steering"),
-    ("mud", "max_speed"))
-"""The best demonstrator per section type in the benchmark's qualification on `dev`
-(generator version 2, docs/benchmark.md), by ground type: a tall-grass section's band is
+    ("medium_rocks", "min_steering"), ("large_rocks", "min_steering"),
+    ("forest", "obstacle_avoidance"), ("tall_grass", "obstacle_avoidance"),
+    ("leaf_litter", "min_steering"), ("mud", "max_speed"))
+"""The best of the four styles per section type in the benchmark's qualification on `dev`
+(generator version 3, docs/benchmark.md; NoBias, best on forest there, is not a style, so the
+forest gets the best style after it), by ground type: a tall-grass section's band is
 tall_grass ground."""
 
 

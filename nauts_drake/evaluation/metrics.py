@@ -6,7 +6,9 @@ A trial ends at the first of: the goal reached (planar distance <= goal radius),
 (the chassis' vertical acceleration beyond `max_vertical_acceleration`, where a ride limit is
 set: the benchmark's courses), or "timeout" (time limit reached). `TrialJudge` is fed poses one
 at a time -- the simulator's monitor uses it to stop a run early, and `EvaluateTrial` replays
-a log through the very same judge, so online and offline verdicts agree.
+a log through the very same judge. The two agree but at the margin: the periodic logger
+records each instant before the plant's update there, the monitor after it (one plant step
+later), so a verdict within a hair of its bound (a "stuck" window, a shock) can differ.
 
 A run that ends before any of these (cut short by `--duration`) is not a failure: its summary
 says `failure: None, stopped: "duration"`, and FR does not count it.

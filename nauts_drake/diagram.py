@@ -45,6 +45,7 @@ from nauts_drake.signals import (
 from nauts_drake.spec.diagram import DiagramSpec
 from nauts_drake.spec.registry import EntryFor
 from nauts_drake.spec.run import RecordingConfig
+from nauts_drake.video import AddChaseVideo, ChaseVideo, ConnectInset
 from nauts_drake.world.ground_truth import TruePose
 from nauts_drake.world.husky import HUSKY, AddHusky
 from nauts_drake.world.terrain import Heightfield
@@ -73,6 +74,8 @@ class BuiltDiagram:
     loggers: dict[str, VectorLogSink]
     recorder: MeshcatRecorder | None
     estimator: System | None = None
+    video: ChaseVideo | None = None
+    """The chase-camera video (only when asked for)."""
     sensors: Sensors | None = None
     world: World | None = None
     """The scenario's world: terrain map, obstacles, grass (see nauts_drake.world.world)."""
@@ -109,8 +112,10 @@ class BuiltDiagram:
         return {k: v[:size] for k, v in logs.items()}
 
 
-def BuildDiagram(spec: DiagramSpec, recording: RecordingConfig | None = None) -> BuiltDiagram:
-    """Builds the diagram that `spec` describes; with `recording`, adds a Meshcat recorder."""
+def BuildDiagram(spec: DiagramSpec, recording: RecordingConfig | None = None,
+                 video: str | None = None) -> BuiltDiagram:
+    """Builds the diagram that `spec` describes; with `recording`, adds a Meshcat recorder;
+    with `video` (a file suffix, .gif or .mp4), the chase-camera video (`spec.video`)."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(spec.plant, builder)
     world = AddWorld(builder, plant, scene_graph, spec.scenario)
@@ -122,8 +127,12 @@ def BuildDiagram(spec: DiagramSpec, recording: RecordingConfig | None = None) ->
 
     true_pose = builder.AddNamedSystem("true_pose", TruePose())
     builder.Connect(husky_state, true_pose.get_input_port())
+    chase, inset = (AddChaseVideo(builder, plant, scene_graph, husky, spec.video, video)
+                    if video else (None, None))  # before the robot's camera hides the Husky
     sensors = AddSensors(builder, plant, scene_graph, husky, spec.sensors, spec.observation,
                          spec.scenario.seed)
+    if inset is not None:
+        ConnectInset(builder, inset, sensors.camera is not None)
     estimator_block: EstimatorBlock = EntryFor(spec.estimator).Builder()(
         builder, spec.estimator, EstimatorInputs(spec, husky_state, sensors))
     estimator = estimator_block.system
@@ -177,7 +186,7 @@ def BuildDiagram(spec: DiagramSpec, recording: RecordingConfig | None = None) ->
     return BuiltDiagram(spec=spec, diagram=diagram, plant=plant, husky=husky,
                         heightfield=heightfield, controller=controller, true_pose=true_pose,
                         loggers=loggers, recorder=recorder, estimator=estimator,
-                        sensors=sensors, world=world)
+                        sensors=sensors, world=world, video=chase)
 
 
 def StartPose(field: Heightfield, x: float, y: float, yaw: float,

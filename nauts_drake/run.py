@@ -25,6 +25,7 @@ from nauts_drake.recording import MakeDiagramGraph
 from nauts_drake.signals import POLICY_WEIGHTS
 from nauts_drake.spec.diagram import DiagramSpec
 from nauts_drake.spec.registry import EntryFor
+from nauts_drake.video import CheckVideoPath
 from nauts_drake.world.world import World
 
 JUDGE_PERIOD = 0.05
@@ -60,6 +61,7 @@ class RunResult:
     (the debug `GroundTruthState`, the demonstrators): such a result is not a controller result."""
     logs: dict[str, np.ndarray] = dc.field(repr=False)
     recording_bytes: int | None = None
+    video_bytes: int | None = None
     graph_files: list[Path] = dc.field(default_factory=list)
     graph_note: str | None = None
     """Why a graph rendering was skipped (Graphviz missing) and how to make it."""
@@ -74,14 +76,27 @@ class RunResult:
 
 def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Path | None = None,
              logs: str | Path | None = None, graph: str | Path | None = None,
-             progress: bool = False, diagram: str | Path | None = None) -> RunResult:
+             progress: bool = False, diagram: str | Path | None = None,
+             video: str | Path | None = None) -> RunResult:
     """Builds and runs `spec`. Stops at the trial's verdict, at `duration` (sim seconds), or at
     the scenario's time limit, whichever comes first. Writes the requested files atomically,
     all at the end, so that one run's files always belong together. `diagram` names the spec's
-    file in the summary."""
+    file in the summary. `video` (.gif or .mp4): the chase-camera video (nauts_drake.video)."""
     if duration is not None and not duration > 0:
         raise ValueError(f"duration must be a positive number of seconds, got {duration}")
-    built = BuildDiagram(spec, recording=spec.recording if record else None)
+    if video:
+        CheckVideoPath(video)
+    built = BuildDiagram(spec, recording=spec.recording if record else None,
+                         video=Path(video).suffix.lower() if video else None)
+    try:
+        return _Run(built, spec, duration, record, logs, graph, progress, diagram, video)
+    finally:
+        if built.video is not None:
+            built.video.Discard()
+
+
+def _Run(built: BuiltDiagram, spec: DiagramSpec, duration, record, logs, graph, progress,
+         diagram, video) -> RunResult:
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(spec.simulator, simulator)
     context = simulator.get_mutable_context()
@@ -132,6 +147,10 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
             html = built.recorder.Html()
             result.recording_bytes = len(html)
             outputs.Stage(record, html)
+        if video and built.video is not None:
+            movie = built.video.Bytes()
+            result.video_bytes = len(movie)
+            outputs.Stage(video, movie)
         if graph:
             drawn = MakeDiagramGraph(built.diagram, graph)
             for path, data in drawn.files.items():

@@ -163,3 +163,45 @@ def test_plot_paths_draws_each_run_in_its_own_colour(tmp_path, capsys):
         assert np.sum(np.all(np.abs(image - colour) < 0.05, axis=-1)) > 300
     assert main(["plot", "weights", *runs, "--out", str(tmp_path / "w.png")]) == 2
     assert "one LOGS file" in capsys.readouterr().err
+
+
+def test_video_follows_the_robot_and_changes_nothing_else(tmp_path, capsys):
+    from PIL import Image
+
+    diagram = str(DIAGRAMS / "tall_grass.yaml")
+    common = ["simulate", diagram, "--duration", "2", "--quiet", "--set",
+              "controller=!GoToGoal {}"]
+    assert main([*common, "--logs", str(tmp_path / "plain.npz")]) == 0
+    assert main([*common, "--logs", str(tmp_path / "filmed.npz"), "--video",
+                 str(tmp_path / "run.gif")]) == 0
+    # The run is the same with the camera on: the video only watches.
+    with np.load(tmp_path / "plain.npz") as a, np.load(tmp_path / "filmed.npz") as b:
+        np.testing.assert_array_equal(a["true_pose"], b["true_pose"])
+    video = Image.open(tmp_path / "run.gif")
+    assert video.n_frames == 21 and video.size == (480, 272)  # 10 fps from t = 0 to 2 s
+    first = np.asarray(video.convert("RGB"), int)
+    video.seek(20)
+    last = np.asarray(video.convert("RGB"), int)
+    # The chase camera moves with the robot: the Husky's yellow body stays in the lower middle
+    # of the frame, while the scene around it changes; the robot's view is the inset.
+    for frame in (first, last):
+        middle = frame[150:272, 160:320]
+        yellow = (middle[..., 0] > 150) & (middle[..., 1] > 120) & (middle[..., 2] < 80)
+        assert yellow.sum() > 200
+        assert (frame[3, 330:476] == 255).all()  # the inset's white frame, top right
+    assert np.abs(first - last).mean() > 2.0
+    # Bad video paths are refused before any work.
+    for bad, message in (("run.avi", "must end in"), ("folder/", "must end in")):
+        assert main([*common, "--video", str(tmp_path / bad)]) == 2
+        assert message in capsys.readouterr().err
+
+
+def test_video_as_mp4_reads_back_frame_by_frame(tmp_path):
+    cv2 = pytest.importorskip("cv2")
+    assert main(["simulate", str(DIAGRAMS / "flat_goto.yaml"), "--duration", "1", "--quiet",
+                 "--video", str(tmp_path / "run.mp4")]) == 0
+    capture = cv2.VideoCapture(str(tmp_path / "run.mp4"))
+    frames = 0
+    while capture.read()[0]:
+        frames += 1
+    assert frames == 11

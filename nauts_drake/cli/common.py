@@ -87,6 +87,7 @@ def CheckOutputs(args: argparse.Namespace) -> dict[str, Path]:
     """Every output path, checked before any work; a graph's .dot counts as an output too."""
     wanted = {"--record": (getattr(args, "record", None), (".html",)),
               "--logs": (getattr(args, "logs", None), (".npz",)),
+              "--video": (getattr(args, "video", None), (".mp4", ".gif")),
               "--graph": (args.graph, GRAPH_SUFFIXES)}
     outputs: dict[str, Path] = {}
     for argument, (path, suffixes) in wanted.items():
@@ -96,6 +97,10 @@ def CheckOutputs(args: argparse.Namespace) -> dict[str, Path]:
         dot = Path(args.graph).with_suffix(".dot")
         outputs["--graph (its .dot)"] = CheckOutputPath(dot, (".dot",), "--graph (its .dot)")
     CheckDistinctPaths(outputs, {"the diagram spec": Path(args.diagram)})
+    if getattr(args, "video", None):
+        from nauts_drake.video import CheckVideoPath
+
+        CheckVideoPath(args.video)  # an .mp4 without OpenCV: refused before any work
     return outputs
 
 

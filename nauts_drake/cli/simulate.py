@@ -25,6 +25,9 @@ def AddParser(commands, groups: OptionGroups) -> None:
     sim.add_argument("--record", metavar="HTML",
                      help="write a self-contained HTML recording (Drake's Meshcat; opens from "
                      "disk with no network)")
+    sim.add_argument("--video", metavar="MP4|GIF",
+                     help="write a chase-camera video with the robot's own view as an inset "
+                     "(Drake's VideoWriter; .mp4 needs the viz extra: pip install -e '.[viz]')")
     sim.add_argument("--logs", metavar="NPZ",
                      help="write the logged signals as a compressed .npz (see the README)")
     sim.add_argument("--graph", metavar="SVG|PNG|DOT",
@@ -45,8 +48,9 @@ def Run(args: argparse.Namespace) -> int:
               f"estimator {type(spec.estimator).__name__}, seed {spec.scenario.seed}",
               file=sys.stderr)
     result = Simulate(spec, duration=args.duration, record=args.record, logs=args.logs,
-                      graph=args.graph, progress=not args.quiet, diagram=args.diagram)
-    for label, path in (("recording", args.record), ("logs", args.logs)):
+                      graph=args.graph, progress=not args.quiet, diagram=args.diagram,
+                      video=args.video)
+    for label, path in (("recording", args.record), ("video", args.video), ("logs", args.logs)):
         if path:
             print(f"wrote {label}: {path}", file=sys.stderr)
     ReportGraph(result.graph_files, result.graph_note)

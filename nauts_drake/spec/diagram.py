@@ -29,7 +29,13 @@ from nauts_drake.spec.checks import Problem, Problems, SpecProblems
 from nauts_drake.spec.controllers import GoToGoal
 from nauts_drake.spec.estimation import Ekf
 from nauts_drake.spec.registry import ConfigUnion, EntryFromTag, UnknownBlockError
-from nauts_drake.spec.run import DriverConfig, FailureConfig, LoggingConfig, RecordingConfig
+from nauts_drake.spec.run import (
+    DriverConfig,
+    FailureConfig,
+    LoggingConfig,
+    RecordingConfig,
+    VideoConfig,
+)
 from nauts_drake.spec.sensors import ObservationConfig, SensorsConfig
 from nauts_drake.spec.world import ScenarioConfig
 from nauts_drake.spec.yaml_document import (
@@ -71,6 +77,8 @@ class DiagramSpec:
     failure: FailureConfig = dc.field(default_factory=FailureConfig)
     logging: LoggingConfig = dc.field(default_factory=LoggingConfig)
     recording: RecordingConfig = dc.field(default_factory=RecordingConfig)
+    video: VideoConfig = dc.field(default_factory=VideoConfig)
+    """The chase-camera video, made only with `simulate --video` (nauts_drake.video)."""
     plant: MultibodyPlantConfig = dc.field(default_factory=_default_plant)
     simulator: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
 

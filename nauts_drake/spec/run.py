@@ -65,3 +65,34 @@ class RecordingConfig:
 
     publish_rate: float = 20.0
     """Frames per simulated second in the recording; lower makes smaller files."""
+
+
+@dc.dataclass
+class VideoConfig:
+    """The chase-camera video of `simulate --video` (nauts_drake.video)."""
+
+    fps: float = 10.0
+    """Frames per simulated second."""
+    width: int = 480
+    height: int = 272
+    fov_y: float = 0.9
+    """Vertical field of view, rad."""
+    behind: float = 3.5
+    """The camera sits this far behind base_link (m, along the robot's heading) ..."""
+    above: float = 1.8
+    """... and this far above it (m) ..."""
+    look_ahead: float = 2.0
+    """... looking at the point this far ahead of it (m)."""
+    inset: bool = True
+    """The robot's own camera image in the top-right corner."""
+    inset_scale: float = 0.3
+    """The inset's width as a share of the frame's."""
+
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.Positive(self, "fps", "width", "height", "fov_y", "behind", "inset_scale")
+        problems.NonNegative(self, "above")
+        problems.Need(self.inset_scale < 0.9, "inset_scale",
+                      f"must be below 0.9, got {self.inset_scale}")
+        return problems
+

@@ -20,7 +20,7 @@ from pydrake.systems.framework import Diagram, EventStatus
 
 from nauts_drake.diagram import BuildDiagram, BuiltDiagram
 from nauts_drake.evaluation.metrics import TrialJudge
-from nauts_drake.io import NpzBytes, OutputBatch
+from nauts_drake.io import NpzBytes, OutputBatch, UserInputError
 from nauts_drake.recording import MakeDiagramGraph
 from nauts_drake.signals import POLICY_WEIGHTS
 from nauts_drake.spec.diagram import DiagramSpec
@@ -86,6 +86,9 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
         raise ValueError(f"duration must be a positive number of seconds, got {duration}")
     if video:
         CheckVideoPath(video)
+    if logs and Path(logs).suffix.lower() == ".mcap":
+        CheckMcapPath(logs)  # and the camera frames go in too
+        spec = dc.replace(spec, logging=dc.replace(spec.logging, observation=True))
     built = BuildDiagram(spec, recording=spec.recording if record else None,
                          video=Path(video).suffix.lower() if video else None)
     try:
@@ -93,6 +96,21 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
     finally:
         if built.video is not None:
             built.video.Discard()
+
+
+def CheckMcapPath(path: str | Path) -> None:
+    """Refuses `--logs *.mcap` without the `mcap` package (the viz extra)."""
+    try:
+        import mcap  # noqa: F401
+    except ImportError as e:
+        raise UserInputError(f"--logs {path}: MCAP logs need the mcap package (pip install -e "
+                             "'.[viz]'); a .npz needs nothing extra") from e
+
+
+def McapBytes(logs: dict, observation_shape: tuple[int, int, int]) -> bytes:
+    from nauts_drake.mcap_logs import McapBytes as Build
+
+    return Build(logs, observation_shape)
 
 
 def _Run(built: BuiltDiagram, spec: DiagramSpec, duration, record, logs, graph, progress,
@@ -141,7 +159,11 @@ def _Run(built: BuiltDiagram, spec: DiagramSpec, duration, record, logs, graph, 
                        privileged=controller.privileged or estimator.privileged, logs=log_data,
                        world=built.world)
     with OutputBatch() as outputs:  # all of them or none (an error, Ctrl-C, SIGTERM)
-        if logs:
+        if logs and Path(logs).suffix.lower() == ".mcap":
+            observation = spec.observation
+            outputs.Stage(logs, McapBytes(log_data, (observation.channels, observation.height,
+                                                     observation.width)))
+        elif logs:
             outputs.Stage(logs, NpzBytes(log_data))
         if record and built.recorder:
             html = built.recorder.Html()

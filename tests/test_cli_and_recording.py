@@ -205,3 +205,36 @@ def test_video_as_mp4_reads_back_frame_by_frame(tmp_path):
     while capture.read()[0]:
         frames += 1
     assert frames == 11
+
+
+def test_mcap_logs_read_back_with_the_mcap_reader_match_the_npz(tmp_path):
+    import base64
+
+    reader_module = pytest.importorskip("mcap.reader")
+    common = ["simulate", str(DIAGRAMS / "tall_grass.yaml"), "--controller", "nauts",
+              "--duration", "1.5", "--quiet"]
+    assert main([*common, "--logs", str(tmp_path / "run.mcap")]) == 0
+    assert main([*common, "--logs", str(tmp_path / "run.npz")]) == 0
+    with open(tmp_path / "run.mcap", "rb") as f:
+        messages: dict[str, list] = {}
+        for schema, channel, message in reader_module.make_reader(f).iter_messages():
+            messages.setdefault(channel.topic, []).append(
+                (schema.name, message.log_time, json.loads(message.data)))
+    with np.load(tmp_path / "run.npz") as logs:
+        t, pose, weights = logs["t"], logs["true_pose"], logs["policy_weights"]
+        names = [str(n) for n in logs["policy_names"]]
+    assert {"/tf", "/camera/rgb", "/camera/depth", "/twist_command", "/nauts/weights",
+            "/terrain_type"} <= set(messages)
+    tf = messages["/tf"]
+    assert len(tf) == len(t) and tf[0][0] == "foxglove.FrameTransforms"
+    np.testing.assert_array_equal([m[1] for m in tf], np.round(t * 1e9).astype(np.int64))
+    last = tf[-1][2]["transforms"][0]
+    assert last["child_frame_id"] == "base_link"
+    np.testing.assert_allclose([last["translation"][a] for a in "xyz"], pose[-1, :3])
+    q = last["rotation"]
+    assert 2 * np.arctan2(q["z"], q["w"]) == pytest.approx(pose[-1, 5], abs=0.05)  # ~level
+    np.testing.assert_allclose([messages["/nauts/weights"][-1][2]["values"][n] for n in names],
+                               weights[-1])
+    image = messages["/camera/rgb"][-1][2]
+    assert (image["width"], image["height"], image["encoding"]) == (32, 24, "rgb8")
+    assert len(base64.b64decode(image["data"])) == 32 * 24 * 3

@@ -86,7 +86,7 @@ def LoadSpec(args: argparse.Namespace) -> DiagramSpec:
 def CheckOutputs(args: argparse.Namespace) -> dict[str, Path]:
     """Every output path, checked before any work; a graph's .dot counts as an output too."""
     wanted = {"--record": (getattr(args, "record", None), (".html",)),
-              "--logs": (getattr(args, "logs", None), (".npz",)),
+              "--logs": (getattr(args, "logs", None), (".npz", ".mcap")),
               "--video": (getattr(args, "video", None), (".mp4", ".gif")),
               "--graph": (args.graph, GRAPH_SUFFIXES)}
     outputs: dict[str, Path] = {}
@@ -101,6 +101,10 @@ def CheckOutputs(args: argparse.Namespace) -> dict[str, Path]:
         from nauts_drake.video import CheckVideoPath
 
         CheckVideoPath(args.video)  # an .mp4 without OpenCV: refused before any work
+    if getattr(args, "logs", None) and Path(args.logs).suffix.lower() == ".mcap":
+        from nauts_drake.run import CheckMcapPath
+
+        CheckMcapPath(args.logs)
     return outputs
 
 

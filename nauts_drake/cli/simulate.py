@@ -28,8 +28,9 @@ def AddParser(commands, groups: OptionGroups) -> None:
     sim.add_argument("--video", metavar="MP4|GIF",
                      help="write a chase-camera video with the robot's own view as an inset "
                      "(Drake's VideoWriter; .mp4 needs the viz extra: pip install -e '.[viz]')")
-    sim.add_argument("--logs", metavar="NPZ",
-                     help="write the logged signals as a compressed .npz (see the README)")
+    sim.add_argument("--logs", metavar="NPZ|MCAP",
+                     help="write the logged signals as a compressed .npz (see the README), or "
+                     "as MCAP for Foxglove, camera frames included (the viz extra)")
     sim.add_argument("--graph", metavar="SVG|PNG|DOT",
                      help="write the diagram's graph: the Graphviz .dot text always (beside an "
                      ".svg/.png), rendered when Graphviz's `dot` is installed")

@@ -286,3 +286,56 @@ def test_datasets_name_a_corrupt_shard_and_refuse_mixed_horizons(tmp_path):
         TrainPolicies(two, ["max_speed"], tmp_path / "models", "adam", 5, 64, 0,
                       progress=False)
     assert not (tmp_path / "models").exists()
+
+
+def test_export_in_lerobot_layout_reads_back_as_the_shards(tmp_path):
+    import io as bytes_io
+    import json
+
+    from PIL import Image
+
+    from nauts_drake.data.lerobot_export import DATA_PATH, ExportLeRobot
+
+    pq = pytest.importorskip("pyarrow.parquet")
+    source = tmp_path / "demos"
+    shards = {("MaxSpeed", 0): _Shard(12, 0, policy="MaxSpeed"),
+              ("MinSteering", 1): _Shard(7, 1, terrain="gravel", policy="MinSteering")}
+    for (policy, episode), shard in shards.items():
+        shard.arrays["time"] = (0.2 * np.arange(len(shard.arrays["time"])) + 3.0).astype(
+            np.float32)
+        WriteShard(source / policy / f"{shard.meta.terrain}_e{episode:05d}.npz", shard)
+    info = ExportLeRobot(source, tmp_path / "lerobot")
+    out = tmp_path / "lerobot"
+    # The layout's own rules: the totals, the path template, a feature for every column.
+    assert (info["codebase_version"], info["fps"], info["total_episodes"],
+            info["total_frames"], info["total_tasks"]) == ("v2.1", 5.0, 2, 19, 2)
+    assert json.loads((out / "meta" / "info.json").read_text()) == info
+    tasks = [json.loads(line) for line in (out / "meta/tasks.jsonl").read_text().splitlines()]
+    episodes = [json.loads(line) for line in
+                (out / "meta/episodes.jsonl").read_text().splitlines()]
+    assert [t["task"] for t in tasks] == ["drive to the goal, MaxSpeed style",
+                                          "drive to the goal, MinSteering style"]
+    assert [e["length"] for e in episodes] == [12, 7]
+    index = 0
+    for episode, ((policy, _), shard) in enumerate(shards.items()):
+        table = pq.read_table(out / DATA_PATH.format(episode_chunk=0, episode_index=episode))
+        assert set(table.column_names) == set(info["features"])
+        rows = table.to_pydict()
+        a = shard.arrays
+        np.testing.assert_allclose(rows["observation.state"], a["estimated_state"], rtol=1e-6)
+        np.testing.assert_allclose(rows["action"], a["actions"][:, 0], rtol=1e-6)
+        np.testing.assert_allclose(rows["timestamp"], 0.2 * np.arange(len(a["time"])),
+                                   atol=1e-5)
+        assert rows["index"] == list(range(index, index + len(a["time"])))
+        assert set(rows["task_index"]) == {[t["task"] for t in tasks].index(
+            f"drive to the goal, {policy} style")}
+        assert rows["next.done"][-1] and not any(rows["next.done"][:-1])
+        image = np.asarray(Image.open(bytes_io.BytesIO(
+            rows["observation.images.camera"][3]["bytes"])))
+        np.testing.assert_array_equal(image, np.moveaxis(a["observation"][3, :3], 0, -1))
+        depth = np.asarray(Image.open(bytes_io.BytesIO(
+            rows["observation.images.depth"][3]["bytes"])))
+        np.testing.assert_array_equal(depth, a["observation"][3, 3])
+        index += len(a["time"])
+    with pytest.raises(ValueError, match="already holds"):
+        ExportLeRobot(source, out)

@@ -1,4 +1,4 @@
-"""`nauts-drake data summary|merge|split`: dataset tools over shard folders."""
+"""`nauts-drake data summary|merge|split|export`: dataset tools over shard folders."""
 
 from __future__ import annotations
 
@@ -30,6 +30,12 @@ def AddParser(commands, groups: OptionGroups) -> None:
                        help="share of each policy x terrain's episodes held out (default 0.2)")
     split.add_argument("--seed", type=int, default=0, help="seed of the split (default 0)")
 
+    export = data_commands.add_parser("export", help="write a dataset in another tool's "
+                                      "layout (LeRobot's, v2.1)")
+    export.add_argument("--format", choices=("lerobot",), required=True)
+    export.add_argument("dir", metavar="DIR", help="dataset folder")
+    export.add_argument("out", metavar="OUT", help="the exported dataset's folder")
+
     data.set_defaults(run=Run)
 
 
@@ -41,6 +47,13 @@ def Run(args: argparse.Namespace) -> int:
     elif args.data_command == "merge":
         count = dataset.Merge([Path(d) for d in args.dirs], Path(args.out))
         print(f"merged {count} shards into {args.out}", file=sys.stderr)
+    elif args.data_command == "export":
+        from nauts_drake.data.lerobot_export import ExportLeRobot
+
+        info = ExportLeRobot(Path(args.dir), Path(args.out))
+        print(f"wrote {info['total_episodes']} episodes, {info['total_frames']} frames in "
+              f"LeRobot's layout ({info['codebase_version']}) under {args.out}",
+              file=sys.stderr)
     else:
         path = dataset.WriteSplit(Path(args.dir), args.validation, args.seed)
         print(f"wrote split: {path}", file=sys.stderr)

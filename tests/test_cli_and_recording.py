@@ -238,3 +238,20 @@ def test_mcap_logs_read_back_with_the_mcap_reader_match_the_npz(tmp_path):
     image = messages["/camera/rgb"][-1][2]
     assert (image["width"], image["height"], image["encoding"]) == (32, 24, "rgb8")
     assert len(base64.b64decode(image["data"])) == 32 * 24 * 3
+
+
+@pytest.mark.slow
+def test_the_notebook_runs_headless_and_shows_its_plot_and_recording(tmp_path, monkeypatch):
+    nbclient = pytest.importorskip("nbclient")
+    nbformat = pytest.importorskip("nbformat")
+    pytest.importorskip("ipykernel")
+    monkeypatch.setenv("NAUTS_NOTEBOOK_OUT", str(tmp_path))
+    notebook = nbformat.read(REPO / "examples" / "getting_started.ipynb", as_version=4)
+    nbclient.NotebookClient(notebook, timeout=600, kernel_name="python3",
+                            resources={"metadata": {"path": str(REPO)}}).execute()
+    outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    assert any("image/png" in o.get("data", {}) for o in outputs)  # the plot, inline
+    assert any("IFrame" in o.get("data", {}).get("text/plain", "") or "iframe" in o.get(
+        "data", {}).get("text/html", "") for o in outputs)  # the recording, inline
+    assert (tmp_path / "NAUTS.html").stat().st_size > 100_000

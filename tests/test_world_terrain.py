@@ -188,3 +188,29 @@ def test_start_is_level_and_unknown_types_are_refused():
     assert abs(tmap.field.height(0.0, 0.0)) < 1e-9
     with pytest.raises(ValueError, match="unknown terrain type 'lava'"):
         MakeTerrainMap(dc.replace(MIXED, patches=[TerrainPatch(type="lava")]), 0)
+
+
+def test_a_field_too_dense_for_its_spacing_says_how_many_it_placed(caplog):
+    from nauts_drake.spec.world import ScenarioConfig, TreeField
+    from nauts_drake.world.world import PatchworkObstacles
+
+    # Trees 1.5 m apart fit about one per 2 m^2; 0.45/m^2 on 10 x 10 m asks for 45.
+    terrain = PatchworkTerrain(size_x=10, size_y=10, center=[0, 0], resolution=0.5,
+                               base="forest", trees=[TreeField(ground="forest", density=0.45,
+                                                               min_spacing=1.5)])
+    scenario = ScenarioConfig(terrain=terrain, start=[-4.0, 0.0, 0.0], goal=[4.0, 0.0])
+    layout = PatchworkObstacles(scenario)
+    (shortfall,) = layout.shortfalls
+    assert shortfall.field == "trees[0]" and shortfall.asked == 45
+    assert shortfall.placed == len(layout.trees) < 45
+    assert f"placed {shortfall.placed} of the 45" in shortfall.Message()
+    # Building the world says so on the log (the run goes on with what fitted).
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.005), builder)
+    with caplog.at_level("WARNING", logger="nauts_drake"):
+        AddWorld(builder, plant, scene_graph, scenario)
+    assert "scenario.terrain.trees[0]: placed" in caplog.text
+    # A sparse field places what it asks for and says nothing.
+    sparse = dc.replace(terrain, trees=[TreeField(ground="forest", density=0.05,
+                                                   min_spacing=1.5)])
+    assert not PatchworkObstacles(dc.replace(scenario, terrain=sparse)).shortfalls

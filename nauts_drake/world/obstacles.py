@@ -142,6 +142,23 @@ class ObstacleLayout:
     trees: list[Tree] = dc.field(default_factory=list)
     logs: list[Log] = dc.field(default_factory=list)
     branches: list[Branch] = dc.field(default_factory=list)
+    shortfalls: list[Shortfall] = dc.field(default_factory=list)
+    """The fields that could not place what their density asked for."""
+
+
+@dc.dataclass(frozen=True)
+class Shortfall:
+    """A field that placed fewer objects than its density times its ground's area."""
+
+    field: str
+    """Its path in the terrain config, e.g. `trees[0]`."""
+    placed: int
+    asked: int
+
+    def Message(self) -> str:
+        return (f"scenario.terrain.{self.field}: placed {self.placed} of the {self.asked} its "
+                "density asks for (no room left at its spacing, around the start and goal "
+                "and the other fields' objects)")
 
 
 # --- Placement -------------------------------------------------------------------------------
@@ -153,14 +170,25 @@ def PlaceObstacles(config: PatchworkTerrain, tmap: TerrainMap, seed: int,
     obstacle centre may enter (the start and the goal)."""
     layout = ObstacleLayout()
     taken: list[tuple[float, float, float]] = list(keep_clear)  # (x, y, radius) discs
-    for k, field in enumerate(config.trees):
-        layout.trees += _PlaceTrees(field, tmap, Rng(seed, "trees", k), taken)
-    for k, field in enumerate(config.logs):
-        layout.logs += _PlaceLogs(field, tmap, Rng(seed, "logs", k), taken)
-    for k, field in enumerate(config.rocks):
-        layout.rocks += _PlaceRocks(field, k, tmap, Rng(seed, "rocks", k), taken)
-    for k, field in enumerate(config.branches):
-        layout.branches += _PlaceBranches(field, tmap, Rng(seed, "branches", k), taken)
+
+    def Place(kind: str, fields: list, place) -> list:
+        placed = []
+        for k, field in enumerate(fields):
+            objects = place(k, field)
+            asked = _Count(field.density, tmap.area(field.ground))
+            if len(objects) < asked:
+                layout.shortfalls.append(Shortfall(f"{kind}[{k}]", len(objects), asked))
+            placed += objects
+        return placed
+
+    layout.trees = Place("trees", config.trees, lambda k, field: _PlaceTrees(
+        field, tmap, Rng(seed, "trees", k), taken))
+    layout.logs = Place("logs", config.logs, lambda k, field: _PlaceLogs(
+        field, tmap, Rng(seed, "logs", k), taken))
+    layout.rocks = Place("rocks", config.rocks, lambda k, field: _PlaceRocks(
+        field, k, tmap, Rng(seed, "rocks", k), taken))
+    layout.branches = Place("branches", config.branches, lambda k, field: _PlaceBranches(
+        field, tmap, Rng(seed, "branches", k), taken))
     return layout
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import hashlib
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -105,6 +106,8 @@ def AddPatchworkWorld(builder: DiagramBuilder, plant: MultibodyPlant, scene_grap
     tmap = MakeTerrainMap(config, seed)
     keep_clear = KeepClearDiscs(scenario)
     obstacles = PlaceObstacles(config, tmap, seed, keep_clear)
+    for shortfall in obstacles.shortfalls:  # said, not silent (the run goes on with fewer)
+        logging.getLogger("nauts_drake").warning("%s", shortfall.Message())
     paths = AddTerrainCollision(plant, tmap, cache_dir)
     tiles = TerrainVisualTiles(tmap)
     branch_bodies = AddObstacles(plant, obstacles, tiles, seed, cache_dir)

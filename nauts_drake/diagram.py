@@ -31,6 +31,7 @@ from nauts_drake.control.contract import CheckControllerPorts, ControllerSetup
 from nauts_drake.control.skid_steer_driver import WHEEL_DESIRED_STATE, AddSkidSteerDriver
 from nauts_drake.estimation.estimators import EstimatorBlock, EstimatorInputs
 from nauts_drake.recording import MeshcatRecorder
+from nauts_drake.sensors.faults import AddActuatorFaults, AddSensorFaults
 from nauts_drake.sensors.suite import AddSensors, Sensors
 from nauts_drake.signals import (
     ESTIMATED_STATE,
@@ -133,6 +134,9 @@ def BuildDiagram(spec: DiagramSpec, recording: RecordingConfig | None = None,
                          spec.scenario.seed)
     if inset is not None:
         ConnectInset(builder, inset, sensors.camera is not None)
+    AddSensorFaults(builder, sensors, spec.faults, {
+        "camera": spec.sensors.camera.period, "imu": spec.sensors.imu.period,
+        "odometry": spec.sensors.odometry.period})
     estimator_block: EstimatorBlock = EntryFor(spec.estimator).Builder()(
         builder, spec.estimator, EstimatorInputs(spec, husky_state, sensors))
     estimator = estimator_block.system
@@ -151,7 +155,9 @@ def BuildDiagram(spec: DiagramSpec, recording: RecordingConfig | None = None,
     driver = AddSkidSteerDriver(builder, spec.driver)
     builder.Connect(controller.GetOutputPort(TWIST_COMMAND), driver.GetInputPort(TWIST_COMMAND))
     builder.Connect(estimator.GetOutputPort(ESTIMATED_STATE), driver.GetInputPort(ESTIMATED_STATE))
-    builder.Connect(driver.GetOutputPort(WHEEL_DESIRED_STATE),
+    builder.Connect(AddActuatorFaults(builder, driver.GetOutputPort(WHEEL_DESIRED_STATE),
+                                      spec.faults.actuators, spec.driver.period,
+                                      spec.driver.max_wheel_rate),
                     plant.get_desired_state_input_port(husky))
 
     period = spec.logging.period

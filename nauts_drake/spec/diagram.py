@@ -28,6 +28,7 @@ from nauts_drake.spec import controllers, baselines, demonstrators  # noqa: F401
 from nauts_drake.spec.checks import Problem, Problems, SpecProblems
 from nauts_drake.spec.controllers import GoToGoal
 from nauts_drake.spec.estimation import Ekf
+from nauts_drake.spec.faults import FaultsConfig
 from nauts_drake.spec.registry import ConfigUnion, EntryFromTag, UnknownBlockError
 from nauts_drake.spec.run import (
     DriverConfig,
@@ -77,6 +78,8 @@ class DiagramSpec:
     failure: FailureConfig = dc.field(default_factory=FailureConfig)
     logging: LoggingConfig = dc.field(default_factory=LoggingConfig)
     recording: RecordingConfig = dc.field(default_factory=RecordingConfig)
+    faults: FaultsConfig = dc.field(default_factory=FaultsConfig)
+    """Injected sensor and actuator faults (none by default; nauts_drake.sensors.faults)."""
     video: VideoConfig = dc.field(default_factory=VideoConfig)
     """The chase-camera video, made only with `simulate --video` (nauts_drake.video)."""
     plant: MultibodyPlantConfig = dc.field(default_factory=_default_plant)

@@ -67,8 +67,8 @@ class Nauts:
     objective: str = "paper"
     """A name of `nauts_drake.negotiation.objectives.OBJECTIVES` (paper, paper_normalize,
     hedge, uniform (w = 1/N: negotiation off), simplex_qp, terrain_softmax). The default is
-    the ablation's best by fewest failures, then time, over both test scenarios
-    (docs/nauts.md): the paper's own setting.
+    the ablation's best by fewest failures, then time, over both test scenarios, and again
+    the best by score on the benchmark's `dev` suite (docs/nauts.md): the paper's own setting.
     `objective: hedge, regret: progress` is the one that adapts to the terrain."""
     regret: str = "paper"
     """Eq. 2 variant, a name of `nauts_drake.negotiation.regret.VARIANTS` (paper, progress,

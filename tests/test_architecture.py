@@ -20,7 +20,7 @@ FLOORS = [
     ["estimation"],
     ["control"],
     ["baselines", "policies"],
-    ["evaluation", "recording"],
+    ["evaluation", "recording", "video", "mcap_logs"],
     ["diagram"],
     ["run"],
     ["jobs"],

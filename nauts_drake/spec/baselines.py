@@ -184,7 +184,8 @@ class Land(LearnedPlanner):
 
     model: str = "models/baselines/land.npz"
     """The LaND model file (absolute, or relative to the working directory or the project)."""
-    goal_weight: float = 5.0
-    """Weight of the final position's angle to the goal (/ pi). 5, not the shared 2: at 2 LaND
-    wandered to the time limit on 6 of `rough_goto`'s seeds 1-10, at 5 it reaches all ten
-    (docs/baselines.md, "Baselines at full strength")."""
+    goal_weight: float = 3.0
+    """Weight of the final position's angle to the goal (/ pi). 3, not the shared 2: at 2 LaND
+    wandered to the time limit on 6 of `rough_goto`'s seeds 1-10; at 3 it reaches all ten and
+    still steers around a trunk on its line, which at 5 it no longer does (docs/baselines.md,
+    "Baselines at full strength")."""

@@ -29,6 +29,8 @@ import math
 
 import numpy as np
 
+from nauts_drake.io import UserInputError
+
 TRANSFORMS_SCHEMA = {
     "type": "object", "title": "foxglove.FrameTransforms",
     "properties": {"transforms": {"type": "array", "items": {
@@ -53,6 +55,15 @@ SIGNAL_SCHEMA = {"type": "object", "title": "nauts_drake.Signal",
                                            "additionalProperties": {"type": "number"}}}}
 TERRAIN_SCHEMA = {"type": "object", "title": "nauts_drake.Terrain",
                   "properties": {"type": {"type": "string"}}}
+
+
+def CheckMcapPath(path) -> None:
+    """Refuses `--logs *.mcap` without the `mcap` package (the viz extra)."""
+    try:
+        import mcap  # noqa: F401
+    except ImportError as e:
+        raise UserInputError(f"--logs {path}: MCAP logs need the mcap package (pip install -e "
+                             "'.[viz]'); a .npz needs nothing extra") from e
 
 
 def McapBytes(logs: dict[str, np.ndarray], observation_shape: tuple[int, int, int] | None = None

@@ -20,7 +20,8 @@ from pydrake.systems.framework import Diagram, EventStatus
 
 from nauts_drake.diagram import BuildDiagram, BuiltDiagram
 from nauts_drake.evaluation.metrics import TrialJudge
-from nauts_drake.io import NpzBytes, OutputBatch, UserInputError
+from nauts_drake.io import NpzBytes, OutputBatch
+from nauts_drake.mcap_logs import CheckMcapPath, McapBytes
 from nauts_drake.recording import MakeDiagramGraph
 from nauts_drake.signals import POLICY_WEIGHTS
 from nauts_drake.spec.diagram import DiagramSpec
@@ -96,21 +97,6 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
     finally:
         if built.video is not None:
             built.video.Discard()
-
-
-def CheckMcapPath(path: str | Path) -> None:
-    """Refuses `--logs *.mcap` without the `mcap` package (the viz extra)."""
-    try:
-        import mcap  # noqa: F401
-    except ImportError as e:
-        raise UserInputError(f"--logs {path}: MCAP logs need the mcap package (pip install -e "
-                             "'.[viz]'); a .npz needs nothing extra") from e
-
-
-def McapBytes(logs: dict, observation_shape: tuple[int, int, int]) -> bytes:
-    from nauts_drake.mcap_logs import McapBytes as Build
-
-    return Build(logs, observation_shape)
 
 
 def _Run(built: BuiltDiagram, spec: DiagramSpec, duration, record, logs, graph, progress,

@@ -31,17 +31,14 @@ from pydrake.geometry import (
     ColorRenderCamera,
     DepthRange,
     DepthRenderCamera,
-    LightParameter,
-    MakeRenderEngineVtk,
     RenderCameraCore,
-    RenderEngineVtkParams,
 )
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageRgba8U, RgbdSensor
 
 from nauts_drake.io import UserInputError
-from nauts_drake.sensors.camera import SKY_COLOR, SUN_DIRECTION
+from nauts_drake.sensors.camera import MakeSceneRenderer
 from nauts_drake.sensors.render_scene import AddRenderScene
 from nauts_drake.spec.run import VideoConfig
 
@@ -137,11 +134,7 @@ def AddChaseVideo(builder: DiagramBuilder, plant, scene_graph, husky, config: Vi
     backend = BACKENDS[suffix]
     base = plant.GetBodyByName("base_link", husky)
     parent = plant.GetBodyFrameIdOrThrow(base.index())
-    params = RenderEngineVtkParams()
-    params.default_clear_color = np.array(SKY_COLOR)
-    params.lights = [LightParameter(type="directional", direction=np.array(SUN_DIRECTION),
-                                    frame="world", intensity=1.0)]
-    scene = AddRenderScene(builder, scene_graph, {RENDERER_NAME: MakeRenderEngineVtk(params)},
+    scene = AddRenderScene(builder, scene_graph, {RENDERER_NAME: MakeSceneRenderer()},
                            extra_frames=(parent,), name="video_scene_graph")
     core = RenderCameraCore(RENDERER_NAME, CameraInfo(config.width, config.height,
                                                       config.fov_y),

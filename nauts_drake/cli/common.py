@@ -102,7 +102,7 @@ def CheckOutputs(args: argparse.Namespace) -> dict[str, Path]:
 
         CheckVideoPath(args.video)  # an .mp4 without OpenCV: refused before any work
     if getattr(args, "logs", None) and Path(args.logs).suffix.lower() == ".mcap":
-        from nauts_drake.run import CheckMcapPath
+        from nauts_drake.mcap_logs import CheckMcapPath
 
         CheckMcapPath(args.logs)
     return outputs

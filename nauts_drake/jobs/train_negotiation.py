@@ -34,6 +34,7 @@ def TrainNegotiation(data: Path, models: list[Path], out: Path, samples: int = 4
     from nauts_drake.negotiation.training import FitTrainingV
     from nauts_drake.prediction.batched import BatchedPredictorCore
     from nauts_drake.prediction.model_file import ReadModelFile
+    from nauts_drake.prediction.predictor import ClipToReach
 
     if regret not in VARIANTS or "uncertainty" in regret:
         raise UserInputError(f"regret must be paper or progress, got {regret!r}")
@@ -66,9 +67,8 @@ def TrainNegotiation(data: Path, models: list[Path], out: Path, samples: int = 4
         observations = part["observation"][index].reshape(len(index), -1) / 255.0
         regrets = []
         for o, g in zip(observations, part["goal"][index].astype(np.float64), strict=True):
-            distance = float(np.hypot(*g))
-            goal = g * (reach / distance) if distance > reach else g
-            goals = np.array([_Clip(goal, r) for r in core.goal_reach])
+            goal = ClipToReach(g, reach)
+            goals = ClipToReach(goal, core.goal_reach)
             actions, states, _ = core.Predict(o, goals)
             regrets.append(ComputeRegret(actions, states, goal, config))
         return observations, np.array(regrets)
@@ -100,8 +100,3 @@ def _Stratified(terrain: np.ndarray, count: int, rng: np.random.Generator) -> np
     picks = [rng.choice(np.flatnonzero(terrain == kind), min(per, int(np.sum(terrain == kind))),
                         replace=False) for kind in kinds]
     return np.sort(np.concatenate(picks))
-
-
-def _Clip(goal: np.ndarray, reach: float) -> np.ndarray:
-    distance = float(np.hypot(*goal))
-    return goal * (reach / distance) if distance > reach else goal

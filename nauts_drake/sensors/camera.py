@@ -216,11 +216,12 @@ def AddCamera(builder: DiagramBuilder, mount: SensorMount, camera: CameraConfig,
         HideFromCameras(plant, scene_graph, body.model_instance())
     parent = plant.GetBodyFrameIdOrThrow(body.index())
     if camera.pose_updates == "per_frame":
-        scene = AddRenderScene(builder, scene_graph, {RENDERER_NAME: _MakeRenderer(camera)},
+        scene = AddRenderScene(builder, scene_graph,
+                               {RENDERER_NAME: MakeSceneRenderer(camera.backend)},
                                extra_frames=(parent,), name=f"{name}_scene_graph")
         scene_graph, parent = scene.scene_graph, scene.Frame(parent)
     elif not scene_graph.HasRenderer(RENDERER_NAME):
-        scene_graph.AddRenderer(RENDERER_NAME, _MakeRenderer(camera))
+        scene_graph.AddRenderer(RENDERER_NAME, MakeSceneRenderer(camera.backend))
     d_min, d_max = camera.depth_range
     core = RenderCameraCore(RENDERER_NAME, CameraInfo(camera.width, camera.height, camera.fov_y),
                             ClippingRange(0.5 * d_min, 2.0 * d_max), RigidTransform())
@@ -236,9 +237,10 @@ def AddCamera(builder: DiagramBuilder, mount: SensorMount, camera: CameraConfig,
     return encoder
 
 
-def _MakeRenderer(camera: CameraConfig):
+def MakeSceneRenderer(backend: str = ""):
+    """The VTK engine every camera of the world renders with: the sky colour and the sun."""
     params = RenderEngineVtkParams()
-    params.backend = camera.backend
+    params.backend = backend
     params.default_clear_color = np.array(SKY_COLOR)
     params.lights = [LightParameter(type="directional", direction=np.array(SUN_DIRECTION),
                                     frame="world", intensity=1.0)]

@@ -3,6 +3,7 @@ held-out quality, and (slow) closed-loop drives at their fixed speed."""
 
 from __future__ import annotations
 
+import dataclasses as dc
 import json
 
 import numpy as np
@@ -77,6 +78,24 @@ def test_collision_labels_recomputed_from_a_shard_match_the_collectors(tmp_path)
         again = EpisodeCollisions(shard, front_only=False)
         np.testing.assert_array_equal(again, shard.arrays["collision"])
         assert not (EpisodeCollisions(shard, front_only=True) & ~again).any()
+    # a shard written before `keep_clear_mode` existed was drawn with `redraw`, and is read so
+    from pydrake.common.yaml import yaml_load_typed
+
+    from nauts_drake.data.labels import FootprintTouches
+    from nauts_drake.spec.diagram import DiagramSpec
+    from nauts_drake.world.world import PatchworkObstacles
+
+    shard = next(s for s in shards if s.arrays["collision"].any())
+    assert "keep_clear_mode: remove" in shard.meta.spec_yaml
+    text = shard.meta.spec_yaml.replace("keep_clear_mode: remove", "")
+    old = dc.replace(shard, meta=dc.replace(shard.meta, spec_yaml=text))
+    scenario = yaml_load_typed(schema=DiagramSpec, data=text).scenario
+    scenario.terrain.keep_clear_mode = "redraw"
+    redrawn = PatchworkObstacles(scenario)
+    assert redrawn != PatchworkObstacles(yaml_load_typed(schema=DiagramSpec, data=text).scenario)
+    planar = shard.arrays["true_pose"][:, [0, 1, 5]].astype(float)
+    np.testing.assert_array_equal(EpisodeCollisions(old, front_only=False),
+                                  FootprintTouches(redrawn, planar))
 
 
 def test_auc_is_the_rank_statistic():

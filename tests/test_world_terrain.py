@@ -214,3 +214,50 @@ def test_a_field_too_dense_for_its_spacing_says_how_many_it_placed(caplog):
     sparse = dc.replace(terrain, trees=[TreeField(ground="forest", density=0.05,
                                                    min_spacing=1.5)])
     assert not PatchworkObstacles(dc.replace(scenario, terrain=sparse)).shortfalls
+
+
+def _Objects(layout) -> set:
+    return {o for kind in ("rocks", "trees", "logs", "branches") for o in getattr(layout, kind)}
+
+
+def test_moving_the_goal_takes_away_only_what_lies_near_it():
+    """The issue's case: moving a forest goal used to re-draw the whole forest."""
+    from nauts_drake.spec.diagram import LoadDiagramSpec
+    from nauts_drake.world.obstacles import FootprintDistance
+    from nauts_drake.world.world import PatchworkObstacles
+
+    scenario = LoadDiagramSpec(REPO / "diagrams" / "forest.yaml", []).scenario
+    keep = scenario.terrain.keep_clear
+    moved = dc.replace(scenario, goal=[scenario.goal[0] - 4.0, scenario.goal[1] + 3.0])
+    here, there = _Objects(PatchworkObstacles(scenario)), _Objects(PatchworkObstacles(moved))
+    for layout, goal in ((here, scenario.goal), (there, moved.goal)):
+        assert min(FootprintDistance(o, *goal) for o in layout) >= keep
+    near_here = {o for o in there if FootprintDistance(o, *scenario.goal) < keep}
+    near_there = {o for o in here if FootprintDistance(o, *moved.goal) < keep}
+    assert near_there  # the move cleared something, and nothing else changed:
+    assert here - near_there == there - near_here
+    redraw = dc.replace(scenario.terrain, keep_clear_mode="redraw")
+    old_here = _Objects(PatchworkObstacles(dc.replace(scenario, terrain=redraw)))
+    old_there = _Objects(PatchworkObstacles(dc.replace(moved, terrain=redraw)))
+    assert len(old_here ^ old_there) > 2 * len(near_here | near_there)  # the old re-draw
+
+
+def test_a_goal_on_a_trunk_is_refused_naming_the_trunk(tmp_path, capsys):
+    from nauts_drake.cli import main
+    from nauts_drake.spec.diagram import LoadDiagramSpec
+    from nauts_drake.world.world import PatchworkObstacles
+
+    spec = REPO / "diagrams" / "forest.yaml"
+    unclear = LoadDiagramSpec(spec, ["scenario.terrain.keep_clear=0"]).scenario
+    tree = PatchworkObstacles(unclear).trees[3]
+    goal = f"scenario.goal=[{tree.position[0] + 0.05:.3f}, {tree.position[1]:.3f}]"
+    logs = tmp_path / "logs.npz"
+    code = main(["simulate", str(spec), "--quiet", "--set", "scenario.terrain.keep_clear=0",
+                 "--set", goal, "--logs", str(logs)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert f"lies on tree 3 at ({tree.position[0]:.2f}, {tree.position[1]:.2f})" in err[0]
+    assert "keep_clear" in err[0] and not logs.exists()
+    # with the default keep_clear the trunk is taken away, and the rest of the forest stays
+    cleared = LoadDiagramSpec(spec, [goal]).scenario
+    assert tree not in PatchworkObstacles(cleared).trees

@@ -65,5 +65,9 @@ def EpisodeCollisions(shard: Shard, front_only: bool) -> np.ndarray:
     from nauts_drake.world.world import PatchworkObstacles
 
     spec = yaml_load_typed(schema=DiagramSpec, data=shard.meta.spec_yaml)
+    if "keep_clear_mode" not in shard.meta.spec_yaml and hasattr(spec.scenario.terrain,
+                                                                  "keep_clear_mode"):
+        # written before the field existed (every field is dumped): its world was re-drawn
+        spec.scenario.terrain.keep_clear_mode = "redraw"
     planar = shard.arrays["true_pose"][:, [0, 1, 5]].astype(np.float64)
     return FootprintTouches(PatchworkObstacles(spec.scenario), planar, front_only)

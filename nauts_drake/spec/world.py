@@ -19,6 +19,7 @@ their physics and looks, and checks at import that it has exactly these)."""
 PATCH_SHAPES = ("rectangle", "ellipse")
 TREE_LOOKS = ("bark_brown", "bark_birch")
 LOG_LOOKS = ("log_brown", "log_mossy")
+KEEP_CLEAR_MODES = ("remove", "redraw")
 
 MAX_OBJECTS_PER_FIELD = 5000
 """Most objects one field may ask for, estimated as density x the whole terrain's area (the
@@ -344,8 +345,11 @@ class PatchworkTerrain(_GroundExtent):
     triangles of one type form one rigid-hydroelastic collision mesh with that type's friction,
     and `terrain_type_at(x, y)` answers from the same triangles. Heights blend the bump spectra
     of the types (borders smoothed over about `blend` metres) plus a gentle `relief`, and fade to
-    level inside `flat_radius` of `flat_center`. No object is placed within `keep_clear` of the
-    scenario's start or goal. Everything random is drawn from the scenario seed alone.
+    level inside `flat_radius` of `flat_center`. No object lies within `keep_clear` of the
+    scenario's start or goal. Everything random is drawn from the scenario seed alone: with the
+    default `keep_clear_mode: remove` the objects are drawn without regard to the start and the
+    goal, and those within `keep_clear` of either are then taken away, so moving the goal
+    changes nothing but what lay near it (and near the old one).
     """
 
     size_x: float = 30.0
@@ -365,8 +369,15 @@ class PatchworkTerrain(_GroundExtent):
     flat_center: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
     flat_radius: float = 1.0
     keep_clear: float = 1.5
-    """No object centre within this distance of the start or the goal (or of the robot's
-    footprint at the start), metres."""
+    """No object within this distance of the goal, or of the robot's footprint at the start,
+    metres (object extents included). With 0 a goal on an object is refused, naming it."""
+    keep_clear_mode: str = "remove"
+    """How the start and the goal are kept clear. `remove`: the objects are drawn as if neither
+    existed, then those within `keep_clear` are taken away (the world does not depend on where
+    the goal is). `redraw`: the kept-clear discs reject candidate positions while the objects
+    are drawn, so moving the start or the goal re-draws every object after the first it
+    displaces. `redraw` was the only mode up to the benchmark's generator version 3, whose
+    courses keep it."""
     rocks: list[RockField] = dc.field(default_factory=list)
     trees: list[TreeField] = dc.field(default_factory=list)
     logs: list[LogField] = dc.field(default_factory=list)
@@ -377,6 +388,7 @@ class PatchworkTerrain(_GroundExtent):
         problems = Problems(super().Problems())
         problems.OneOf(self, "base", TERRAIN_TYPE_NAMES)
         problems.NonNegative(self, "blend", "relief", "flat_radius", "keep_clear")
+        problems.OneOf(self, "keep_clear_mode", KEEP_CLEAR_MODES)
         problems.Positive(self, "relief_wavelength")
         if problems or len(self.center) != 2:
             return problems

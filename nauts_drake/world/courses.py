@@ -195,7 +195,8 @@ class Course:
             size_x=_Round(high[0] - low[0]), size_y=_Round(high[1] - low[1]),
             center=_List(0.5 * (low + high)), resolution=RESOLUTION, base="short_grass",
             patches=patches, relief=0.06, relief_wavelength=12.0, flat_center=[0.0, 0.0],
-            flat_radius=1.0, keep_clear=1.5, **_Obstacles({s.type for s in self.sections}))
+            flat_radius=1.0, keep_clear=1.5, keep_clear_mode="redraw",  # version 3's worlds
+            **_Obstacles({s.type for s in self.sections}))
 
     def Failure(self) -> FailureConfig:
         """When a trial on this course fails: the default rules and the ride limit."""

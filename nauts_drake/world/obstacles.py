@@ -153,12 +153,17 @@ class Shortfall:
     field: str
     """Its path in the terrain config, e.g. `trees[0]`."""
     placed: int
+    """In the world."""
     asked: int
+    cleared: int = 0
+    """Drawn, then taken away near the start or the goal (`keep_clear_mode: remove`)."""
 
     def Message(self) -> str:
+        where = ("among the other fields' objects" if self.cleared == 0 else
+                 f"among the other fields' objects, and {self.cleared} more were taken away "
+                 "near the start and the goal")
         return (f"scenario.terrain.{self.field}: placed {self.placed} of the {self.asked} its "
-                "density asks for (no room left at its spacing, around the start and goal "
-                "and the other fields' objects)")
+                f"density asks for (no room left at its spacing {where})")
 
 
 # --- Placement -------------------------------------------------------------------------------
@@ -166,19 +171,26 @@ class Shortfall:
 
 def PlaceObstacles(config: PatchworkTerrain, tmap: TerrainMap, seed: int,
                    keep_clear: list[tuple[float, float, float]]) -> ObstacleLayout:
-    """Every obstacle of the config, placed by the seed. `keep_clear`: discs (x, y, radius) no
-    obstacle centre may enter (the start and the goal)."""
+    """Every obstacle of the config, placed by the seed, none within the `keep_clear` discs
+    (x, y, radius: the start and the goal). `config.keep_clear_mode` says how: `remove` draws
+    them as if there were no discs and then drops those whose footprint enters one (so where
+    the discs are changes nothing else); `redraw` rejects candidate centres inside a disc
+    (widened by the field's largest extent) while drawing."""
     layout = ObstacleLayout()
-    taken: list[tuple[float, float, float]] = list(keep_clear)  # (x, y, radius) discs
+    remove = config.keep_clear_mode == "remove"
+    taken: list[tuple[float, float, float]] = [] if remove else list(keep_clear)
 
     def Place(kind: str, fields: list, place) -> list:
         placed = []
         for k, field in enumerate(fields):
-            objects = place(k, field)
+            drawn = place(k, field)
+            kept = [o for o in drawn if not (remove and any(
+                FootprintDistance(o, x, y) < r for x, y, r in keep_clear))]
             asked = _Count(field.density, tmap.area(field.ground))
-            if len(objects) < asked:
-                layout.shortfalls.append(Shortfall(f"{kind}[{k}]", len(objects), asked))
-            placed += objects
+            if len(drawn) < asked:
+                layout.shortfalls.append(Shortfall(f"{kind}[{k}]", len(kept), asked,
+                                                   len(drawn) - len(kept)))
+            placed += kept
         return placed
 
     layout.trees = Place("trees", config.trees, lambda k, field: _PlaceTrees(
@@ -190,6 +202,38 @@ def PlaceObstacles(config: PatchworkTerrain, tmap: TerrainMap, seed: int,
     layout.branches = Place("branches", config.branches, lambda k, field: _PlaceBranches(
         field, tmap, Rng(seed, "branches", k), taken))
     return layout
+
+
+def FootprintDistance(obstacle: Rock | Tree | Log | Branch, x: float, y: float) -> float:
+    """Horizontal distance from (x, y) to the obstacle's footprint (0 on it), metres: a rock's
+    largest semi-axis and a trunk's radius as discs, a log or branch as its axis widened by its
+    radius or half its thickness."""
+    if isinstance(obstacle, Tree):
+        cx, cy, _ = obstacle.position
+        return max(0.0, float(np.hypot(x - cx, y - cy)) - obstacle.radius)
+    if isinstance(obstacle, Rock):
+        cx, cy, _ = obstacle.center
+        return max(0.0, float(np.hypot(x - cx, y - cy)) - max(obstacle.semi_axes))
+    if isinstance(obstacle, Log):
+        half, width = obstacle.length / 2, obstacle.radius
+    else:
+        half, width = obstacle.size[0] / 2, obstacle.size[1] / 2
+    cx, cy, _ = obstacle.center
+    along = np.array([np.cos(obstacle.yaw), np.sin(obstacle.yaw)])
+    offset = np.array([x - cx, y - cy])
+    s = float(np.clip(offset @ along, -half, half))
+    return max(0.0, float(np.linalg.norm(offset - s * along)) - width)
+
+
+def ObstaclesAt(layout: ObstacleLayout, x: float, y: float) -> list[str]:
+    """The obstacles whose footprint holds (x, y), named by kind, index and place."""
+    found = []
+    for kind in ("rocks", "trees", "logs", "branches"):
+        for k, obstacle in enumerate(getattr(layout, kind)):
+            if FootprintDistance(obstacle, x, y) <= 0.0:
+                c = obstacle.position if isinstance(obstacle, Tree) else obstacle.center
+                found.append(f"{kind[:-1]} {k} at ({c[0]:.2f}, {c[1]:.2f})")
+    return found
 
 
 def ScatterPoints(rng: np.random.Generator, tmap: TerrainMap, on: str, count: int,

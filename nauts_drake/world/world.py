@@ -29,11 +29,12 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Mu
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
+from nauts_drake.io import UserInputError
 from nauts_drake.signals import HUSKY_STATE
 from nauts_drake.spec.registry import EntryFor
 from nauts_drake.spec.world import PatchworkTerrain, ScenarioConfig
 from nauts_drake.world.grass import GrassLayout, PlaceGrass, TallGrass
-from nauts_drake.world.obstacles import AddObstacles, ObstacleLayout, PlaceObstacles
+from nauts_drake.world.obstacles import AddObstacles, ObstacleLayout, ObstaclesAt, PlaceObstacles
 from nauts_drake.world.patchwork import (
     AddTerrainCollision,
     AddVisualTiles,
@@ -106,6 +107,7 @@ def AddPatchworkWorld(builder: DiagramBuilder, plant: MultibodyPlant, scene_grap
     tmap = MakeTerrainMap(config, seed)
     keep_clear = KeepClearDiscs(scenario)
     obstacles = PlaceObstacles(config, tmap, seed, keep_clear)
+    CheckGoalClear(scenario, obstacles)
     for shortfall in obstacles.shortfalls:  # said, not silent (the run goes on with fewer)
         logging.getLogger("nauts_drake").warning("%s", shortfall.Message())
     paths = AddTerrainCollision(plant, tmap, cache_dir)
@@ -114,7 +116,7 @@ def AddPatchworkWorld(builder: DiagramBuilder, plant: MultibodyPlant, scene_grap
     paths += AddVisualTiles(plant, tiles, cache_dir)
     layouts, grass = [], []
     for k, field in enumerate(config.grass):
-        layout = PlaceGrass(field, k, tmap, seed, keep_clear)
+        layout = PlaceGrass(field, k, tmap, seed, keep_clear, config.keep_clear_mode)
         system = builder.AddNamedSystem(f"tall_grass_{k}", TallGrass(
             layout, scene_graph, cache_dir, seed, name=f"tall_grass_{k}"))
         builder.Connect(system.GetOutputPort("geometry_pose"),
@@ -132,6 +134,20 @@ def PatchworkObstacles(scenario: ScenarioConfig) -> ObstacleLayout:
         return ObstacleLayout()
     tmap = MakeTerrainMap(config, scenario.seed)
     return PlaceObstacles(config, tmap, scenario.seed, KeepClearDiscs(scenario))
+
+
+class GoalOnObstacleError(UserInputError):
+    """The scenario's goal lies on an obstacle (with `keep_clear: 0`, nothing clears it)."""
+
+
+def CheckGoalClear(scenario: ScenarioConfig, obstacles: ObstacleLayout) -> None:
+    """Refuses a goal that lies on an obstacle's footprint, naming the obstacle."""
+    on = ObstaclesAt(obstacles, scenario.goal[0], scenario.goal[1])
+    if on:
+        raise GoalOnObstacleError(
+            f"scenario.goal {list(scenario.goal)} lies on {', '.join(on)} (seed "
+            f"{scenario.seed}); move the goal, or set scenario.terrain.keep_clear > 0 to clear "
+            "the obstacles near it")
 
 
 def KeepClearDiscs(scenario: ScenarioConfig) -> list[tuple[float, float, float]]:

@@ -42,9 +42,12 @@ class GrassLayout:
 
 
 def PlaceGrass(field: TallGrassField, index: int, tmap: TerrainMap, seed: int,
-               keep_clear: list[tuple[float, float, float]]) -> GrassLayout:
+               keep_clear: list[tuple[float, float, float]],
+               keep_clear_mode: str = "remove") -> GrassLayout:
     """Tufts on a jittered grid over the `field.ground` ground (seeded), away from `keep_clear`
-    discs (x, y, radius)."""
+    discs (x, y, radius). With `keep_clear_mode` `remove` each tuft's yaw and variant are drawn
+    before the discs drop tufts (a disc moved changes only the tufts near it); with `redraw`
+    after (the tufts beyond a moved disc turn)."""
     rng = Rng(seed, "grass", index)
     if field.density <= 0:
         raise ValueError(f"grass density must be positive, got {field.density}")
@@ -56,12 +59,20 @@ def PlaceGrass(field: TallGrassField, index: int, tmap: TerrainMap, seed: int,
     X = X.ravel() + rng.uniform(-0.4, 0.4, X.size) * spacing
     Y = Y.ravel() + rng.uniform(-0.4, 0.4, Y.size) * spacing
     keep = tmap.terrain_type_at(X, Y) == field.ground
+    if keep_clear_mode == "remove":
+        X, Y = X[keep], Y[keep]
+        yaw = rng.uniform(-np.pi, np.pi, len(X))
+        variant = rng.integers(0, VARIANTS, len(X))
+        keep = np.ones(len(X), bool)
     for cx, cy, r in keep_clear:
         keep &= np.hypot(X - cx, Y - cy) >= r
     X, Y = X[keep], Y[keep]
     n = len(X)
-    yaw = rng.uniform(-np.pi, np.pi, n)
-    variant = rng.integers(0, VARIANTS, n)
+    if keep_clear_mode == "remove":
+        yaw, variant = yaw[keep], variant[keep]
+    else:
+        yaw = rng.uniform(-np.pi, np.pi, n)
+        variant = rng.integers(0, VARIANTS, n)
     h_lo, h_hi = field.height
     variant_height = np.linspace(h_lo, h_hi, VARIANTS)
     base = np.stack([X, Y, f.height(X, Y) if n else np.zeros(0)], axis=1)

@@ -1,0 +1,122 @@
+"""The fault table (issue 21): FR and TT per controller under each injected fault, on tall grass.
+
+    python examples/fault_table.py --out OUT [--trials 10] [--workers 2]
+        [--controllers nauts gotogoal mppi badgr] [--faults none camera_blackout ...]
+        [--table-only]
+
+Each fault is one campaign (`nauts_drake.jobs.campaign`, the same runner and judge as
+`nauts-drake campaign`) of `diagrams/tall_grass.yaml` with the fault's `--set` overrides, in its
+own folder `OUT/<fault>/`, on the same seeds (11, 12, ...) for every fault: the `none` folder
+is the paired reference. Resumable: run it again and it goes on where it stopped. At the end
+(and with `--table-only`) it prints the table: per (fault, controller) the failures with a
+Wilson 95 % interval and the kinds, the mean TT over the successes with a bootstrap 95 %
+interval, and against `none` on the same seeds the discordant pairs and the exact McNemar p
+(`nauts_drake.evaluation.paired`).
+
+The faults start at 15 s of sim time: by then every controller has left the start and is near
+the grass band's near edge (x about 12 m of 40).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from nauts_drake.evaluation.paired import (  # noqa: E402
+    ComparePaired,
+    ReadCampaign,
+    Wilson,
+)
+from nauts_drake.jobs.campaign import Campaign  # noqa: E402
+
+FAULTS: dict[str, tuple[str, list[str]]] = {
+    "none": ("no fault", []),
+    "camera_blackout": ("camera black for 5 s", [
+        "faults.camera.blackout=[{start: 15, duration: 5}]"]),
+    "camera_nan": ("camera NaN for 5 s", ["faults.camera.nan=[{start: 15, duration: 5}]"]),
+    "gps_dropout": ("no GPS fix for 10 s", ["sensors.gps.dropouts=[{start: 15, duration: 10}]"]),
+    "gps_jump": ("GPS fixes 5 m off for 2 s", [
+        "sensors.gps.outliers=[{start: 15, duration: 2, offset: [0.0, 5.0]}]"]),
+    "imu_bias": ("yaw-rate bias 0.05 rad/s from 15 s", [
+        "faults.imu.bias_step_time=15", "faults.imu.gyro_z_bias=0.05"]),
+    "odometry_slip": ("odometry reads 2x for 10 s", [
+        "faults.odometry.slips=[{start: 15, duration: 10, factor: 2.0}]"]),
+    "actuator_delay": ("wheel targets 0.2 s late", ["faults.actuators.delay=0.2"]),
+    "wheel_stalled": ("front-left wheel held from 15 s", [
+        "faults.actuators.stalled_wheel=0", "faults.actuators.stall_time=15"]),
+}
+DEFAULT_FAULTS = ("none", "camera_blackout", "gps_dropout", "imu_bias", "odometry_slip",
+                  "actuator_delay", "wheel_stalled")
+
+
+def Table(out: Path, faults: list[str]) -> str:
+    reference = ReadCampaign(out / "none") if (out / "none" / "results.csv").exists() else {}
+    lines = ["| fault | controller | trials | failures [95 %] | kinds | TT (s) [95 %] | "
+             "vs none: fails only with / only without | McNemar p |",
+             "|---|---|---:|---|---|---|---|---:|"]
+    for fault in faults:
+        if not (out / fault / "results.csv").exists():
+            continue
+        trials = ReadCampaign(out / fault)
+        kinds = _FailureKinds(out / fault)
+        rows = {r.controller: r for r in ComparePaired(trials, trials) if r.diagram == "all"}
+        against = ({r.controller: r for r in ComparePaired(reference, trials)
+                    if r.diagram == "all"} if reference and fault != "none" else {})
+        for controller, row in rows.items():
+            low, high = Wilson(row.failures_a, row.pairs)
+            mean, tt_low, tt_high = row.tt_a
+            tt = "—" if mean != mean else f"{mean:.1f} [{tt_low:.1f}, {tt_high:.1f}]"
+            paired = against.get(controller)
+            versus = ("" if paired is None else
+                      f"{paired.only_b_failed} / {paired.only_a_failed} (of {paired.pairs})")
+            p = "" if paired is None else f"{paired.mcnemar_p:.2f}"
+            lines.append(f"| {FAULTS[fault][0]} | {controller} | {row.pairs} | "
+                         f"{row.failures_a} [{low:.0%}, {high:.0%}] | "
+                         f"{kinds.get(controller, '')} | {tt} | {versus} | {p} |")
+    return "\n".join(lines)
+
+
+def _FailureKinds(folder: Path) -> dict[str, str]:
+    """controller -> "stuck 2, timeout 1" over the campaign's failed trials."""
+    counts: dict[str, dict[str, int]] = {}
+    for path in sorted((folder / "trials").glob("*/*/seed*/result.json")):
+        result = json.loads(path.read_text())
+        if not result["reached_goal"]:
+            kind = result["failure"] or result["stopped"] or "?"
+            per = counts.setdefault(path.parts[-3], {})
+            per[kind] = per.get(kind, 0) + 1
+    return {c: ", ".join(f"{k} {n}" for k, n in sorted(per.items())) for c, per in counts.items()}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--trials", type=int, default=10)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--controllers", nargs="+",
+                        default=["nauts", "gotogoal", "mppi", "badgr"])
+    parser.add_argument("--faults", nargs="+", default=list(DEFAULT_FAULTS), choices=FAULTS)
+    parser.add_argument("--table-only", action="store_true")
+    args = parser.parse_args()
+    if not args.table_only:
+        for fault in args.faults:
+            print(f"{fault} ...", flush=True)
+            Campaign([str(REPO / "diagrams" / "tall_grass.yaml")], args.controllers,
+                     args.trials, args.out / fault, overrides=FAULTS[fault][1],
+                     workers=args.workers, resume=True, progress=False,
+                     command=" ".join(sys.argv))
+    version = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True).stdout.strip()
+    print(f"\n`python examples/fault_table.py {' '.join(sys.argv[1:])}` (code {version})\n")
+    print(Table(args.out, args.faults))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

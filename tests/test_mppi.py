@@ -57,6 +57,34 @@ def test_iterations_lower_the_cost_and_avoid_an_occupied_wall():
     assert abs(path[0, -1, 1]) > 0.75  # ... it heads around it (the wall ends at |y| = 0.75)
 
 
+def _Unicycle(config: Mppi, pose: np.ndarray, goal: np.ndarray, seconds: float) -> np.ndarray:
+    """The core in closed loop with a perfect unicycle, no obstacles: the pose after."""
+    core = MppiCore(config)
+    grid, origin = np.zeros((core.cells, core.cells)), (pose[:2] + goal) / 2
+    nominal = np.zeros((config.horizon_steps, 2))
+    rng = np.random.default_rng(3)
+    for _ in range(int(seconds / config.period)):
+        nominal, _ = core.Iterate(nominal, pose, goal, grid, origin, rng)
+        v, omega = nominal[0]
+        pose = pose + config.period * np.array([v * np.cos(pose[2] + omega * config.period / 2),
+                                                v * np.sin(pose[2] + omega * config.period / 2),
+                                                omega])
+        nominal = np.vstack([nominal[1:], nominal[-1:]])
+    return pose
+
+
+def test_a_goal_behind_the_robot_turns_it_round_at_once():
+    """The issue's case (start facing away from the goal). The 2.5 s horizon alone barely sees
+    that turning round pays: on an ideal unicycle MPPI turns late, and on the Husky, whose skid
+    steering does not turn for small yaw-rate commands, it crept backwards. The heading term
+    turns it within 3 s."""
+    goal, start = np.array([-6.0, 0.0]), np.zeros(3)
+    for weight, faces in ((1.0, True), (0.0, False)):
+        pose = _Unicycle(Mppi(samples=300, heading_weight=weight), start, goal, seconds=3.0)
+        error = abs(np.angle(np.exp(1j * (np.pi - pose[2]))))
+        assert (error < 0.6) == faces, (weight, pose)
+
+
 def test_depth_points_and_steep_cells_from_a_synthetic_frame():
     camera, layout = CameraConfig(), ObservationConfig()
     core = MppiCore(Mppi())
@@ -135,6 +163,17 @@ def test_mppi_drives_around_a_tree():
         x, y, _ = tree.position
         gap = np.hypot(path[:, 0] - x, path[:, 1] - y).min() - tree.radius
         assert gap > 0.3, (tree, gap)
+
+
+@pytest.mark.slow
+def test_mppi_reaches_a_goal_behind_it_on_gravel(capsys):
+    """Seed 7 of the issue's scenario: MPPI covered 0.36 m in 10 s and was judged stuck."""
+    from nauts_drake.cli import main
+
+    assert main(["simulate", str(DIAGRAMS / "gravel.yaml"), "--controller", "mppi", "--set",
+                 "scenario.start=[0.0, 0.0, 3.14159]", "--set", "scenario.seed=7", "--set",
+                 "scenario.time_limit=40"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["reached_goal"]
 
 
 @pytest.mark.slow

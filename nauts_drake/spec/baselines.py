@@ -47,6 +47,16 @@ class Mppi:
     """Weight of the commands' squared magnitude, per second."""
     reverse_weight: float = 2.0
     """Weight of backward speed, per (m/s) second."""
+    heading_weight: float = 1.0
+    """Weight of the heading error at the horizon's end beyond `heading_free`, per radian: the
+    angle between the robot's yaw and the bearing from its end position to the goal (none
+    within `stop_radius` + 1 m of the goal). The 2.5 s horizon cannot see that turning round
+    pays (a half turn at the top yaw rate takes 2.1 s of it), so with a goal behind the robot
+    the distance terms alone keep it creeping backwards. 0: no heading term, Williams et al.'s
+    cost."""
+    heading_free: float = 1.5707963267948966
+    """Heading errors up to this are free, rad (pi/2: only a goal behind the robot is charged,
+    so the cost-to-go's detours around obstacles are not pulled straight)."""
     max_slope: float = 1.5
     """A depth cell rising from the one below it in the image more steeply than this (rise over
     run; 1.5 is about 56 degrees) is an obstacle."""
@@ -71,6 +81,7 @@ class Mppi:
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.Need(self.samples >= 2, "samples", f"must be >= 2, got {self.samples}")
+        problems.NonNegative(self, "heading_weight", "heading_free")
         problems.Positive(self, "step", "temperature", "grid_resolution", "grid_size",
                           "max_speed")
         problems.Need(self.horizon_steps >= 1, "horizon_steps",

@@ -142,13 +142,23 @@ class MppiCore:
         return np.where(around <= cell * 1.5, straight, np.maximum(around, straight))
 
     def Cost(self, commands: np.ndarray, positions: np.ndarray, goal: np.ndarray,
-             grid: np.ndarray, origin: np.ndarray) -> np.ndarray:
+             grid: np.ndarray, origin: np.ndarray, pose: np.ndarray | None = None
+             ) -> np.ndarray:
+        """(K,) cost of each sequence; the heading term needs the start `pose` [x, y, yaw]."""
         c = self.config
         distance = self.GoalDistance(positions, goal, grid, origin)  # (K, H)
         cost = c.goal_weight * distance.mean(axis=1) + c.terminal_weight * distance[:, -1]
         cost += c.obstacle_weight * self.Occupied(grid, origin, positions).sum(axis=1)
         cost += c.control_weight * (commands**2).sum(axis=(1, 2)) * c.step
         cost += c.reverse_weight * np.maximum(-commands[..., 0], 0.0).sum(axis=1) * c.step
+        if c.heading_weight > 0 and pose is not None:
+            yaw = pose[2] + commands[..., 1].sum(axis=1) * c.step  # (K,) at the horizon's end
+            to_goal = goal - positions[:, -1]
+            error = np.abs(np.angle(np.exp(1j * (np.arctan2(to_goal[:, 1], to_goal[:, 0])
+                                                 - yaw))))
+            far = np.linalg.norm(to_goal, axis=1) > c.stop_radius + 1.0
+            cost += c.heading_weight * np.where(far, np.maximum(error - c.heading_free, 0.0),
+                                                0.0)
         return cost
 
     def Iterate(self, nominal: np.ndarray, pose: np.ndarray, goal: np.ndarray,
@@ -157,7 +167,7 @@ class MppiCore:
         """The updated nominal sequence (H, 2) and the samples it came from."""
         commands, eps = self.SampleCommands(nominal, rng)
         positions = self.Rollout(commands, pose)
-        costs = self.Cost(commands, positions, goal, grid, origin)
+        costs = self.Cost(commands, positions, goal, grid, origin, pose)
         return self.UpdateNominal(nominal, eps, costs), Rollouts(commands, positions, costs)
 
     def SampleCommands(self, nominal: np.ndarray, rng: np.random.Generator

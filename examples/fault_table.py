@@ -34,23 +34,11 @@ from nauts_drake.evaluation.paired import (  # noqa: E402
     Wilson,
 )
 from nauts_drake.jobs.campaign import Campaign  # noqa: E402
+from nauts_drake.spec.faults import NAMED_FAULTS, NamedFaultOverrides  # noqa: E402
 
-FAULTS: dict[str, tuple[str, list[str]]] = {
-    "none": ("no fault", []),
-    "camera_blackout": ("camera black for 5 s", [
-        "faults.camera.blackout=[{start: 15, duration: 5}]"]),
-    "camera_nan": ("camera NaN for 5 s", ["faults.camera.nan=[{start: 15, duration: 5}]"]),
-    "gps_dropout": ("no GPS fix for 10 s", ["sensors.gps.dropouts=[{start: 15, duration: 10}]"]),
-    "gps_jump": ("GPS fixes 5 m off for 2 s", [
-        "sensors.gps.outliers=[{start: 15, duration: 2, offset: [0.0, 5.0]}]"]),
-    "imu_bias": ("yaw-rate bias 0.05 rad/s from 15 s", [
-        "faults.imu.bias_step_time=15", "faults.imu.gyro_z_bias=0.05"]),
-    "odometry_slip": ("odometry reads 2x for 10 s", [
-        "faults.odometry.slips=[{start: 15, duration: 10, factor: 2.0}]"]),
-    "actuator_delay": ("wheel targets 0.2 s late", ["faults.actuators.delay=0.2"]),
-    "wheel_stalled": ("front-left wheel held from 15 s", [
-        "faults.actuators.stalled_wheel=0", "faults.actuators.stall_time=15"]),
-}
+FAULT_START = 15.0
+"""Sim time every fault begins, s."""
+
 DEFAULT_FAULTS = ("none", "camera_blackout", "gps_dropout", "imu_bias", "odometry_slip",
                   "actuator_delay", "wheel_stalled")
 
@@ -76,7 +64,7 @@ def Table(out: Path, faults: list[str]) -> str:
             versus = ("" if paired is None else
                       f"{paired.only_b_failed} / {paired.only_a_failed} (of {paired.pairs})")
             p = "" if paired is None else f"{paired.mcnemar_p:.2f}"
-            lines.append(f"| {FAULTS[fault][0]} | {controller} | {row.pairs} | "
+            lines.append(f"| {NAMED_FAULTS[fault][0]} | {controller} | {row.pairs} | "
                          f"{row.failures_a} [{low:.0%}, {high:.0%}] | "
                          f"{kinds.get(controller, '')} | {tt} | {versus} | {p} |")
     return "\n".join(lines)
@@ -101,14 +89,16 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--controllers", nargs="+",
                         default=["nauts", "gotogoal", "mppi", "badgr"])
-    parser.add_argument("--faults", nargs="+", default=list(DEFAULT_FAULTS), choices=FAULTS)
+    parser.add_argument("--faults", nargs="+", default=list(DEFAULT_FAULTS),
+                        choices=NAMED_FAULTS)
     parser.add_argument("--table-only", action="store_true")
     args = parser.parse_args()
     if not args.table_only:
         for fault in args.faults:
             print(f"{fault} ...", flush=True)
             Campaign([str(REPO / "diagrams" / "tall_grass.yaml")], args.controllers,
-                     args.trials, args.out / fault, overrides=FAULTS[fault][1],
+                     args.trials, args.out / fault,
+                     overrides=NamedFaultOverrides(fault, FAULT_START),
                      workers=args.workers, resume=True, progress=False,
                      command=" ".join(sys.argv))
     version = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],

@@ -274,6 +274,13 @@ def test_the_oracle_drives_with_the_style_its_table_names_for_the_ground_ahead()
                                              default="adaptive_maneuvers"), world)
     assert custom.StyleAt(Middle(1)) == "min_steering"
     assert custom.StyleAt(Middle(2)) == "adaptive_maneuvers"
+    # facing back over the border into section 0: by heading its style; toward the goal, not
+    facing_back = Middle(1) - [*(0.5 * (course.sections[1].end_m - course.sections[1].start_m)
+                                 - 0.5) * course.direction, 0.0, 0.0, 0.0]
+    facing_back[2] = course.heading + math.pi
+    goalward = OracleSwitchPolicy(OracleSwitch(preview_direction="goal"), world)
+    assert oracle.StyleAt(facing_back) == "min_steering"
+    assert goalward.StyleAt(facing_back, goal) == "max_speed"
     with pytest.raises(Exception, match="demonstrator"):
         LoadDiagramSpec("diagrams/bench/base.yaml",
                         ["controller=!OracleSwitch {choices: [{type: mud, demonstrator: fast}]}"])

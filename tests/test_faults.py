@@ -118,3 +118,19 @@ def test_a_stalled_wheel_throws_the_robot_off_its_clean_path(wheel, tmp_path):
         with np.load(path) as z:
             runs[name] = z["true_pose"][-1]
     assert np.hypot(*(runs["stalled"][:2] - runs["clean"][:2])) > 0.2
+
+
+def test_every_named_fault_is_a_valid_set_that_changes_the_diagram():
+    """The fault table's and the soak's catalogue (nauts_drake.spec.faults.NAMED_FAULTS)."""
+    from nauts_drake.spec.faults import NAMED_FAULTS, NamedFaultOverrides
+
+    clean = LoadDiagramSpec(DIAGRAMS / "tall_grass.yaml", [])
+    assert NamedFaultOverrides("none", 3.0) == []
+    for name in NAMED_FAULTS:
+        overrides = NamedFaultOverrides(name, 7.5)
+        assert all("START" not in o for o in overrides)
+        spec = LoadDiagramSpec(DIAGRAMS / "tall_grass.yaml", overrides)
+        changed = (spec.faults != clean.faults) or (spec.sensors != clean.sensors)
+        assert changed == (name != "none"), name
+        if any("START" in o for o in NAMED_FAULTS[name][1]):
+            assert "7.5" in " ".join(overrides), name

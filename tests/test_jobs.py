@@ -316,3 +316,24 @@ def test_sigterm_to_a_campaign_stops_its_queue_and_keeps_what_finished(tmp_path)
     assert sorted(out.glob("trials/*/*/*/result.json")) == kept
     subprocess.run([*argv, "--resume"], check=True, capture_output=True, timeout=600)
     assert len(list(out.glob("trials/*/*/*/result.json"))) == 8
+
+
+@pytest.mark.slow
+def test_the_soak_runs_faulted_trials_and_reports_memory_per_round(tmp_path):
+    """benchmarks/soak.py, small: every trial gets a verdict, and the report names the errors
+    (none) and the workers' peak RSS per round."""
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    out = tmp_path / "soak"
+    proc = subprocess.run([sys.executable, str(REPO / "benchmarks" / "soak.py"), "--out",
+                           str(out), "--trials", "3", "--workers", "2", "--time-limit", "3"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    rows = list(csv.DictReader((out / "soak.csv").read_text().splitlines()))
+    assert len(rows) == 3 and all(r["verdict"] not in ("error", "missing") for r in rows)
+    assert all(float(r["peak_rss_mb"]) > 100 for r in rows)
+    report = (out / "soak.md").read_text()
+    assert "**0 errors**" in report and "| 0 | 3 | 2 |" in report

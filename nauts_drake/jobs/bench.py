@@ -103,6 +103,9 @@ def _Methods() -> dict[str, Method]:
           for d, p in zip(DEMONSTRATORS, POLICIES, strict=True)),
         Method("oracle", ("controller=!OracleSwitch {}",),
                "the best demonstrator for the ground under the robot (privileged)"),
+        Method("oracle_goalward", ("controller=!OracleSwitch {preview_direction: goal}",),
+               "the oracle, the ground ahead taken toward the goal, not along the heading "
+               "(privileged)"),
     ]
     return {m.name: m for m in methods}
 

@@ -177,14 +177,17 @@ class OracleSwitchPolicy(Policy):
             "adaptive_maneuvers": AdaptiveManeuversPolicy(config.adaptive_maneuvers, world)}
         self._choices = {choice.type: choice.demonstrator for choice in config.choices}
 
-    def StyleAt(self, state: np.ndarray) -> str:
+    def StyleAt(self, state: np.ndarray, goal: np.ndarray | None = None) -> str:
+        """The style for the ground `preview` m ahead: along the yaw, or toward `goal`."""
         x, y, yaw = state[:3]
+        if self.config.preview_direction == "goal" and goal is not None:
+            yaw = math.atan2(goal[1] - y, goal[0] - x)
         d = self.config.preview
         ground = str(self._world.terrain_type_at(x + d * math.cos(yaw), y + d * math.sin(yaw)))
         return self._choices.get(ground, self.config.default)
 
     def Twist(self, t, state, goal, previous):
-        return self.styles[self.StyleAt(state)].Twist(t, state, goal, previous)
+        return self.styles[self.StyleAt(state, goal)].Twist(t, state, goal, previous)
 
 
 class DemonstratorBlock(ControllerBlock):

@@ -227,7 +227,12 @@ class OracleSwitch:
     """The demonstrator on a type the table does not name (the qualification's overall
     best)."""
     preview: float = 1.0
-    """The type this far ahead of the robot (m, along its heading) decides."""
+    """The type this far ahead of the robot (m, along `preview_direction`) decides."""
+    preview_direction: str = "heading"
+    """`heading`: ahead along the robot's yaw. At a border that makes the choice chatter: the
+    style chosen steers the robot, which turns the point ahead back over the border (on the
+    benchmark the oracle crossed 3 of 7 tall-grass sections). `goal`: ahead along the straight
+    line to the goal, which the steering does not swing."""
     max_speed: MaxSpeed = dc.field(default_factory=MaxSpeed)
     obstacle_avoidance: ObstacleAvoidance = dc.field(default_factory=ObstacleAvoidance)
     min_steering: MinSteering = dc.field(default_factory=MinSteering)
@@ -236,6 +241,7 @@ class OracleSwitch:
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.OneOf(self, "default", ORACLE_STYLES)
+        problems.OneOf(self, "preview_direction", ("heading", "goal"))
         problems.NonNegative(self, "preview")
         for k, choice in enumerate(self.choices):
             problems.InList(f"choices[{k}].demonstrator", choice.demonstrator, ORACLE_STYLES)

@@ -70,6 +70,43 @@ def Table(out: Path, faults: list[str]) -> str:
     return "\n".join(lines)
 
 
+WINDOWS = {"camera_blackout": 5.0, "camera_nan": 5.0, "gps_dropout": 10.0, "imu_bias": 10.0,
+           "odometry_slip": 10.0, "wheel_stalled": 10.0, "actuator_delay": 10.0}
+"""The span after FAULT_START that `Behaviour` looks at, s (the fault's window, or 10 s)."""
+
+
+def Behaviour(out: Path, faults: list[str]) -> str:
+    """What each controller does while its input is bad, from the trials' logs: the mean
+    commanded speed in the 5 s before the fault and over its window, and the EKF's largest
+    position error over the window (the trials still driving at the fault's start only)."""
+    import numpy as np
+
+    lines = ["| fault | controller | trials | speed before (m/s) | speed during (m/s) | "
+             "largest EKF error during (m) |", "|---|---|---:|---:|---:|---:|"]
+    for fault in faults:
+        span = WINDOWS.get(fault)
+        if span is None:
+            continue
+        for folder in sorted((out / fault / "trials" / "tall_grass").glob("*")):
+            before, during, error = [], [], []
+            for path in sorted(folder.glob("seed*/logs.npz")):
+                logs = np.load(path)
+                t = logs["t"]
+                if t[-1] < FAULT_START + span:
+                    continue
+                pre = (t >= FAULT_START - 5) & (t < FAULT_START)
+                win = (t >= FAULT_START) & (t < FAULT_START + span)
+                before.append(logs["twist_command"][pre, 0].mean())
+                during.append(logs["twist_command"][win, 0].mean())
+                gap = logs["estimated_state"][win, :2] - logs["true_pose"][win, :2]
+                error.append(np.linalg.norm(gap, axis=1).max())
+            if before:
+                lines.append(f"| {NAMED_FAULTS[fault][0]} | {folder.name} | {len(before)} | "
+                             f"{np.mean(before):.2f} | {np.mean(during):.2f} | "
+                             f"{np.mean(error):.2f} |")
+    return "\n".join(lines)
+
+
 def _FailureKinds(folder: Path) -> dict[str, str]:
     """controller -> "stuck 2, timeout 1" over the campaign's failed trials."""
     counts: dict[str, dict[str, int]] = {}
@@ -105,6 +142,9 @@ def main() -> int:
                              capture_output=True, text=True).stdout.strip()
     print(f"\n`python examples/fault_table.py {' '.join(sys.argv[1:])}` (code {version})\n")
     print(Table(args.out, args.faults))
+    print("\nWhile the input is bad (means over the trials still driving when the fault "
+          "began):\n")
+    print(Behaviour(args.out, args.faults))
     return 0
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import itertools
+import time
 from pathlib import Path
 
 import numpy as np
@@ -252,8 +253,10 @@ def test_a_goal_on_a_trunk_is_refused_naming_the_trunk(tmp_path, capsys):
     tree = PatchworkObstacles(unclear).trees[3]
     goal = f"scenario.goal=[{tree.position[0] + 0.05:.3f}, {tree.position[1]:.3f}]"
     logs = tmp_path / "logs.npz"
+    started = time.perf_counter()
     code = main(["simulate", str(spec), "--quiet", "--set", "scenario.terrain.keep_clear=0",
                  "--set", goal, "--logs", str(logs)])
+    assert time.perf_counter() - started < 10.0  # before any world geometry (1.4 s here)
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1, err
     assert f"lies on tree 3 at ({tree.position[0]:.2f}, {tree.position[1]:.2f})" in err[0]

@@ -19,6 +19,7 @@ only as an explicitly named debugging option.
 from __future__ import annotations
 
 import dataclasses as dc
+import logging
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
@@ -211,6 +212,11 @@ def _AddController(builder: DiagramBuilder, spec: DiagramSpec, world: World) -> 
     block registered as privileged (a demonstrator) is handed the world."""
     entry = EntryFor(spec.controller)
     camera = spec.sensors.camera
+    if entry.reads_camera and not camera.enabled:  # said, not silent (the run goes on blind)
+        logging.getLogger("nauts_drake").warning(
+            "controller %s steers by the camera, but this diagram's camera is off "
+            "(sensors.camera.enabled: false): it drives blind on a zero observation; "
+            "--set sensors.camera.enabled=true turns the camera on", entry.tag)
     setup = ControllerSetup(observation_size=spec.observation.size, seed=spec.scenario.seed,
                             world=world if entry.privileged else None,
                             camera=camera if camera.enabled else None,

@@ -73,6 +73,28 @@ def test_contract_accepts_every_registered_controller_block():
         assert block.GetOutputPort("twist_command").size() == 2
 
 
+def test_a_camera_controller_on_a_diagram_without_a_camera_is_told_it_drives_blind(caplog):
+    """flat_goto turns its camera off (GoToGoal does not read it); swapping in a controller that
+    steers by the camera says so at build time, and names the setting that fixes it."""
+    from nauts_drake.diagram import BuildDiagram
+    from nauts_drake.spec.diagram import LoadDiagramSpec
+    from nauts_drake.spec.registry import Entries
+    from tests.conftest import REPO
+
+    assert {e.tag for e in Entries("controller") if e.reads_camera} == {
+        "Nauts", "Mppi", "Tral", "Badgr", "Land"}
+    flat = REPO / "diagrams/flat_goto.yaml"
+    with caplog.at_level("WARNING", logger="nauts_drake"):
+        BuildDiagram(LoadDiagramSpec(flat))
+        assert "drives blind" not in caplog.text
+        BuildDiagram(LoadDiagramSpec(flat, ["controller=!Mppi {}"]))
+        assert "controller Mppi steers by the camera" in caplog.text
+        assert "sensors.camera.enabled=true" in caplog.text
+        caplog.clear()
+        BuildDiagram(LoadDiagramSpec(flat, ["controller=!Mppi {}", "sensors.camera.enabled=true"]))
+        assert "drives blind" not in caplog.text
+
+
 def test_contract_names_every_missing_and_missized_port():
     with pytest.raises(PortContractError) as info:
         CheckControllerPorts(_MissingGoal(), observation_size=12)

@@ -10,7 +10,8 @@ from nauts_drake.spec.checks import Problem, Problems
 from nauts_drake.spec.registry import RegisterBlock
 
 
-@RegisterBlock("controller", "nauts_drake.baselines.mppi.controller:AddMppiController")
+@RegisterBlock("controller", "nauts_drake.baselines.mppi.controller:AddMppiController",
+               reads_camera=True)
 @dc.dataclass
 class Mppi:
     """MPPI: sampled command sequences, unicycle rollouts, a depth-built obstacle map.
@@ -102,7 +103,8 @@ class Mppi:
         return problems
 
 
-@RegisterBlock("controller", "nauts_drake.baselines.tral.controller:AddTralController")
+@RegisterBlock("controller", "nauts_drake.baselines.tral.controller:AddTralController",
+               reads_camera=True)
 @dc.dataclass
 class Tral:
     """TRAL: terrain features -> learned speed and steering gain, heading for the goal.
@@ -170,7 +172,7 @@ class LearnedPlanner:
 
 
 @RegisterBlock("controller", "nauts_drake.baselines.badgr.controller:AddBadgrController",
-               fixed_speed=True)
+               fixed_speed=True, reads_camera=True)
 @dc.dataclass
 class Badgr(LearnedPlanner):
     """BADGR: predicted collision and bumpiness per command sequence, fixed speed.
@@ -185,7 +187,7 @@ class Badgr(LearnedPlanner):
 
 
 @RegisterBlock("controller", "nauts_drake.baselines.land.controller:AddLandController",
-               fixed_speed=True)
+               fixed_speed=True, reads_camera=True)
 @dc.dataclass
 class Land(LearnedPlanner):
     """LaND: predicted disengagement per command sequence, fixed speed.

@@ -54,7 +54,8 @@ V_STARTS = ("zero", "trained")
 PRECISIONS = ("float32", "float64")
 
 
-@RegisterBlock("controller", "nauts_drake.control.nauts:AddNautsController")
+@RegisterBlock("controller", "nauts_drake.control.nauts:AddNautsController",
+               reads_camera=True)
 @dc.dataclass
 class Nauts:
     """NAUTS: per-policy GP forecasts, negotiated weights, the blended plan followed.

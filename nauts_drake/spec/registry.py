@@ -56,6 +56,10 @@ class BlockEntry:
     fixed_speed: bool = False
     """A controller that drives at one fixed forward speed (BADGR, LaND, MinSteering): its
     adaptation time AT is "—" in campaign tables, as the paper reports."""
+    reads_camera: bool = False
+    """A controller that steers by the camera observation (NAUTS, the baselines): built on a
+    diagram whose camera is off, it drives blind (the observation is zeros), and the build says
+    so."""
 
     @property
     def tag(self) -> str:
@@ -76,7 +80,8 @@ _ENTRIES: dict[str, dict[str, BlockEntry]] = {kind: {} for kind in KINDS}
 
 
 def RegisterBlock(kind: str, builder: str, privileged: bool = False,
-                  fixed_speed: bool = False) -> Callable[[type], type]:
+                  fixed_speed: bool = False,
+                  reads_camera: bool = False) -> Callable[[type], type]:
     """Class decorator: registers a config dataclass as a block of `kind` built by `builder`."""
     if kind not in KINDS:
         raise ValueError(f"unknown block kind {kind!r}; kinds: {', '.join(KINDS)}")
@@ -88,7 +93,8 @@ def RegisterBlock(kind: str, builder: str, privileged: bool = False,
         entries = _ENTRIES[kind]
         if config.__name__ in entries:
             raise ValueError(f"{kind} block {config.__name__} is registered twice")
-        entries[config.__name__] = BlockEntry(kind, config, builder, privileged, fixed_speed)
+        entries[config.__name__] = BlockEntry(kind, config, builder, privileged, fixed_speed,
+                                               reads_camera)
         return config
 
     return register

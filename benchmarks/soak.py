@@ -3,6 +3,11 @@ every verdict must be written, and the workers' memory must stay flat across rou
 
     python benchmarks/soak.py --out OUT [--trials 200] [--workers 2] [--seed 0]
         [--time-limit 45]
+    python benchmarks/soak.py --out OUT --repeat 8 [--trial 0]
+
+`--repeat N` is the leak check: drawn trial `--trial` run N times over in this one process,
+its resident memory (current and peak) printed after each. A worker that only caches grows on
+the first run and then stays; one that leaks grows with every run.
 
 Each trial draws, from `--seed`: a scenario (a shipped diagram, or one of the first ten courses
 of the benchmark's `dev` suite), a controller (NAUTS, GoToGoal, MPPI, TRAL, BADGR, LaND), a
@@ -96,11 +101,18 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--time-limit", type=float, default=45.0)
+    parser.add_argument("--repeat", type=int, default=0,
+                        help="the leak check: run one drawn trial this many times in-process")
+    parser.add_argument("--trial", type=int, default=0, help="which drawn trial --repeat runs")
     args = parser.parse_args()
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     RemoveStaleTemps(out)
+    version = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True).stdout.strip()
     drawn = Draw(args.trials, args.seed, args.time_limit, out)
+    if args.repeat > 0:
+        return RepeatOne(drawn[args.trial], args.repeat, out)
     round_size = args.workers * TASKS_PER_WORKER  # the executor's rounds, in task order
     tasks: list[dict] = []
     for trial in drawn:
@@ -135,7 +147,7 @@ def main() -> int:
               f"{trial['scenario']} {trial['controller']} {trial['fault']}: {verdict}",
               flush=True)
     wall = time.perf_counter() - started
-    WriteReport(out, drawn, wall, " ".join(sys.argv[1:]), len(tasks))
+    WriteReport(out, drawn, wall, " ".join(sys.argv[1:]), len(tasks), version)
     print((out / "soak.md").read_text())
     return 0 if not any("error" in t for t in drawn) else 1
 
@@ -149,7 +161,35 @@ def Verdict(trial: dict) -> str:
     return "goal" if result["reached_goal"] else str(result["failure"] or result["stopped"])
 
 
-def WriteReport(out: Path, drawn: list[dict], wall: float, arguments: str, ran: int) -> None:
+def RepeatOne(trial: dict, repeats: int, out: Path) -> int:
+    """The leak check: one trial `repeats` times in this process, memory after each."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+
+    plan = TrialPlan(trial["diagram"], trial["controller"], trial["seed"],
+                     tuple(trial["overrides"]))
+    spec_yaml = yaml_dump_typed(LoadDiagramSpec(trial["diagram"], TrialOverrides(plan)),
+                                schema=DiagramSpec)
+    print(f"trial {trial['trial']}: {trial['scenario']} {trial['controller']} seed "
+          f"{trial['seed']} {trial['fault']}, {repeats} times in one process\n")
+    print("| run | verdict | RSS now (MB) | peak RSS (MB) |\n|---:|---|---:|---:|")
+    verdicts = set()
+    for k in range(repeats):
+        result = RunTrial({"diagram": trial["diagram"], "folder": str(out / "repeat" / f"r{k}"),
+                           "spec_yaml": spec_yaml})
+        verdict = "goal" if result["reached_goal"] else result["failure"] or result["stopped"]
+        verdicts.add((verdict, result["time_s"]))
+        pages = int(Path("/proc/self/statm").read_text().split()[1])
+        now = pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(f"| {k + 1} | {verdict} {result['time_s']} s | {now:.0f} | {peak:.0f} |", flush=True)
+    print(f"\nevery run the same verdict and time: {len(verdicts) == 1}")
+    return 0
+
+
+def WriteReport(out: Path, drawn: list[dict], wall: float, arguments: str, ran: int,
+                version: str) -> None:
     fields = ("trial", "scenario", "controller", "seed", "fault", "fault_start", "verdict",
               "time_s", "wall_s", "round", "pid", "peak_rss_mb", "error")
     rows = []
@@ -164,8 +204,6 @@ def WriteReport(out: Path, drawn: list[dict], wall: float, arguments: str, ran: 
                      "peak_rss_mb": result.get("peak_rss_mb", ""), "error": t.get("error", "")})
     buffer = _Csv(rows, fields)
     AtomicWriteText(out / "soak.csv", buffer)
-    version = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
-                             capture_output=True, text=True).stdout.strip()
     errors = [r for r in rows if r["verdict"] == "error"]
     missing = [r for r in rows if r["verdict"] == "missing"]
     lines = [f"`python benchmarks/soak.py {arguments}` (code {version}): {len(rows)} trials, "

@@ -71,13 +71,16 @@ def test_ray_executor_runs_the_same_tasks():
         pytest.skip("ray not installed (pip install -e .[ray])")
     import ray
 
-    tasks = [{"x": k} for k in range(4)] + [{"x": -2}]
+    tasks = [{"x": k} for k in range(6)] + [{"x": -2}]
     try:
-        results = dict(Executor("ray", workers=2).Map(square_or_fail, tasks))
+        results = dict(Executor("ray", workers=2, tasks_per_worker=2).Map(square_or_fail, tasks))
     finally:
         ray.shutdown()
-    assert [results[k]["y"] for k in range(4)] == [0, 1, 4, 9]
-    assert results[4]["error"] == "ValueError: negative input"
+    assert [results[k]["y"] for k in range(6)] == [0, 1, 4, 9, 16, 25]
+    assert results[6]["error"] == "ValueError: negative input"
+    # Workers are retired as the local pools' are (a Drake diagram is never freed in-process).
+    pids = [results[k]["pid"] for k in range(6)]
+    assert max(pids.count(pid) for pid in pids) <= 2
 
 
 def test_adaptation_time_of_a_slowdown_in_unseen_terrain():

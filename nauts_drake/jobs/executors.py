@@ -8,14 +8,17 @@ task comes back as an `{"error": ..., "traceback": ...}` result, so a job goes o
 - `local`: a `ProcessPoolExecutor` of `workers` processes started with "spawn" (a fresh
   interpreter per worker: no state inherited from the parent's Drake or threads). Workers are
   replaced after `tasks_per_worker` tasks each (the tasks run in rounds of workers x
-  tasks_per_worker on a fresh pool): a process that builds diagram after diagram grows
-  (measured: a collector worker reached 12 GB after about 80 episodes and was killed for
-  memory), a fresh one does not. If a worker dies anyway, every task that was in flight in that
-  pool is tried once more, alone on a fresh worker, so that only the task that kills its worker
-  again comes back as an error. On Ctrl-C or SIGTERM the workers are stopped at once, which
-  fails every queued task with the pool: no task starts or finishes after the signal.
+  tasks_per_worker on a fresh pool): a process that builds diagram after diagram grows,
+  because a Drake 1.51 diagram holding Python systems is never freed (measured: a collector
+  worker reached 12 GB after about 80 episodes and was killed for memory; one tall_grass trial
+  run again and again in one process adds 250 MB each time), a fresh one does not. If a
+  worker dies anyway, every task that was in flight in that pool is tried once more, alone on
+  a fresh worker, so that only the task that kills its worker again comes back as an error.
+  On Ctrl-C or SIGTERM the workers are stopped at once, which fails every queued task with the
+  pool: no task starts or finishes after the signal.
 - `ray`: `ray.init()` on this machine (or `address` for a cluster), one Ray task per task,
-  `num_cpus=1` each. Ray is an optional extra: `pip install -e ".[ray]"`.
+  `num_cpus=1` each, a Ray worker retired after `tasks_per_worker` tasks (`max_calls`). Ray
+  is an optional extra: `pip install -e ".[ray]"`.
 
 Each worker gets `worker_threads` threads (default 1) for OpenMP, OpenBLAS, MKL and Mesa's
 llvmpipe rasterizer (the environment variables they read at start-up): with as many workers as
@@ -142,8 +145,10 @@ class Executor:
         if not ray.is_initialized():
             ray.init(address=self.address, num_cpus=None if self.address else self.workers,
                      include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
-        remote = ray.remote(num_cpus=1, runtime_env={"env_vars": self.worker_environment})(
-            _Guarded)
+        # max_calls retires a Ray worker after tasks_per_worker tasks, as the local pools do:
+        # a Drake diagram with Python systems is never freed (docs/reliability.md#the-soak).
+        remote = ray.remote(num_cpus=1, max_calls=self.tasks_per_worker,
+                            runtime_env={"env_vars": self.worker_environment})(_Guarded)
         pending = {remote.remote(function, task): k for k, task in enumerate(tasks)}
         try:
             while pending:

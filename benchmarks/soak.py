@@ -91,10 +91,6 @@ def SoakTrial(task: dict) -> dict:
 
 
 def main() -> int:
-    from pydrake.common.yaml import yaml_dump_typed
-
-    from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
-
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--trials", type=int, default=200)
@@ -108,11 +104,11 @@ def main() -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     RemoveStaleTemps(out)
-    version = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
-                             capture_output=True, text=True).stdout.strip()
     drawn = Draw(args.trials, args.seed, args.time_limit, out)
     if args.repeat > 0:
         return RepeatOne(drawn[args.trial], args.repeat, out)
+    version = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True).stdout.strip()
     round_size = args.workers * TASKS_PER_WORKER  # the executor's rounds, in task order
     tasks: list[dict] = []
     for trial in drawn:
@@ -124,12 +120,9 @@ def main() -> int:
                 continue
             except json.JSONDecodeError:
                 pass
-        plan = TrialPlan(trial["diagram"], trial["controller"], trial["seed"],
-                         tuple(trial["overrides"]))
-        spec = LoadDiagramSpec(trial["diagram"], TrialOverrides(plan))
         tasks.append({"diagram": trial["diagram"], "folder": str(folder),
                       "trial": trial["trial"], "round": len(tasks) // round_size,
-                      "spec_yaml": yaml_dump_typed(spec, schema=DiagramSpec)})
+                      "spec_yaml": SpecYaml(trial)})
     executor = Executor("local", args.workers, tasks_per_worker=TASKS_PER_WORKER)
     started = time.perf_counter()
     for k, result in executor.Map(SoakTrial, tasks):
@@ -141,10 +134,8 @@ def main() -> int:
         else:
             trial["result"] = result
         trial["round"] = tasks[k]["round"]
-        verdict = ("error" if "error" in result else "goal" if result["reached_goal"]
-                   else result["failure"] or result["stopped"])
         print(f"[{time.perf_counter() - started:7.0f} s] trial {trial['trial']:3d} "
-              f"{trial['scenario']} {trial['controller']} {trial['fault']}: {verdict}",
+              f"{trial['scenario']} {trial['controller']} {trial['fault']}: {Verdict(trial)}",
               flush=True)
     wall = time.perf_counter() - started
     WriteReport(out, drawn, wall, " ".join(sys.argv[1:]), len(tasks), version)
@@ -157,20 +148,29 @@ def Verdict(trial: dict) -> str:
         return "error"
     if "result" not in trial:
         return "missing"
-    result = trial["result"]
+    return ResultVerdict(trial["result"])
+
+
+def ResultVerdict(result: dict) -> str:
+    """"goal", or the failure or the stop of a finished trial's result."""
     return "goal" if result["reached_goal"] else str(result["failure"] or result["stopped"])
 
 
-def RepeatOne(trial: dict, repeats: int, out: Path) -> int:
-    """The leak check: one trial `repeats` times in this process, memory after each."""
+def SpecYaml(trial: dict) -> str:
+    """The drawn trial's diagram spec, with its controller, seed and overrides, as YAML text."""
     from pydrake.common.yaml import yaml_dump_typed
 
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
 
     plan = TrialPlan(trial["diagram"], trial["controller"], trial["seed"],
                      tuple(trial["overrides"]))
-    spec_yaml = yaml_dump_typed(LoadDiagramSpec(trial["diagram"], TrialOverrides(plan)),
-                                schema=DiagramSpec)
+    return yaml_dump_typed(LoadDiagramSpec(trial["diagram"], TrialOverrides(plan)),
+                           schema=DiagramSpec)
+
+
+def RepeatOne(trial: dict, repeats: int, out: Path) -> int:
+    """The leak check: one trial `repeats` times in this process, memory after each."""
+    spec_yaml = SpecYaml(trial)
     print(f"trial {trial['trial']}: {trial['scenario']} {trial['controller']} seed "
           f"{trial['seed']} {trial['fault']}, {repeats} times in one process\n")
     print("| run | verdict | RSS now (MB) | peak RSS (MB) |\n|---:|---|---:|---:|")
@@ -178,7 +178,7 @@ def RepeatOne(trial: dict, repeats: int, out: Path) -> int:
     for k in range(repeats):
         result = RunTrial({"diagram": trial["diagram"], "folder": str(out / "repeat" / f"r{k}"),
                            "spec_yaml": spec_yaml})
-        verdict = "goal" if result["reached_goal"] else result["failure"] or result["stopped"]
+        verdict = ResultVerdict(result)
         verdicts.add((verdict, result["time_s"]))
         pages = int(Path("/proc/self/statm").read_text().split()[1])
         now = pages * os.sysconf("SC_PAGE_SIZE") / 2**20

@@ -138,7 +138,7 @@ def main() -> int:
               f"{trial['scenario']} {trial['controller']} {trial['fault']}: {Verdict(trial)}",
               flush=True)
     wall = time.perf_counter() - started
-    WriteReport(out, drawn, wall, " ".join(sys.argv[1:]), len(tasks), version)
+    WriteReport(out, drawn, wall, " ".join(sys.argv[1:]), len(tasks), version, round_size)
     print((out / "soak.md").read_text())
     return 0 if not any("error" in t for t in drawn) else 1
 
@@ -189,7 +189,7 @@ def RepeatOne(trial: dict, repeats: int, out: Path) -> int:
 
 
 def WriteReport(out: Path, drawn: list[dict], wall: float, arguments: str, ran: int,
-                version: str) -> None:
+                version: str, round_size: int) -> None:
     fields = ("trial", "scenario", "controller", "seed", "fault", "fault_start", "verdict",
               "time_s", "wall_s", "round", "pid", "peak_rss_mb", "error")
     rows = []
@@ -221,6 +221,7 @@ def WriteReport(out: Path, drawn: list[dict], wall: float, arguments: str, ran: 
     lines += ["", "Workers' peak RSS per round (MB; each round a fresh pool of workers):", "",
               "| round | trials | workers | peak RSS, max | peak RSS, median |",
               "|---:|---:|---:|---:|---:|"]
+    full: list[tuple[int, float]] = []
     for round_ in sorted({r["round"] for r in rows if r["round"] != ""}):
         mine = [r for r in rows if r["round"] == round_ and r["peak_rss_mb"] != ""]
         if not mine:
@@ -228,8 +229,17 @@ def WriteReport(out: Path, drawn: list[dict], wall: float, arguments: str, ran: 
         peaks = {}
         for r in mine:
             peaks[r["pid"]] = max(peaks.get(r["pid"], 0.0), float(r["peak_rss_mb"]))
+        median = float(np.median(list(peaks.values())))
         lines.append(f"| {round_} | {len(mine)} | {len(peaks)} | {max(peaks.values()):.0f} | "
-                     f"{float(np.median(list(peaks.values()))):.0f} |")
+                     f"{median:.0f} |")
+        if len(mine) == round_size:  # full rounds only: a short last round peaks lower
+            full.append((round_, median))
+    if len(full) >= 3:
+        from scipy.stats import spearmanr
+
+        trend = spearmanr(*zip(*full, strict=True))
+        lines += ["", f"Trend over the {len(full)} full rounds: Spearman's rho between the round "
+                  f"and its median peak RSS {trend.statistic:.2f}, p = {trend.pvalue:.2f}."]
     main_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     lines += ["", f"The main process's peak RSS: {main_rss:.0f} MB."]
     AtomicWriteText(out / "soak.md", "\n".join(lines) + "\n")

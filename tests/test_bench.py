@@ -308,6 +308,19 @@ def test_bench_run_refuses_bad_settings_before_any_trial(tmp_path):
     assert not (out / "courses").exists()
 
 
+def test_every_method_loads_onto_the_base_diagram_as_the_block_it_names():
+    """A method is overrides on a course's diagram: a typo in one would only surface when its
+    first trial runs, hours into a suite."""
+    from nauts_drake.jobs.bench import BASE_DIAGRAM, METHODS
+
+    for name, method in METHODS.items():
+        spec = LoadDiagramSpec(BASE_DIAGRAM, list(method.overrides))
+        block = method.overrides[0].split("!")[1].split()[0]
+        assert type(spec.controller).__name__ == block, name
+    tuned = LoadDiagramSpec(BASE_DIAGRAM, list(METHODS["land_slow"].overrides)).controller
+    assert tuned.speed == 0.6 and tuned.goal_weight == 3.0
+
+
 @pytest.mark.slow
 def test_bench_run_drives_a_course_end_to_end_and_resumes(tmp_path):
     from nauts_drake.jobs.bench import RunBench

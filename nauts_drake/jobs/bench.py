@@ -99,6 +99,16 @@ def _Methods() -> dict[str, Method]:
         Method("tral", ("controller=!Tral {}",), "TRAL"),
         Method("badgr", ("controller=!Badgr {}",), "BADGR"),
         Method("land", ("controller=!Land {}",), "LaND"),
+        # The weak baselines' tuning budget on `dev` (docs/baselines.md): each candidate aims at
+        # the failures its default row shows there.
+        Method("badgr_goal3", ("controller=!Badgr {goal_weight: 3.0}",),
+               "BADGR, goal weight 3 (tuning candidate: its default times out, wandering)"),
+        Method("badgr_slow", ("controller=!Badgr {speed: 0.6}",),
+               "BADGR at 0.6 m/s (tuning candidate: its default flips and sticks)"),
+        Method("land_event10", ("controller=!Land {event_weight: 10.0}",),
+               "LaND, event weight 10 (tuning candidate: its default sticks on trunks)"),
+        Method("land_slow", ("controller=!Land {speed: 0.6}",),
+               "LaND at 0.6 m/s (tuning candidate: its default sticks)"),
         *(Method(f"demo_{d}", (f"controller=!{p} {{}}",), f"the {p} demonstrator (privileged)")
           for d, p in zip(DEMONSTRATORS, POLICIES, strict=True)),
         Method("oracle", ("controller=!OracleSwitch {}",),

@@ -29,7 +29,6 @@ import csv
 import json
 import os
 import resource
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -42,6 +41,7 @@ sys.path.insert(0, str(REPO))
 from nauts_drake.io import AtomicWriteText, RemoveStaleTemps  # noqa: E402
 from nauts_drake.jobs.campaign import RunTrial, TrialOverrides, TrialPlan  # noqa: E402
 from nauts_drake.jobs.executors import Executor  # noqa: E402
+from nauts_drake.jobs.provenance import CodeVersion  # noqa: E402
 from nauts_drake.spec.faults import NAMED_FAULTS, NamedFaultOverrides  # noqa: E402
 
 SCENARIOS = ("flat_goto", "rough_goto", "tall_grass", "forest", "gravel", "large_rocks")
@@ -107,8 +107,7 @@ def main() -> int:
     drawn = Draw(args.trials, args.seed, args.time_limit, out)
     if args.repeat > 0:
         return RepeatOne(drawn[args.trial], args.repeat, out)
-    version = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
-                             capture_output=True, text=True).stdout.strip()
+    version = CodeVersion()
     round_size = args.workers * TASKS_PER_WORKER  # the executor's rounds, in task order
     tasks: list[dict] = []
     for trial in drawn:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -34,6 +33,7 @@ from nauts_drake.evaluation.paired import (  # noqa: E402
     Wilson,
 )
 from nauts_drake.jobs.campaign import Campaign  # noqa: E402
+from nauts_drake.jobs.provenance import CodeVersion  # noqa: E402
 from nauts_drake.spec.faults import NAMED_FAULTS, NamedFaultOverrides  # noqa: E402
 
 FAULT_START = 15.0
@@ -64,15 +64,14 @@ def Table(out: Path, faults: list[str]) -> str:
             versus = ("" if paired is None else
                       f"{paired.only_b_failed} / {paired.only_a_failed} (of {paired.pairs})")
             p = "" if paired is None else f"{paired.mcnemar_p:.2f}"
-            lines.append(f"| {NAMED_FAULTS[fault][0]} | {controller} | {row.pairs} | "
+            lines.append(f"| {NAMED_FAULTS[fault].description} | {controller} | {row.pairs} | "
                          f"{row.failures_a} [{low:.0%}, {high:.0%}] | "
                          f"{kinds.get(controller, '')} | {tt} | {versus} | {p} |")
     return "\n".join(lines)
 
 
-WINDOWS = {"camera_blackout": 5.0, "camera_nan": 5.0, "gps_dropout": 10.0, "imu_bias": 10.0,
-           "odometry_slip": 10.0, "wheel_stalled": 10.0, "actuator_delay": 10.0}
-"""The span after FAULT_START that `Behaviour` looks at, s (the fault's window, or 10 s)."""
+BEHAVIOUR_SPAN = 10.0
+"""The span after FAULT_START that `Behaviour` looks at for a fault lasting from then on, s."""
 
 
 def Behaviour(out: Path, faults: list[str]) -> str:
@@ -84,9 +83,9 @@ def Behaviour(out: Path, faults: list[str]) -> str:
     lines = ["| fault | controller | trials | speed before (m/s) | speed during (m/s) | "
              "largest EKF error during (m) |", "|---|---|---:|---:|---:|---:|"]
     for fault in faults:
-        span = WINDOWS.get(fault)
-        if span is None:
+        if fault == "none":
             continue
+        span = NAMED_FAULTS[fault].window or BEHAVIOUR_SPAN
         for folder in sorted((out / fault / "trials" / "tall_grass").glob("*")):
             before, during, error = [], [], []
             for path in sorted(folder.glob("seed*/logs.npz")):
@@ -101,7 +100,8 @@ def Behaviour(out: Path, faults: list[str]) -> str:
                 gap = logs["estimated_state"][win, :2] - logs["true_pose"][win, :2]
                 error.append(np.linalg.norm(gap, axis=1).max())
             if before:
-                lines.append(f"| {NAMED_FAULTS[fault][0]} | {folder.name} | {len(before)} | "
+                lines.append(f"| {NAMED_FAULTS[fault].description} | {folder.name} | "
+                             f"{len(before)} | "
                              f"{np.mean(before):.2f} | {np.mean(during):.2f} | "
                              f"{np.mean(error):.2f} |")
     return "\n".join(lines)
@@ -138,8 +138,7 @@ def main() -> int:
                      overrides=NamedFaultOverrides(fault, FAULT_START),
                      workers=args.workers, resume=True, progress=False,
                      command=" ".join(sys.argv))
-    version = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
-                             capture_output=True, text=True).stdout.strip()
+    version = CodeVersion()
     print(f"\n`python examples/fault_table.py {' '.join(sys.argv[1:])}` (code {version})\n")
     print(Table(args.out, args.faults))
     print("\nWhile the input is bad (means over the trials still driving when the fault "

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -31,6 +30,7 @@ sys.path.insert(0, str(REPO))
 
 from nauts_drake.evaluation.report import SummarizeTrials  # noqa: E402
 from nauts_drake.jobs.campaign import Campaign  # noqa: E402
+from nauts_drake.jobs.provenance import CodeVersion  # noqa: E402
 from nauts_drake.spec.controllers import SHIPPED_POLICY_MODELS  # noqa: E402
 
 OBJECTIVES = ("paper", "paper_normalize", "hedge", "simplex_qp")
@@ -103,8 +103,7 @@ def main() -> int:
                          args.trials, args.out / cell, overrides=overrides,
                          workers=args.workers, resume=True, progress=False,
                          command=" ".join(sys.argv))
-    version = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
-                             capture_output=True, text=True).stdout.strip()
+    version = CodeVersion()
     print(f"\n`python examples/nauts_ablation.py {' '.join(sys.argv[1:])}` (code {version})")
     print(Table(args.out, args.diagrams, cells))
     return 0

@@ -132,5 +132,8 @@ def test_every_named_fault_is_a_valid_set_that_changes_the_diagram():
         spec = LoadDiagramSpec(DIAGRAMS / "tall_grass.yaml", overrides)
         changed = (spec.faults != clean.faults) or (spec.sensors != clean.sensors)
         assert changed == (name != "none"), name
-        if any("START" in o for o in NAMED_FAULTS[name][1]):
+        if any("START" in o for o in NAMED_FAULTS[name].overrides):
             assert "7.5" in " ".join(overrides), name
+        window = NAMED_FAULTS[name].window
+        if window:  # the window the fault table reads is the one the overrides set
+            assert f"duration: {window:g}" in " ".join(overrides), name

@@ -8,6 +8,7 @@ sensor's own (`sensors.gps.dropouts`, `sensors.gps.outliers`). Every field is re
 """
 
 import dataclasses as dc
+from typing import NamedTuple
 
 from nauts_drake.spec.checks import Problem, Problems
 
@@ -108,33 +109,43 @@ class FaultsConfig:
     actuators: ActuatorFaults = dc.field(default_factory=ActuatorFaults)
 
 
-NAMED_FAULTS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "none": ("no fault", ()),
-    "camera_blackout": ("camera black for 5 s", (
-        "faults.camera.blackout=[{start: START, duration: 5}]",)),
-    "camera_frozen": ("camera frozen for 5 s", (
-        "faults.camera.frozen=[{start: START, duration: 5}]",)),
-    "camera_nan": ("camera NaN for 5 s", ("faults.camera.nan=[{start: START, duration: 5}]",)),
-    "gps_dropout": ("no GPS fix for 10 s", (
-        "sensors.gps.dropouts=[{start: START, duration: 10}]",)),
-    "gps_jump": ("GPS fixes 5 m off for 2 s", (
-        "sensors.gps.outliers=[{start: START, duration: 2, offset: [0.0, 5.0]}]",)),
-    "imu_spike": ("yaw-rate spike of 2 rad/s for 0.2 s", (
-        "faults.imu.spikes=[{start: START, duration: 0.2, gyro_z: 2.0, accel_z: 5.0}]",)),
-    "imu_bias": ("yaw-rate bias 0.05 rad/s from then on", (
-        "faults.imu.bias_step_time=START", "faults.imu.gyro_z_bias=0.05")),
-    "odometry_slip": ("odometry reads 2x for 10 s", (
-        "faults.odometry.slips=[{start: START, duration: 10, factor: 2.0}]",)),
-    "actuator_delay": ("wheel targets 0.2 s late", ("faults.actuators.delay=0.2",)),
-    "actuator_saturation": ("wheels at most half their top rate", (
-        "faults.actuators.saturation=0.5",)),
-    "wheel_stalled": ("front-left wheel held from then on", (
-        "faults.actuators.stalled_wheel=0", "faults.actuators.stall_time=START")),
+class NamedFault(NamedTuple):
+    description: str
+    """What it does, in words."""
+    overrides: tuple[str, ...]
+    """Its `--set` overrides, with START for the sim time it begins, s."""
+    window: float | None
+    """How long the input stays bad, s; None for a fault that lasts from START on."""
+
+
+NAMED_FAULTS: dict[str, NamedFault] = {
+    "none": NamedFault("no fault", (), 0.0),
+    "camera_blackout": NamedFault("camera black for 5 s", (
+        "faults.camera.blackout=[{start: START, duration: 5}]",), 5.0),
+    "camera_frozen": NamedFault("camera frozen for 5 s", (
+        "faults.camera.frozen=[{start: START, duration: 5}]",), 5.0),
+    "camera_nan": NamedFault("camera NaN for 5 s", (
+        "faults.camera.nan=[{start: START, duration: 5}]",), 5.0),
+    "gps_dropout": NamedFault("no GPS fix for 10 s", (
+        "sensors.gps.dropouts=[{start: START, duration: 10}]",), 10.0),
+    "gps_jump": NamedFault("GPS fixes 5 m off for 2 s", (
+        "sensors.gps.outliers=[{start: START, duration: 2, offset: [0.0, 5.0]}]",), 2.0),
+    "imu_spike": NamedFault("yaw-rate spike of 2 rad/s for 0.2 s", (
+        "faults.imu.spikes=[{start: START, duration: 0.2, gyro_z: 2.0, accel_z: 5.0}]",), 0.2),
+    "imu_bias": NamedFault("yaw-rate bias 0.05 rad/s from then on", (
+        "faults.imu.bias_step_time=START", "faults.imu.gyro_z_bias=0.05"), None),
+    "odometry_slip": NamedFault("odometry reads 2x for 10 s", (
+        "faults.odometry.slips=[{start: START, duration: 10, factor: 2.0}]",), 10.0),
+    "actuator_delay": NamedFault("wheel targets 0.2 s late", ("faults.actuators.delay=0.2",),
+                                 None),
+    "actuator_saturation": NamedFault("wheels at most half their top rate", (
+        "faults.actuators.saturation=0.5",), None),
+    "wheel_stalled": NamedFault("front-left wheel held from then on", (
+        "faults.actuators.stalled_wheel=0", "faults.actuators.stall_time=START"), None),
 }
-"""Faults by name, for the fault table and the soak: (what it does, its `--set` overrides, with
-START for the sim time it begins, s)."""
+"""Faults by name, for the fault table and the soak."""
 
 
 def NamedFaultOverrides(name: str, start: float) -> list[str]:
     """The `--set` overrides of a named fault beginning at `start` s of sim time."""
-    return [override.replace("START", f"{start:g}") for override in NAMED_FAULTS[name][1]]
+    return [override.replace("START", f"{start:g}") for override in NAMED_FAULTS[name].overrides]

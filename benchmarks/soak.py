@@ -239,9 +239,36 @@ def WriteReport(out: Path, drawn: list[dict], wall: float, arguments: str, ran: 
         trend = spearmanr(*zip(*full, strict=True))
         lines += ["", f"Trend over the {len(full)} full rounds: Spearman's rho between the round "
                   f"and its median peak RSS {trend.statistic:.2f}, p = {trend.pvalue:.2f}."]
+    lines += _GrowthWithinWorkers(rows)
     main_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     lines += ["", f"The main process's peak RSS: {main_rss:.0f} MB."]
     AtomicWriteText(out / "soak.md", "\n".join(lines) + "\n")
+
+
+def _GrowthWithinWorkers(rows: list[dict]) -> list[str]:
+    """The median peak RSS after a worker's k-th trial (the leak that retiring workers bounds),
+    and after each controller's first trial in a worker (what a controller costs to load)."""
+    by_worker: dict[str, list[dict]] = {}
+    for r in rows:  # rows are in task order, so a worker's trials are in the order it ran them
+        if r["peak_rss_mb"] != "" and r["pid"] != "":
+            by_worker.setdefault(str(r["pid"]), []).append(r)
+    if not by_worker:
+        return []
+    by_position: dict[int, list[float]] = {}
+    first_by_controller: dict[str, list[float]] = {}
+    for trials in by_worker.values():
+        for k, r in enumerate(trials, start=1):
+            by_position.setdefault(k, []).append(float(r["peak_rss_mb"]))
+        first_by_controller.setdefault(trials[0]["controller"], []).append(
+            float(trials[0]["peak_rss_mb"]))
+    lines = ["", "Peak RSS after a worker's k-th trial (MB, median over workers):", "",
+             "| k | workers | median |", "|---:|---:|---:|"]
+    lines += [f"| {k} | {len(v)} | {np.median(v):.0f} |" for k, v in sorted(by_position.items())]
+    lines += ["", "Peak RSS after a worker's first trial, by its controller (MB):", "",
+              "| controller | workers | median |", "|---|---:|---:|"]
+    lines += [f"| {c} | {len(v)} | {np.median(v):.0f} |"
+              for c, v in sorted(first_by_controller.items())]
+    return lines
 
 
 def _Csv(rows: list[dict], fields: tuple[str, ...]) -> str:

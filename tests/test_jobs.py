@@ -340,3 +340,6 @@ def test_the_soak_runs_faulted_trials_and_reports_memory_per_round(tmp_path):
     assert all(float(r["peak_rss_mb"]) > 100 for r in rows)
     report = (out / "soak.md").read_text()
     assert "**0 errors**" in report and "| 0 | 3 | 2 |" in report
+    within = report.split("after a worker's k-th trial")[1]
+    assert "| 1 | 2 |" in within  # both workers' first trials, then the one with a second
+    assert "by its controller" in within

@@ -6,10 +6,11 @@
 Rows: the shipped diagram (EKF + camera at 5 Hz) at 5 ms and 10 ms plant steps, each with the
 recording off and on; then, at 5 ms without recording, the camera off, and the foundation's
 configuration (GroundTruthState, camera off); with --contact-approximations, the shipped
-diagram at 5 ms with the lagged contact approximation instead of SAP. Every row simulates the same `duration` seconds of
-the same seeded world with the same controller, `repeats` times, interleaved (so machine noise
-spreads evenly); it prints the median RTF and its ratio to the first row. "sim RTF" times
-`AdvanceTo` alone; "end-to-end" adds building the diagram and the HTML export.
+diagram at 5 ms with the lagged contact approximation instead of SAP. Every row simulates the
+same `duration` seconds of the same seeded world with the same controller, `repeats` times,
+interleaved (so machine noise spreads evenly); it prints the median RTF and its ratio to the
+first row. "sim RTF" times `AdvanceTo` alone; "end-to-end" adds building the diagram and the
+HTML export.
 """
 
 from __future__ import annotations

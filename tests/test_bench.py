@@ -211,7 +211,7 @@ def _HandMadeTrial(out, method, course, seed, reached, time_s, sections):
     result = {"reached_goal": reached, "failure": None if reached else "stuck",
               "time_s": time_s, "distance_m": time_s * 0.8, "optimal_time_s": 20.0,
               "score": Score(reached, time_s, 20.0), "privileged": method.startswith("demo_"),
-              "wall_s": 1.0, "sections": sections}
+              "wall_s": time_s / 2, "sections": sections}
     (folder / "result.json").write_text(json.dumps(result))
 
 
@@ -241,10 +241,13 @@ def test_report_on_a_hand_made_run_gives_the_known_table(tmp_path):
     assert "| demo_x | 4 | 2 / 0 | 0.500 | 0.000 [" in text
     assert "| mud | 2/4, 1.00 s/m | x |" in text
     assert "| demo_x | 4/4 | 2/4 |" in text
+    # Cost: each trial's wall time is half its simulated time here.
+    assert "| nauts | 4 | 20.0 | 80 |" in text and "| demo_x | 4 | 10.0 | 40 |" in text
+    assert "Every row here: 120 s of trial time, about 0.02 h at 2 workers" in text
     rows = (tmp_path / "results.csv").read_text().splitlines()
     assert rows[0].startswith("method,course,seed,reached_goal") and len(rows) == 10
     page = (tmp_path / "report.html").read_text()
-    assert page.count("<table>") == 5  # methods, paired, qualification, sections, trials
+    assert page.count("<table>") == 6  # methods, paired, qualification, sections, cost, trials
     assert '<a href="trials/demo_x/c2/seed0/error.txt">error</a>' in page
     assert "http" not in page and "<script" not in page  # self-contained, no code
 

@@ -248,6 +248,9 @@ def Report(out: str | Path, reference: str = "nauts", wall_s: float | None = Non
         for method, by_type in rates.items():
             cells = [f"{by_type[t][0]}/{by_type[t][1]}" if t in by_type else "—" for t in types]
             lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    cost = FormatCost(trials)
+    if cost:
+        lines += ["", "## What the rows cost (each trial's own wall time)", "", cost]
     if figures and rows:
         PlotScores(rows, out / "scores.png")
         if rates:
@@ -288,6 +291,27 @@ def FormatMethodTable(rows: list[MethodRow]) -> str:
             f"| {name} | {judged}{errors} | {r.successes}/{judged} [{r.success_interval[0]:.0%}, "
             f"{r.success_interval[1]:.0%}] | {_Interval(r.score)} | {r.score_iqm:.3f} | "
             f"{_Interval(r.tt, 1)} | {_Interval(r.dt, 1)} |")
+    return "\n".join(lines)
+
+
+def FormatCost(trials: list[dict], workers: int = 2) -> str:
+    """Per method, the median and the sum of its trials' wall times (the simulation and the
+    judge, as `result.json` records them: a worker's start-up and the diagram builds between
+    trials come on top), and what every row together costs at `workers` workers."""
+    walls: dict[str, list[float]] = {}
+    for t in trials:
+        if not t["error"] and t.get("wall_s") not in (None, ""):
+            walls.setdefault(t["method"], []).append(float(t["wall_s"]))
+    if not walls:
+        return ""
+    lines = ["| method | trials | median per trial (s) | sum (s) |", "|---|---:|---:|---:|"]
+    for method, values in walls.items():
+        lines.append(f"| {method} | {len(values)} | {np.median(values):.1f} | "
+                     f"{sum(values):.0f} |")
+    total = sum(sum(v) for v in walls.values())
+    hours = total / workers / 3600
+    lines += ["", f"Every row here: {total:.0f} s of trial time, about {hours:.2f} h at "
+              f"{workers} workers before start-up and builds."]
     return "\n".join(lines)
 
 

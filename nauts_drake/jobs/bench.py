@@ -109,6 +109,14 @@ def _Methods() -> dict[str, Method]:
                "LaND, event weight 10 (tuning candidate: its default sticks on trunks)"),
         Method("land_slow", ("controller=!Land {speed: 0.6}",),
                "LaND at 0.6 m/s (tuning candidate: its default sticks)"),
+        # The second round, from the first's results: a larger goal weight helped BADGR, a
+        # larger event weight hurt LaND (it stuck more).
+        Method("badgr_goal5", ("controller=!Badgr {goal_weight: 5.0}",),
+               "BADGR, goal weight 5 (tuning candidate: goal weight 3 helped)"),
+        Method("land_goal5", ("controller=!Land {goal_weight: 5.0}",),
+               "LaND, goal weight 5 (tuning candidate: it sticks where it sees risk)"),
+        Method("land_event2", ("controller=!Land {event_weight: 2.0}",),
+               "LaND, event weight 2 (tuning candidate: event weight 10 made it stick more)"),
         *(Method(f"demo_{d}", (f"controller=!{p} {{}}",), f"the {p} demonstrator (privileged)")
           for d, p in zip(DEMONSTRATORS, POLICIES, strict=True)),
         Method("oracle", ("controller=!OracleSwitch {}",),

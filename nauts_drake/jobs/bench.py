@@ -117,6 +117,11 @@ def _Methods() -> dict[str, Method]:
                "LaND, goal weight 5 (tuning candidate: it sticks where it sees risk)"),
         Method("land_event2", ("controller=!Land {event_weight: 2.0}",),
                "LaND, event weight 2 (tuning candidate: event weight 10 made it stick more)"),
+        # The third round: both of the second round's best lay at the edge of what was tried.
+        Method("badgr_goal10", ("controller=!Badgr {goal_weight: 10.0}",),
+               "BADGR, goal weight 10 (tuning candidate: 5 beat 3)"),
+        Method("land_event1", ("controller=!Land {event_weight: 1.0}",),
+               "LaND, event weight 1 (tuning candidate: 2 beat 5)"),
         *(Method(f"demo_{d}", (f"controller=!{p} {{}}",), f"the {p} demonstrator (privileged)")
           for d, p in zip(DEMONSTRATORS, POLICIES, strict=True)),
         Method("oracle", ("controller=!OracleSwitch {}",),

@@ -122,6 +122,10 @@ def _Methods() -> dict[str, Method]:
                "BADGR, goal weight 10 (tuning candidate: 5 beat 3)"),
         Method("land_event1", ("controller=!Land {event_weight: 1.0}",),
                "LaND, event weight 1 (tuning candidate: 2 beat 5)"),
+        # Every round favoured less weight on the learned term: the planner with none at all
+        # tells what the model adds (the same sampler and goal term; the model's output unused).
+        Method("land_event0", ("controller=!Land {event_weight: 0.0}",),
+               "LaND's planner with event weight 0: the learned term off (ablation)"),
         *(Method(f"demo_{d}", (f"controller=!{p} {{}}",), f"the {p} demonstrator (privileged)")
           for d, p in zip(DEMONSTRATORS, POLICIES, strict=True)),
         Method("oracle", ("controller=!OracleSwitch {}",),

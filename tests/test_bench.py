@@ -321,7 +321,11 @@ def test_every_method_loads_onto_the_base_diagram_as_the_block_it_names():
         block = method.overrides[0].split("!")[1].split()[0]
         assert type(spec.controller).__name__ == block, name
     tuned = LoadDiagramSpec(BASE_DIAGRAM, list(METHODS["land_slow"].overrides)).controller
-    assert tuned.speed == 0.6 and tuned.goal_weight == 3.0
+    assert tuned.speed == 0.6 and tuned.goal_weight == 3.0 and tuned.event_weight == 5.0
+    # The defaults are the dev tuning's choice, the same as the candidate that won.
+    for default, winner in (("badgr", "badgr_goal10"), ("land", "land_event1")):
+        assert LoadDiagramSpec(BASE_DIAGRAM, list(METHODS[default].overrides)).controller == (
+            LoadDiagramSpec(BASE_DIAGRAM, list(METHODS[winner].overrides)).controller)
 
 
 @pytest.mark.slow

@@ -100,20 +100,22 @@ def _Methods() -> dict[str, Method]:
         Method("badgr", ("controller=!Badgr {}",), "BADGR"),
         Method("land", ("controller=!Land {}",), "LaND"),
         # The weak baselines' tuning budget on `dev` (docs/baselines.md): each candidate aims at
-        # the failures its default row shows there.
+        # the failures its default row shows there. Each names every weight it changes from
+        # the defaults it ran against (BADGR goal weight 2, LaND event weight 5), so that it
+        # still means what it meant now that the defaults are the tuning's choice.
         Method("badgr_goal3", ("controller=!Badgr {goal_weight: 3.0}",),
                "BADGR, goal weight 3 (tuning candidate: its default times out, wandering)"),
-        Method("badgr_slow", ("controller=!Badgr {speed: 0.6}",),
+        Method("badgr_slow", ("controller=!Badgr {speed: 0.6, goal_weight: 2.0}",),
                "BADGR at 0.6 m/s (tuning candidate: its default flips and sticks)"),
         Method("land_event10", ("controller=!Land {event_weight: 10.0}",),
                "LaND, event weight 10 (tuning candidate: its default sticks on trunks)"),
-        Method("land_slow", ("controller=!Land {speed: 0.6}",),
+        Method("land_slow", ("controller=!Land {speed: 0.6, event_weight: 5.0}",),
                "LaND at 0.6 m/s (tuning candidate: its default sticks)"),
         # The second round, from the first's results: a larger goal weight helped BADGR, a
         # larger event weight hurt LaND (it stuck more).
         Method("badgr_goal5", ("controller=!Badgr {goal_weight: 5.0}",),
                "BADGR, goal weight 5 (tuning candidate: goal weight 3 helped)"),
-        Method("land_goal5", ("controller=!Land {goal_weight: 5.0}",),
+        Method("land_goal5", ("controller=!Land {goal_weight: 5.0, event_weight: 5.0}",),
                "LaND, goal weight 5 (tuning candidate: it sticks where it sees risk)"),
         Method("land_event2", ("controller=!Land {event_weight: 2.0}",),
                "LaND, event weight 2 (tuning candidate: event weight 10 made it stick more)"),

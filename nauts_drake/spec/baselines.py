@@ -184,6 +184,11 @@ class Badgr(LearnedPlanner):
     """The BADGR model file (absolute, or relative to the working directory or the project)."""
     bump_weight: float = 0.2
     """Weight of the summed predicted bumpiness (standardized)."""
+    goal_weight: float = 10.0
+    """Weight of the final position's angle to the goal (/ pi). 10, not the shared 2: the best
+    of 2, 3, 5 and 10 on the benchmark's `dev` suite (8, 17, 21 and 26 of 30 reached; at 2 it
+    stuck and timed out, wandering where its model saw risk everywhere; docs/baselines.md,
+    "Tuning on dev")."""
 
 
 @RegisterBlock("controller", "nauts_drake.baselines.land.controller:AddLandController",
@@ -202,3 +207,8 @@ class Land(LearnedPlanner):
     wandered to the time limit on 6 of `rough_goto`'s seeds 1-10; at 3 it reaches all ten and
     still steers around a trunk on its line, which at 5 it no longer does (docs/baselines.md,
     "Baselines at full strength")."""
+    event_weight: float = 1.0
+    """Weight of the summed predicted disengagement probability. 1, not the shared 5: the best
+    of 0, 1, 2, 5 and 10 on the benchmark's `dev` suite (23 of 30 reached at 1; at 5, 10 of
+    30, stopping against trunks; at 0, the model unused, 20 of 30 and half the forest sections
+    it entered; docs/baselines.md, "Tuning on dev")."""

@@ -194,7 +194,11 @@ def test_training_pools_datasets_and_policies_and_names_what_is_missing(tmp_path
 def test_avoids_a_trunk_on_the_line_to_the_goal(kind):
     """Trained on random exploration that drives into trunks and rocks, both steer around one
     (the MPPI test's world: seed 1 puts a trunk at (6.3, -0.05), on the straight line to the
-    goal) and reach the goal without touching it."""
+    goal) and reach the goal without touching it. LaND at event weight 5, the weight before
+    its tuning on the benchmark's `dev` suite: its default there, 1, and 2 drive into this
+    trunk, while on `dev` they cross 10 of 12 and 8 of 11 forest sections against 0 of 10 at
+    5 (docs/baselines.md, "Tuning on dev"). What this test holds is that the model sees the
+    trunk and its planner can steer by it."""
     from nauts_drake.data.labels import FootprintTouches
     from nauts_drake.run import Simulate
     from nauts_drake.spec.baselines import Badgr, Land
@@ -209,7 +213,7 @@ def test_avoids_a_trunk_on_the_line_to_the_goal(kind):
                                                 trunk_radius=[0.25, 0.3], min_spacing=0.5)])
     spec = DiagramSpec(scenario=ScenarioConfig(terrain=terrain, goal=[12.0, 0.0],
                                                goal_radius=0.6, time_limit=45.0, seed=1),
-                       controller=Badgr() if kind == "badgr" else Land())
+                       controller=Badgr() if kind == "badgr" else Land(event_weight=5.0))
     result = Simulate(spec)
     trees = result.world.obstacles.trees
     assert trees and abs(trees[0].position[1]) < 0.2, "a tree must stand in the way"

@@ -72,6 +72,29 @@ class Method:
     description: str
 
 
+BASELINE_TUNING: tuple[tuple[str, str, str, str], ...] = (
+    # Round 1, at the failures the default rows showed on `dev`.
+    ("badgr_goal3", "Badgr", "goal_weight: 3.0", "BADGR, goal weight 3: it timed out, wandering"),
+    ("badgr_slow", "Badgr", "speed: 0.6, goal_weight: 2.0", "BADGR at 0.6 m/s: it flipped"),
+    ("land_event10", "Land", "event_weight: 10.0", "LaND, event weight 10: it stuck on trunks"),
+    ("land_slow", "Land", "speed: 0.6, event_weight: 5.0", "LaND at 0.6 m/s: it stuck"),
+    # Round 2: a larger goal weight had helped BADGR, a larger event weight had hurt LaND.
+    ("badgr_goal5", "Badgr", "goal_weight: 5.0", "BADGR, goal weight 5: 3 had helped"),
+    ("land_goal5", "Land", "goal_weight: 5.0, event_weight: 5.0", "LaND, goal weight 5"),
+    ("land_event2", "Land", "event_weight: 2.0", "LaND, event weight 2: 10 had hurt"),
+    # Round 3: the second round's best lay at the edge of what was tried.
+    ("badgr_goal10", "Badgr", "goal_weight: 10.0", "BADGR, goal weight 10: 5 beat 3"),
+    ("land_event1", "Land", "event_weight: 1.0", "LaND, event weight 1: 2 beat 5"),
+    # Round 4: every round favoured less weight on the learned term; none at all (the same
+    # sampler and goal term, the model's output unused) tells what the model adds.
+    ("land_event0", "Land", "event_weight: 0.0", "LaND's planner with its learned term off"),
+)
+"""BADGR's and LaND's tuning budget on `dev` (docs/baselines.md, "Tuning on `dev`"): (method,
+block, settings, why). Each names every weight it changes from the defaults it ran against
+(BADGR goal weight 2, LaND event weight 5), so that it still means what it ran as now that the
+defaults are the tuning's choice."""
+
+
 def _Methods() -> dict[str, Method]:
     methods = [
         Method("nauts", ("controller=!Nauts {}",), "NAUTS, the shipped default"),
@@ -99,35 +122,8 @@ def _Methods() -> dict[str, Method]:
         Method("tral", ("controller=!Tral {}",), "TRAL"),
         Method("badgr", ("controller=!Badgr {}",), "BADGR"),
         Method("land", ("controller=!Land {}",), "LaND"),
-        # The weak baselines' tuning budget on `dev` (docs/baselines.md): each candidate aims at
-        # the failures its default row shows there. Each names every weight it changes from
-        # the defaults it ran against (BADGR goal weight 2, LaND event weight 5), so that it
-        # still means what it meant now that the defaults are the tuning's choice.
-        Method("badgr_goal3", ("controller=!Badgr {goal_weight: 3.0}",),
-               "BADGR, goal weight 3 (tuning candidate: its default times out, wandering)"),
-        Method("badgr_slow", ("controller=!Badgr {speed: 0.6, goal_weight: 2.0}",),
-               "BADGR at 0.6 m/s (tuning candidate: its default flips and sticks)"),
-        Method("land_event10", ("controller=!Land {event_weight: 10.0}",),
-               "LaND, event weight 10 (tuning candidate: its default sticks on trunks)"),
-        Method("land_slow", ("controller=!Land {speed: 0.6, event_weight: 5.0}",),
-               "LaND at 0.6 m/s (tuning candidate: its default sticks)"),
-        # The second round, from the first's results: a larger goal weight helped BADGR, a
-        # larger event weight hurt LaND (it stuck more).
-        Method("badgr_goal5", ("controller=!Badgr {goal_weight: 5.0}",),
-               "BADGR, goal weight 5 (tuning candidate: goal weight 3 helped)"),
-        Method("land_goal5", ("controller=!Land {goal_weight: 5.0, event_weight: 5.0}",),
-               "LaND, goal weight 5 (tuning candidate: it sticks where it sees risk)"),
-        Method("land_event2", ("controller=!Land {event_weight: 2.0}",),
-               "LaND, event weight 2 (tuning candidate: event weight 10 made it stick more)"),
-        # The third round: both of the second round's best lay at the edge of what was tried.
-        Method("badgr_goal10", ("controller=!Badgr {goal_weight: 10.0}",),
-               "BADGR, goal weight 10 (tuning candidate: 5 beat 3)"),
-        Method("land_event1", ("controller=!Land {event_weight: 1.0}",),
-               "LaND, event weight 1 (tuning candidate: 2 beat 5)"),
-        # Every round favoured less weight on the learned term: the planner with none at all
-        # tells what the model adds (the same sampler and goal term; the model's output unused).
-        Method("land_event0", ("controller=!Land {event_weight: 0.0}",),
-               "LaND's planner with event weight 0: the learned term off (ablation)"),
+        *(Method(name, (f"controller=!{block} {{{settings}}}",), f"{what} (tuning candidate)")
+          for name, block, settings, what in BASELINE_TUNING),
         *(Method(f"demo_{d}", (f"controller=!{p} {{}}",), f"the {p} demonstrator (privileged)")
           for d, p in zip(DEMONSTRATORS, POLICIES, strict=True)),
         Method("oracle", ("controller=!OracleSwitch {}",),

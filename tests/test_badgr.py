@@ -197,7 +197,7 @@ def test_avoids_a_trunk_on_the_line_to_the_goal(kind):
     goal) and reach the goal without touching it. LaND at event weight 5, the weight before
     its tuning on the benchmark's `dev` suite: its default there, 1, and 2 drive into this
     trunk, while on `dev` they cross 10 of 12 and 8 of 11 forest sections against 0 of 10 at
-    5 (docs/baselines.md, "Tuning on dev"). What this test holds is that the model sees the
+    5 (docs/baselines.md, "Tuning on `dev`"). What this test holds is that the model sees the
     trunk and its planner can steer by it."""
     from nauts_drake.data.labels import FootprintTouches
     from nauts_drake.run import Simulate

@@ -188,7 +188,7 @@ class Badgr(LearnedPlanner):
     """Weight of the final position's angle to the goal (/ pi). 10, not the shared 2: the best
     of 2, 3, 5 and 10 on the benchmark's `dev` suite (8, 17, 21 and 26 of 30 reached; at 2 it
     stuck and timed out, wandering where its model saw risk everywhere; docs/baselines.md,
-    "Tuning on dev")."""
+    "Tuning on `dev`")."""
 
 
 @RegisterBlock("controller", "nauts_drake.baselines.land.controller:AddLandController",
@@ -204,11 +204,12 @@ class Land(LearnedPlanner):
     """The LaND model file (absolute, or relative to the working directory or the project)."""
     goal_weight: float = 3.0
     """Weight of the final position's angle to the goal (/ pi). 3, not the shared 2: at 2 LaND
-    wandered to the time limit on 6 of `rough_goto`'s seeds 1-10; at 3 it reaches all ten and
-    still steers around a trunk on its line, which at 5 it no longer does (docs/baselines.md,
-    "Baselines at full strength")."""
+    wandered to the time limit on 6 of `rough_goto`'s seeds 1-10; at 3 it reaches all ten and,
+    at event weight 5, still steers around a trunk on its line, which at 5 it no longer does
+    (docs/baselines.md, "Baselines at full strength"). At the tuned event weight 1 it drives
+    into that trunk (the trunk test holds it at 5)."""
     event_weight: float = 1.0
     """Weight of the summed predicted disengagement probability. 1, not the shared 5: the best
     of 0, 1, 2, 5 and 10 on the benchmark's `dev` suite (23 of 30 reached at 1; at 5, 10 of
     30, stopping against trunks; at 0, the model unused, 20 of 30 and half the forest sections
-    it entered; docs/baselines.md, "Tuning on dev")."""
+    it entered; docs/baselines.md, "Tuning on `dev`")."""

@@ -206,9 +206,8 @@ class Land(LearnedPlanner):
     """Weight of the final position's angle to the goal (/ pi). 3, not the shared 2: at 2 LaND
     wandered to the time limit on 6 of `rough_goto`'s seeds 1-10; at 3 it reaches all ten and,
     at event weight 5, still steers around a trunk on its line, which at goal weight 5 it no
-    longer does
-    (docs/baselines.md, "Baselines at full strength"). At the tuned event weight 1 it drives
-    into that trunk (the trunk test holds it at 5)."""
+    longer does (docs/baselines.md, "Baselines at full strength"). At the tuned event weight 1
+    it drives into that trunk (the trunk test holds it at 5)."""
     event_weight: float = 1.0
     """Weight of the summed predicted disengagement probability. 1, not the shared 5: the best
     of 0, 1, 2, 5 and 10 on the benchmark's `dev` suite (23 of 30 reached at 1; at 5, 10 of

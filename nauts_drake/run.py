@@ -43,7 +43,7 @@ SUMMARY_KEYS = ("diagram", "seed", "controller", "estimator", "privileged", "rea
 class RunResult:
     reached_goal: bool
     failure: str | None
-    """None on success or when stopped early; else "flipped", "stuck", "timeout" or "shock"."""
+    """None on success or when stopped early; else one of `metrics.FAILURES`."""
     stopped: str | None
     """"duration" when `duration` ended the run before any verdict, else None."""
     time_s: float
@@ -108,7 +108,7 @@ def _Run(built: BuiltDiagram, spec: DiagramSpec, duration, record, logs, graph, 
     scenario = spec.scenario
     end_time = scenario.time_limit if duration is None else min(duration, scenario.time_limit)
     judge = TrialJudge(np.asarray(scenario.goal), scenario.goal_radius, scenario.time_limit,
-                       spec.failure)
+                       spec.failure, scenario.terrain.Extent())
     monitor = _Monitor(built, judge, end_time, progress)
     simulator.set_monitor(monitor)
     if built.recorder:

@@ -458,3 +458,22 @@ def test_rejudge_cuts_a_trial_at_a_shock_the_new_rules_see_and_copies_the_rest(t
         older.scenario, time_limit=1.0)), schema=DiagramSpec))
     with pytest.raises(BenchError, match="more than its failure rules"):
         Rejudge(source, tmp_path / "v3b")
+
+
+def test_the_edge_rule_judges_the_chassis_centre_against_the_terrain_extent():
+    extent = ((-2.0, 4.0), (-3.0, 3.0))
+    rule = FailureConfig(edge_margin=0.5)
+    t, pose = _Ride(np.full(200, 0.2))  # along +x at 0.5 m/s from the origin
+    summary = EvaluateTrial(t, pose, goal=np.array([50.0, 0.0]), goal_radius=1.0,
+                            time_limit=100.0, failure=rule, end_time=10.0, extent=extent)
+    assert summary.failure == "off_terrain"
+    assert summary.time_s == pytest.approx(7.05)  # the first sample past x = 3.5 m
+    # No rule, no verdict (a log that ends level and inside the time limit is stopped early).
+    assert EvaluateTrial(t, pose, np.array([50.0, 0.0]), 1.0, 100.0, FailureConfig(),
+                         end_time=10.0).failure is None
+    # The goal within the margin still counts: the goal is judged first.
+    assert EvaluateTrial(t, pose, np.array([3.8, 0.0]), 1.0, 100.0, rule, end_time=10.0,
+                         extent=extent).reached_goal
+    with pytest.raises(ValueError, match="extent"):
+        TrialJudge(np.array([50.0, 0.0]), 1.0, 100.0, rule)
+    assert [field for field, _ in FailureConfig(edge_margin=-0.1).Problems()] == ["edge_margin"]

@@ -16,6 +16,7 @@ import pytest
 from nauts_drake.run import Simulate
 from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
 from nauts_drake.spec.diagram import DiagramSpec
+from nauts_drake.spec.run import FailureConfig
 from nauts_drake.spec.world import ScenarioConfig
 from tests.conftest import flat_scenario, load
 
@@ -101,3 +102,19 @@ def test_a_short_time_limit_is_a_timeout():
     result = Simulate(spec)
     assert result.failure == "timeout"
     assert not result.reached_goal
+
+
+def test_driving_off_the_terrain_ends_off_terrain_under_the_edge_rule_and_flipped_without():
+    """A straight 0.8 m/s drive off an 8 m square (edge at x = 4 m): with the edge rule the
+    trial ends when the chassis centre is 0.3 m from the edge, before it tips; without the
+    rule the robot drives over the edge and the fall ends it as "flipped"."""
+    small = dc.replace(flat_scenario(8), time_limit=20.0)
+    drive = ScriptedTwist(segments=[TwistSegment(20.0, 0.8, 0.0)])
+    ruled = DiagramSpec(scenario=small, controller=drive,
+                        failure=FailureConfig(edge_margin=0.3))
+    result = Simulate(ruled)
+    assert result.failure == "off_terrain"
+    x, _, _, roll, pitch, _ = result.logs["true_pose"][-1]
+    assert 3.6 < x < 3.8  # judged at 3.7 m, within one logged sample at 0.8 m/s
+    assert max(abs(roll), abs(pitch)) < 0.1  # still level: stopped before the fall
+    assert Simulate(dc.replace(ruled, failure=FailureConfig())).failure == "flipped"

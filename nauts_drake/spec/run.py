@@ -40,12 +40,20 @@ class FailureConfig:
     a ride accelerometer would read it. The benchmark's courses set g: a chassis in free fall
     (the wheels left the ground) or pushed up at twice its weight (a hard landing, a strike)."""
 
+    edge_margin: float | None = None
+    """The edge rule, m (None: no such rule, as in the paper's scenarios, whose terrain reaches
+    well past every route). "off_terrain" is the chassis centre within this distance of the
+    terrain's edge, or past it: the robot is driving off the simulated world, where it would
+    otherwise fall and end "flipped". The benchmark's courses set it."""
+
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.Positive(self, "flip_angle", "stuck_window")
         problems.NonNegative(self, "stuck_distance")
         if self.max_vertical_acceleration is not None:
             problems.Positive(self, "max_vertical_acceleration")
+        if self.edge_margin is not None:
+            problems.NonNegative(self, "edge_margin")
         return problems
 
 

@@ -477,3 +477,13 @@ def test_the_edge_rule_judges_the_chassis_centre_against_the_terrain_extent():
     with pytest.raises(ValueError, match="extent"):
         TrialJudge(np.array([50.0, 0.0]), 1.0, 100.0, rule)
     assert [field for field, _ in FailureConfig(edge_margin=-0.1).Problems()] == ["edge_margin"]
+
+
+def test_a_rejudge_gives_only_the_verdicts_the_versions_since_the_run_added():
+    from nauts_drake.jobs.bench import NEW_FAILURES, FailuresAddedSince
+
+    assert FailuresAddedSince(GENERATOR_VERSION) == ()  # a run of this version: nothing new
+    assert FailuresAddedSince(2) == tuple(f for v, fs in sorted(NEW_FAILURES.items())
+                                          if 2 < v <= GENERATOR_VERSION for f in fs)
+    assert "shock" in FailuresAddedSince(None) and "shock" in FailuresAddedSince(2)
+    assert "shock" not in FailuresAddedSince(3)  # version 3 already had the ride limit

@@ -294,6 +294,7 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
     recorded = json.loads((source / "bench.json").read_text())
     if (out / "trials").exists():
         raise BenchError(f"--out {out}: already holds trials")
+    added = FailuresAddedSince(recorded.get("generator_version"))
     changed = 0
     folders = sorted(source.glob("trials/*/c*/seed*"))
     for folder in folders:
@@ -316,7 +317,7 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
                                 extent=scenario.terrain.Extent())
         target = out / "trials" / method / f"c{course}" / f"seed{seed}"
         target.mkdir(parents=True, exist_ok=True)
-        if not NewVerdict(verdict, result):
+        if not NewVerdict(verdict, result, added):
             shutil.copy2(folder / "logs.npz", target / "logs.npz")
             AtomicWriteText(target / "result.json", json.dumps(result, indent=2) + "\n")
             continue
@@ -406,15 +407,26 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
     return Report(out, wall_s=time.perf_counter() - started)
 
 
-NEW_FAILURES = ("shock",)
-"""The verdicts a newer generator version's rules can add (version 3: the ride limit)."""
+NEW_FAILURES: dict[int, tuple[str, ...]] = {3: ("shock",), 4: ("off_terrain",)}
+"""Generator version -> the verdicts its rules added (3: the ride limit; 4: the edge rule)."""
 
 
-def NewVerdict(replayed, recorded: dict) -> bool:
-    """Whether a replay under the new rules ends the trial with a new failure, no later than
-    it ended. Other differences are not the rules': the monitor judged "stuck" on its own
-    samples, which the logs' need not match, so a replay may miss a borderline window."""
-    return (replayed.failure in NEW_FAILURES and recorded.get("failure") != replayed.failure
+def FailuresAddedSince(version: int | None) -> tuple[str, ...]:
+    """The verdicts the rules of the versions after `version` (None: version 1) up to this one
+    added: the only ones a rejudge of a run of that version may give."""
+    from nauts_drake.world.courses import GENERATOR_VERSION
+
+    since = 1 if version is None else int(version)
+    return tuple(failure for added, failures in sorted(NEW_FAILURES.items())
+                 if since < added <= GENERATOR_VERSION for failure in failures)
+
+
+def NewVerdict(replayed, recorded: dict, added: tuple[str, ...]) -> bool:
+    """Whether a replay under the new rules ends the trial with a failure one of them `added`,
+    no later than it ended. Other differences are not the rules': the monitor judged on its
+    own samples, one plant step after the logger's, so a replay may miss a borderline "stuck"
+    window or see a borderline "shock" the monitor did not."""
+    return (replayed.failure in added and recorded.get("failure") != replayed.failure
             and replayed.time_s <= float(recorded["time_s"]) + 1e-9)
 
 

@@ -108,7 +108,7 @@ def _Run(built: BuiltDiagram, spec: DiagramSpec, duration, record, logs, graph, 
     scenario = spec.scenario
     end_time = scenario.time_limit if duration is None else min(duration, scenario.time_limit)
     judge = TrialJudge(np.asarray(scenario.goal), scenario.goal_radius, scenario.time_limit,
-                       spec.failure, scenario.terrain.Extent())
+                       spec.failure, scenario.terrain)
     monitor = _Monitor(built, judge, end_time, progress)
     simulator.set_monitor(monitor)
     if built.recorder:

@@ -23,6 +23,7 @@ from nauts_drake.policies.privileged_map import PrivilegedMap
 from nauts_drake.spec.demonstrators import MaxSpeed, ObstacleAvoidance
 from nauts_drake.spec.diagram import LoadDiagramSpec
 from nauts_drake.spec.run import FailureConfig
+from nauts_drake.spec.world import FlatTerrain
 from nauts_drake.world.courses import (
     GENERATOR_VERSION,
     LENGTH_RANGE,
@@ -461,11 +462,11 @@ def test_rejudge_cuts_a_trial_at_a_shock_the_new_rules_see_and_copies_the_rest(t
 
 
 def test_the_edge_rule_judges_the_chassis_centre_against_the_terrain_extent():
-    extent = ((-2.0, 4.0), (-3.0, 3.0))
+    terrain = FlatTerrain(size_x=6.0, size_y=6.0, center=[1.0, 0.0])  # x -2..4, y -3..3
     rule = FailureConfig(edge_margin=0.5)
     t, pose = _Ride(np.full(200, 0.2))  # along +x at 0.5 m/s from the origin
     summary = EvaluateTrial(t, pose, goal=np.array([50.0, 0.0]), goal_radius=1.0,
-                            time_limit=100.0, failure=rule, end_time=10.0, extent=extent)
+                            time_limit=100.0, failure=rule, end_time=10.0, terrain=terrain)
     assert summary.failure == "off_terrain"
     assert summary.time_s == pytest.approx(7.05)  # the first sample past x = 3.5 m
     # No rule, no verdict (a log that ends level and inside the time limit is stopped early).
@@ -473,17 +474,22 @@ def test_the_edge_rule_judges_the_chassis_centre_against_the_terrain_extent():
                          end_time=10.0).failure is None
     # The goal within the margin still counts: the goal is judged first.
     assert EvaluateTrial(t, pose, np.array([3.8, 0.0]), 1.0, 100.0, rule, end_time=10.0,
-                         extent=extent).reached_goal
+                         terrain=terrain).reached_goal
     with pytest.raises(ValueError, match="extent"):
         TrialJudge(np.array([50.0, 0.0]), 1.0, 100.0, rule)
     assert [field for field, _ in FailureConfig(edge_margin=-0.1).Problems()] == ["edge_margin"]
 
 
-def test_a_rejudge_gives_only_the_verdicts_the_versions_since_the_run_added():
-    from nauts_drake.jobs.bench import NEW_FAILURES, FailuresAddedSince
+def test_a_rejudge_gives_only_the_verdicts_the_versions_since_the_run_added(monkeypatch):
+    import nauts_drake.world.courses
+    from nauts_drake.jobs.bench import FailuresAddedSince
 
     assert FailuresAddedSince(GENERATOR_VERSION) == ()  # a run of this version: nothing new
-    assert FailuresAddedSince(2) == tuple(f for v, fs in sorted(NEW_FAILURES.items())
-                                          if 2 < v <= GENERATOR_VERSION for f in fs)
     assert "shock" in FailuresAddedSince(None) and "shock" in FailuresAddedSince(2)
     assert "shock" not in FailuresAddedSince(3)  # version 3 already had the ride limit
+    # Once the courses are version 4, a version-3 run gains the edge rule only, a version-2
+    # run both rules, in the order the versions added them.
+    monkeypatch.setattr(nauts_drake.world.courses, "GENERATOR_VERSION", 4)
+    assert FailuresAddedSince(3) == ("off_terrain",)
+    assert FailuresAddedSince(2) == ("shock", "off_terrain")
+    assert FailuresAddedSince(4) == ()

@@ -6,8 +6,8 @@ A trial ends at the first of: the goal reached (planar distance <= goal radius),
 (the chassis' vertical acceleration beyond `max_vertical_acceleration`, where a ride limit is
 set: the benchmark's courses), "off_terrain" (the chassis centre within `edge_margin` of the
 terrain's edge, where that rule is set: the benchmark's courses), or "timeout" (time limit
-reached). `TrialJudge` is fed poses one
-at a time -- the simulator's monitor uses it to stop a run early, and `EvaluateTrial` replays
+reached). `TrialJudge` is fed poses one at a time -- the simulator's monitor uses it to stop a
+run early, and `EvaluateTrial` replays
 a log through the very same judge. The two agree but at the margin: the periodic logger
 records each instant before the plant's update there, the monitor after it (one plant step
 later), so a verdict within a hair of its bound (a "stuck" window, a shock) can differ.
@@ -31,15 +31,15 @@ from __future__ import annotations
 import collections
 import dataclasses as dc
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from nauts_drake.spec.run import FailureConfig
 from nauts_drake.world.terrain_types import TRAINING_TYPES
 
-Extent = tuple[tuple[float, float], tuple[float, float]]
-"""((x_min, x_max), (y_min, y_max)) in the world frame, metres (`_GroundExtent.Extent`)."""
+if TYPE_CHECKING:
+    from nauts_drake.spec.world import TerrainConfig
 
 FAILURES = ("flipped", "stuck", "timeout", "shock", "off_terrain")
 
@@ -61,16 +61,11 @@ class TrialJudge:
     """Incremental verdict on a trial from true poses [x, y, z, roll, pitch, yaw] at times t."""
 
     def __init__(self, goal: np.ndarray, goal_radius: float, time_limit: float,
-                 failure: FailureConfig, extent: Extent | None = None):
-        """`extent`: the terrain's ((x_min, x_max), (y_min, y_max)), m, world frame; needed
-        when `failure.edge_margin` is set."""
-        if failure.edge_margin is not None and extent is None:
+                 failure: FailureConfig, terrain: TerrainConfig | None = None):
+        """`terrain`: the scenario's (its extent); needed when `failure.edge_margin` is set."""
+        if failure.edge_margin is not None and terrain is None:
             raise ValueError("failure.edge_margin is set: the judge needs the terrain's extent")
-        self._inside: tuple[float, float, float, float] | None = None
-        if failure.edge_margin is not None:
-            (x_low, x_high), (y_low, y_high) = extent
-            m = failure.edge_margin
-            self._inside = (x_low + m, x_high - m, y_low + m, y_high - m)
+        self._terrain = terrain
         self._goal = np.asarray(goal, float)[:2]
         self._goal_radius = goal_radius
         self._time_limit = time_limit
@@ -109,10 +104,8 @@ class TrialJudge:
         return self.verdict
 
     def _IsOffTerrain(self, xy: np.ndarray) -> bool:
-        if self._inside is None:
-            return False
-        x_low, x_high, y_low, y_high = self._inside
-        return not (x_low <= xy[0] <= x_high and y_low <= xy[1] <= y_high)
+        margin = self._failure.edge_margin
+        return margin is not None and not self._terrain.Contains(xy, margin)
 
     def _IsShock(self, t: float, z: float) -> bool:
         """The chassis' vertical acceleration over the last three samples beyond the limit."""
@@ -157,15 +150,16 @@ class TrialJudge:
 
 def EvaluateTrial(t: np.ndarray, true_pose: np.ndarray, goal: np.ndarray, goal_radius: float,
                   time_limit: float, failure: FailureConfig,
-                  end_time: float | None = None, extent: Extent | None = None) -> TrialSummary:
+                  end_time: float | None = None,
+                  terrain: TerrainConfig | None = None) -> TrialSummary:
     """The verdict for a logged trial (t: (K,), true_pose: (K, 6)), same rules as online.
 
     `end_time` is when the simulation stopped (default: the last sample). A log with no verdict
     is a "timeout" if the run went on to the time limit (the logger's last sample may fall just
-    before it), else a run stopped early (`stopped: "duration"`, no failure). `extent`: the
-    terrain's, as for `TrialJudge`.
+    before it), else a run stopped early (`stopped: "duration"`, no failure). `terrain`: as for
+    `TrialJudge`.
     """
-    judge = TrialJudge(goal, goal_radius, time_limit, failure, extent)
+    judge = TrialJudge(goal, goal_radius, time_limit, failure, terrain)
     for tk, pose in zip(t, true_pose, strict=True):
         if judge.Observe(float(tk), pose) is not None:
             break

@@ -314,7 +314,7 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
         verdict = EvaluateTrial(logs["t"], logs["true_pose"], np.asarray(scenario.goal),
                                 scenario.goal_radius, scenario.time_limit, new.failure,
                                 end_time=float(result["sim_time_s"]),
-                                extent=scenario.terrain.Extent())
+                                terrain=scenario.terrain)
         target = out / "trials" / method / f"c{course}" / f"seed{seed}"
         target.mkdir(parents=True, exist_ok=True)
         if not NewVerdict(verdict, result, added):

@@ -68,10 +68,12 @@ class _GroundExtent:
                           f"resolution or a smaller terrain)")
         return problems
 
-    def Contains(self, point: list[float]) -> bool:
-        """Whether the planar `point` [x, y] lies on the terrain (edges included)."""
+    def Contains(self, point: list[float], margin: float = 0.0) -> bool:
+        """Whether the planar `point` [x, y] lies on the terrain at least `margin` (m) inside
+        its edges (edges included)."""
         (x_low, x_high), (y_low, y_high) = self.Extent()
-        return x_low <= point[0] <= x_high and y_low <= point[1] <= y_high
+        return (x_low + margin <= point[0] <= x_high - margin
+                and y_low + margin <= point[1] <= y_high - margin)
 
     def Extent(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """((x_min, x_max), (y_min, y_max)) in the world frame, metres."""

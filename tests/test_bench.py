@@ -25,6 +25,7 @@ from nauts_drake.spec.diagram import LoadDiagramSpec
 from nauts_drake.spec.run import FailureConfig
 from nauts_drake.spec.world import FlatTerrain
 from nauts_drake.world.courses import (
+    EDGE_MARGIN,
     GENERATOR_VERSION,
     LENGTH_RANGE,
     RIDE_LIMIT,
@@ -109,6 +110,7 @@ def test_the_first_dev_courses_build_and_a_demonstrator_can_plan_through_them(tm
         spec = LoadDiagramSpec(WriteCourseDiagram(tmp_path, course, seed))
         assert spec.scenario == GenerateCourse(course).Scenario(seed)
         assert spec.failure.max_vertical_acceleration == RIDE_LIMIT
+        assert spec.failure.edge_margin == EDGE_MARGIN
         assert _CourseIsDrivable(course, seed)
         difficulty = CourseDifficulty(GenerateCourse(course), seed)
         assert 0 <= difficulty["unseen_fraction"] <= 1 and difficulty["narrowest_gap_m"] >= 0
@@ -118,8 +120,12 @@ def test_the_first_dev_courses_build_and_a_demonstrator_can_plan_through_them(tm
 @pytest.mark.parametrize("suite", ["dev", "test"])
 def test_every_course_of_both_suites_builds_and_is_drivable(tmp_path, suite):
     for course, seed in SuiteTrials(suite):
-        LoadDiagramSpec(WriteCourseDiagram(tmp_path, course, seed))
+        spec = LoadDiagramSpec(WriteCourseDiagram(tmp_path, course, seed))
         assert _CourseIsDrivable(course, seed), (course, seed)
+        # The edge rule never ends a trial at its start or its goal.
+        terrain, margin = spec.scenario.terrain, spec.failure.edge_margin
+        assert terrain.Contains(spec.scenario.start[:2], margin + 1.0), (course, seed)
+        assert terrain.Contains(spec.scenario.goal, margin + spec.scenario.goal_radius), course
 
 
 def _Ride(heights: np.ndarray, dt: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
@@ -487,9 +493,9 @@ def test_a_rejudge_gives_only_the_verdicts_the_versions_since_the_run_added(monk
     assert FailuresAddedSince(GENERATOR_VERSION) == ()  # a run of this version: nothing new
     assert "shock" in FailuresAddedSince(None) and "shock" in FailuresAddedSince(2)
     assert "shock" not in FailuresAddedSince(3)  # version 3 already had the ride limit
-    # Once the courses are version 4, a version-3 run gains the edge rule only, a version-2
-    # run both rules, in the order the versions added them.
-    monkeypatch.setattr(nauts_drake.world.courses, "GENERATOR_VERSION", 4)
+    # A version-3 run gains the edge rule only, a version-2 run both rules, in the order the
+    # versions added them; a version-4 run nothing once the courses are version 5.
     assert FailuresAddedSince(3) == ("off_terrain",)
     assert FailuresAddedSince(2) == ("shock", "off_terrain")
+    monkeypatch.setattr(nauts_drake.world.courses, "GENERATOR_VERSION", 5)
     assert FailuresAddedSince(4) == ()

@@ -4,8 +4,9 @@
 # docs/benchmark.md counts how often it was run. Course c, repeat r runs with scenario seed
 # c + 100000 r (nauts_drake.jobs.bench.TrialSeed). The seed lists are those fixed with version 1
 # (4097c07); version 2 only widened the terrain around the same routes and sections, and
-# version 3 only adds the ride limit (nauts_drake.world.courses.RIDE_LIMIT).
-generator_version: 3
+# version 3 only adds the ride limit (nauts_drake.world.courses.RIDE_LIMIT), version 4 only the
+# edge rule (nauts_drake.world.courses.EDGE_MARGIN).
+generator_version: 4
 dev:
   courses: [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029]
   repeats: 1

@@ -17,8 +17,9 @@ A section of type
 - tall_grass: short grass with a band of deformable tall grass across the route hiding rocks,
   open on one side (the way around is 2.5-5 m off the route).
 
-`Course.Failure()` adds the ride limit (`RIDE_LIMIT`) to the usual failures: the course's task
-is to reach the goal without a shock beyond it.
+`Course.Failure()` adds the ride limit (`RIDE_LIMIT`) and the edge rule (`EDGE_MARGIN`) to the
+usual failures: the course's task is to reach the goal without a shock beyond it and without
+leaving the course's terrain.
 
 `CourseDifficulty(course, seed)` gives the BARN-style difficulty metrics of one (course, seed)
 from its placed obstacles (no Drake plant is built).
@@ -50,11 +51,13 @@ from nauts_drake.spec.world import (
     TreeField,
 )
 
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 """1: the first design (docs/benchmark.md); 2: wider margins around the route (the learned
 controllers drove off version 1's terrain behind the start when the goal lay behind them);
 3: version 2's courses with a ride limit (`RIDE_LIMIT`: on version 2 speed cost nothing, so
-the fastest demonstrator was best on 7 of 9 section types)."""
+the fastest demonstrator was best on 7 of 9 section types); 4: version 3's courses with the
+edge rule (`EDGE_MARGIN`: on version 3 every "flipped" verdict on `test` was a fall off the
+terrain's edge)."""
 
 RIDE_LIMIT = 9.81
 """m/s^2 (1 g): a trial fails with "shock" when the chassis' vertical acceleration exceeds it
@@ -62,6 +65,11 @@ RIDE_LIMIT = 9.81
 ground) or was pushed up at twice its weight (a hard landing, a strike). The paper's expert
 slows on rugged ground "to reduce the jerkiness of the robot"; this is that cost, judged the
 same for every method."""
+
+EDGE_MARGIN = 0.3
+"""m: a trial fails with "off_terrain" when the chassis centre comes within it of the terrain's
+edge (`FailureConfig.edge_margin`), before the fall off the world tips it over. No success of
+run 3 on `test` came within 0.93 m of an edge."""
 
 SECTION_TYPES = ("concrete", "short_grass", "gravel", "medium_rocks", "large_rocks", "forest",
                  "tall_grass", "leaf_litter", "mud")
@@ -199,8 +207,8 @@ class Course:
             **_Obstacles({s.type for s in self.sections}))
 
     def Failure(self) -> FailureConfig:
-        """When a trial on this course fails: the default rules and the ride limit."""
-        return FailureConfig(max_vertical_acceleration=RIDE_LIMIT)
+        """When a trial on this course fails: the default rules, the ride limit, the edge rule."""
+        return FailureConfig(max_vertical_acceleration=RIDE_LIMIT, edge_margin=EDGE_MARGIN)
 
     def Scenario(self, trial_seed: int) -> ScenarioConfig:
         """The scenario of one trial on this course."""

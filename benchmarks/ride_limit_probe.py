@@ -25,35 +25,39 @@ from pathlib import Path
 
 import numpy as np
 
+from nauts_drake.evaluation.benchmark import BenchTrialKeys
 from nauts_drake.evaluation.metrics import EvaluateTrial
 from nauts_drake.evaluation.report import ReadTrialResult
-from nauts_drake.evaluation.sections import Qualification, SectionCrossings
+from nauts_drake.evaluation.sections import Qualification, QualificationVerdict, SectionCrossings
 from nauts_drake.jobs.bench import QUALIFIERS, CourseDiagramPath
 from nauts_drake.spec.diagram import LoadDiagramSpec
 from nauts_drake.world.courses import GenerateCourse
 
 
-def Replay(folder: Path, run: Path, limit: float) -> tuple[dict, list[dict]]:
-    """One trial's verdict and section rows at ride limit `limit` (m/s^2)."""
+def Replay(folder: Path, run: Path, limits: list[float]) -> list[tuple[dict, list[dict]]]:
+    """One trial's verdict and section rows at each ride limit (m/s^2), its files read once."""
     result = ReadTrialResult(folder / "result.json")
-    method, course_seed, seed = folder.parts[-3], int(folder.parts[-2][1:]), int(folder.name[4:])
+    method, course_seed, seed = BenchTrialKeys(folder)
     spec = LoadDiagramSpec(CourseDiagramPath(run, course_seed, seed))
+    course, scenario = GenerateCourse(course_seed), spec.scenario
     with np.load(folder / "logs.npz") as stored:
         t, pose = stored["t"], stored["true_pose"]
-    reached, failure, end = result["reached_goal"], result["failure"], float(result["time_s"])
-    if limit != spec.failure.max_vertical_acceleration:
-        scenario = spec.scenario
-        verdict = EvaluateTrial(t, pose, np.asarray(scenario.goal), scenario.goal_radius,
-                                scenario.time_limit,
-                                dc.replace(spec.failure, max_vertical_acceleration=limit),
-                                end_time=float(result["sim_time_s"]), terrain=scenario.terrain)
-        if verdict.failure == "shock" and verdict.time_s <= end + 1e-9:
-            reached, failure, end = False, "shock", verdict.time_s
-    keep = t <= end + 1e-9
-    crossings = SectionCrossings(GenerateCourse(course_seed), t[keep], pose[keep, :2], reached,
-                                 failure)
-    rows = [{"method": method, **dc.asdict(c)} for c in crossings]
-    return {"method": method, "reached_goal": reached, "failure": failure}, rows
+    replays = []
+    for limit in limits:
+        reached, failure, end = result["reached_goal"], result["failure"], float(result["time_s"])
+        if limit != spec.failure.max_vertical_acceleration:
+            verdict = EvaluateTrial(t, pose, np.asarray(scenario.goal), scenario.goal_radius,
+                                    scenario.time_limit,
+                                    dc.replace(spec.failure, max_vertical_acceleration=limit),
+                                    end_time=float(result["sim_time_s"]),
+                                    terrain=scenario.terrain)
+            if verdict.failure == "shock" and verdict.time_s <= end + 1e-9:
+                reached, failure, end = False, "shock", verdict.time_s
+        keep = t <= end + 1e-9
+        crossings = SectionCrossings(course, t[keep], pose[keep, :2], reached, failure)
+        replays.append(({"method": method, "reached_goal": reached, "failure": failure},
+                        [{"method": method, **dc.asdict(c)} for c in crossings]))
+    return replays
 
 
 def main() -> None:
@@ -66,15 +70,11 @@ def main() -> None:
     folders = sorted(f for m in QUALIFIERS for f in args.run.glob(f"trials/{m}/c*/seed*")
                      if (f / "logs.npz").exists() and ReadTrialResult(f / "result.json"))
     print(f"{args.run} (suite {suite}): {len(folders)} demonstrator trials")
-    for limit in args.limits:
-        verdicts, rows = [], []
-        for folder in folders:
-            verdict, crossings = Replay(folder, args.run, limit)
-            verdicts.append(verdict)
-            rows += crossings
-        _, best = Qualification(rows)
-        wins = Counter(best.values())
-        leader, count = wins.most_common(1)[0]
+    replays = [Replay(folder, args.run, args.limits) for folder in folders]
+    for k, limit in enumerate(args.limits):
+        verdicts = [trial[k][0] for trial in replays]
+        _, best = Qualification([row for trial in replays for row in trial[k][1]])
+        leader, count, qualifies = QualificationVerdict(best)
         print(f"\nride limit {limit:.2f} m/s^2 ({limit / 9.81:.2f} g)")
         for method in QUALIFIERS:
             mine = [v for v in verdicts if v["method"] == method]
@@ -84,7 +84,7 @@ def main() -> None:
         print("  best by type: " + ", ".join(f"{k}: {v.removeprefix('demo_')}"
                                              for k, v in sorted(best.items())))
         print(f"  {leader.removeprefix('demo_')} best on {count} of {len(best)}: "
-              + ("qualifies" if count <= len(best) / 2 else "does not qualify"))
+              + ("qualifies" if qualifies else "does not qualify"))
 
 
 if __name__ == "__main__":

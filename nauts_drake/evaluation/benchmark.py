@@ -39,7 +39,7 @@ from nauts_drake.evaluation.adaptation import (
 from nauts_drake.evaluation.html_report import WriteHtmlReport
 from nauts_drake.evaluation.paired import BootstrapMean, DetectableDifference, ExactMcNemar, Wilson
 from nauts_drake.evaluation.report import ReadTrialResult
-from nauts_drake.evaluation.sections import IsTrue, Qualification
+from nauts_drake.evaluation.sections import IsTrue, Qualification, QualificationVerdict
 from nauts_drake.io import AtomicWriteBytes, AtomicWriteText
 
 SCORE_FULL = 1.0
@@ -99,11 +99,17 @@ class PairedScoreRow:
     """Mean of score(method) - score(reference) over the pairs, bootstrap 95 % interval."""
 
 
+def BenchTrialKeys(folder: Path) -> tuple[str, int, int]:
+    """(method, course seed, scenario seed) of a trial folder OUT/trials/<method>/c<course>/
+    seed<seed>."""
+    return folder.parts[-3], int(folder.parts[-2][1:]), int(folder.name[4:])
+
+
 def ReadTrials(out: str | Path) -> tuple[list[dict], list[dict]]:
     """(trial rows, section rows) of every trial folder under OUT/trials (errors included)."""
     trials, sections = [], []
     for folder in sorted(Path(out).glob("trials/*/c*/seed*")):
-        method, course, seed = folder.parts[-3], int(folder.parts[-2][1:]), int(folder.name[4:])
+        method, course, seed = BenchTrialKeys(folder)
         row = {"method": method, "course": course, "seed": seed}
         result = ReadTrialResult(folder / "result.json")
         if result is not None:
@@ -341,10 +347,9 @@ def FormatQualification(sections: list[dict]) -> str:
                          + ("—" if math.isnan(cell.median_pace) else f"{cell.median_pace:.2f} s/m"))
         lines.append(f"| {section_type} | " + " | ".join(cells)
                      + f" | {best[section_type].removeprefix('demo_')} |")
-    counts = {m: sum(b == m for b in best.values()) for m in methods}
-    leader = max(counts, key=counts.get)
-    verdict = ("qualifies" if counts[leader] <= len(best) / 2 else "does not qualify")
-    lines += ["", f"Best on the most types: {leader.removeprefix('demo_')} ({counts[leader]} of "
+    leader, count, qualifies = QualificationVerdict(best)
+    verdict = "qualifies" if qualifies else "does not qualify"
+    lines += ["", f"Best on the most types: {leader.removeprefix('demo_')} ({count} of "
               f"{len(best)}): the suite **{verdict}** (rule: no demonstrator best on more than "
               "half of the section types; best = most crossings per attempt, then the lowest "
               "median pace)."]

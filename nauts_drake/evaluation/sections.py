@@ -104,6 +104,15 @@ def Qualification(crossings: list[dict]) -> tuple[dict[str, dict[str, Qualificat
     return table, best
 
 
+def QualificationVerdict(best: dict[str, str]) -> tuple[str, int, bool]:
+    """(the method best on the most types, on how many, whether the suite qualifies: no method
+    best on more than half of the types). `best`: section type -> best method (`Qualification`);
+    a tie goes to the first method by name."""
+    counts = {m: sum(b == m for b in best.values()) for m in sorted(set(best.values()))}
+    leader = max(counts, key=counts.get)
+    return leader, counts[leader], counts[leader] <= len(best) / 2
+
+
 def _FirstAtLeast(values: np.ndarray, threshold: float, begin: int) -> int | None:
     hits = np.flatnonzero(values[begin:] >= threshold)
     return int(begin + hits[0]) if len(hits) else None

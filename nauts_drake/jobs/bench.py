@@ -280,7 +280,7 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
 
     from pydrake.common.yaml import yaml_dump_typed
 
-    from nauts_drake.evaluation.benchmark import Report
+    from nauts_drake.evaluation.benchmark import BenchTrialKeys, Report
     from nauts_drake.evaluation.metrics import METRICS, EvaluateTrial, TrialRun
     from nauts_drake.io import NpzBytes
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
@@ -301,7 +301,7 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
         result = ReadTrialResult(folder / "result.json")
         if result is None or not (folder / "logs.npz").exists():
             continue
-        method, course, seed = folder.parts[-3], int(folder.parts[-2][1:]), int(folder.name[4:])
+        method, course, seed = BenchTrialKeys(folder)
         old = LoadDiagramSpec(CourseDiagramPath(source, course, seed))
         new = LoadDiagramSpec(CourseDiagramPath(out, course, seed) if CourseDiagramPath(
             out, course, seed).exists() else WriteCourseDiagram(out, course, seed))

@@ -254,8 +254,11 @@ def test_report_on_a_hand_made_run_gives_the_known_table(tmp_path):
     rows = (tmp_path / "results.csv").read_text().splitlines()
     assert rows[0].startswith("method,course,seed,reached_goal") and len(rows) == 10
     page = (tmp_path / "report.html").read_text()
-    assert page.count("<table>") == 6  # methods, paired, qualification, sections, cost, trials
+    # methods, paired, qualification, sections, cost, machines, trials
+    assert page.count("<table>") == 7
+    assert "| nauts | unrecorded (4) | `unrecorded` (4) |" in text  # made before records
     assert '<a href="trials/demo_x/c2/seed0/error.txt">error</a>' in page
+    assert "logs.npz" not in page  # the page links the files that exist
     assert "http" not in page and "<script" not in page  # self-contained, no code
 
 

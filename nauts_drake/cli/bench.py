@@ -8,6 +8,10 @@ import sys
 
 from nauts_drake.cli.common import CommandLine, OptionGroups
 
+RECORDS_ROOT = "results/bench"
+"""The default root of the trial records, relative to where the command runs (the repository's
+root in a checkout)."""
+
 
 def AddParser(commands, groups: OptionGroups) -> None:
     from nauts_drake.jobs.bench import METHODS, SUITE_NAMES
@@ -39,14 +43,27 @@ def AddParser(commands, groups: OptionGroups) -> None:
                      help="rows to run (see below)")
     run.add_argument("--courses", type=int, default=None, metavar="K",
                      help="only the suite's first K courses")
+    run.add_argument("--records", default=RECORDS_ROOT, metavar="DIR",
+                     help="where each trial's small record goes, in <DIR>/<suite>-v<version>/ "
+                     f"(default {RECORDS_ROOT}, tracked in the repository); --resume continues "
+                     "from them, in a fresh clone too")
+    run.add_argument("--no-records", dest="records", action="store_const", const=None,
+                     help="keep no records (the trial folders under --out only)")
     run.set_defaults(run=RunRun)
 
     report = actions.add_parser("report", parents=[groups.common],
                                 help="rebuild results.csv, sections.csv, results.md and the "
-                                "figures of a run folder")
+                                "figures of a run folder, or of a records folder",
+                                description="DIR is a `bench run --out` folder (its report is "
+                                "rebuilt there, from its records when it kept them) or a "
+                                "records folder such as results/bench/test-v4 (every record in "
+                                "it; the report goes to --out).")
     report.add_argument("folder", metavar="DIR")
     report.add_argument("--reference", default="nauts",
                         help="the method every other is paired against (default nauts)")
+    report.add_argument("--out", default=None, metavar="DIR",
+                        help="where a records folder's report goes (default "
+                        "out/bench/report-<records folder's name>)")
     report.set_defaults(run=RunReport)
 
     rejudge = actions.add_parser(
@@ -75,7 +92,8 @@ def RunRun(args: argparse.Namespace) -> int:
 
     path = RunBench(args.suite, args.methods, args.out, workers=args.workers,
                     executor=args.executor, address=args.address, resume=args.resume,
-                    courses=args.courses, progress=not args.quiet, command=CommandLine())
+                    courses=args.courses, progress=not args.quiet, command=CommandLine(),
+                    records=args.records)
     print(path.read_text())
     return 0
 
@@ -83,13 +101,24 @@ def RunRun(args: argparse.Namespace) -> int:
 def RunReport(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from nauts_drake.evaluation.benchmark import Report
+    from nauts_drake.evaluation.benchmark import Report, ReportRecords
+    from nauts_drake.evaluation.records import HasRecords
     from nauts_drake.jobs.bench import BenchError
 
-    if not (Path(args.folder) / "trials").is_dir():
-        raise BenchError(f"{args.folder}: no trials folder (not a `bench run --out` folder)")
-    print(Report(args.folder, reference=args.reference).read_text())
-    return 0
+    folder = Path(args.folder)
+    if (folder / "trials").is_dir() or (folder / "bench.json").is_file():
+        if args.out is not None:
+            raise BenchError(f"--out {args.out}: a run folder's report is rebuilt in the run "
+                             "folder; --out is for a records folder")
+        print(Report(folder, reference=args.reference).read_text())
+        return 0
+    if HasRecords(folder):
+        out = Path(args.out) if args.out else Path("out/bench") / f"report-{folder.name}"
+        print(ReportRecords(folder, out, reference=args.reference).read_text())
+        print(f"wrote the report of {folder} under {out}", file=sys.stderr)
+        return 0
+    raise BenchError(f"{args.folder}: neither a `bench run --out` folder (no trials folder, "
+                     "no bench.json) nor a records folder (no <method>/c<course>_s<seed>.json)")
 
 
 def RunRejudge(args: argparse.Namespace) -> int:

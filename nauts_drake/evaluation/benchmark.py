@@ -17,6 +17,11 @@ Per method over its (course, seed) trials:
 
 The qualification table (the five demonstrators per section type) comes first when they ran.
 Everything is deterministic: bootstrap draws come from `numpy.random.default_rng(0)`.
+
+The trials come from a run's records (`nauts_drake.evaluation.records`) when the run kept them
+(bench.json names the folder), else from its trial folders; `ReportRecords` reports a records
+folder alone. Both read the same fields, so a report from records equals the report from the
+run folder. The last table says where each row's trials ran (machine and code version).
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import dataclasses as dc
 import io
 import json
 import math
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +44,7 @@ from nauts_drake.evaluation.adaptation import (
 )
 from nauts_drake.evaluation.html_report import WriteHtmlReport
 from nauts_drake.evaluation.paired import BootstrapMean, DetectableDifference, ExactMcNemar, Wilson
+from nauts_drake.evaluation.records import MachineLabel, ReadRecords, RecordPath
 from nauts_drake.evaluation.report import ReadTrialResult
 from nauts_drake.evaluation.sections import IsTrue, Qualification, QualificationVerdict
 from nauts_drake.io import AtomicWriteBytes, AtomicWriteText
@@ -47,7 +54,8 @@ SCORE_FULL = 1.0
 SCORE_FLOOR = 4.0
 """Times OT beyond which a success scores SCORE_FULL / SCORE_FLOOR."""
 TRIAL_FIELDS = ("method", "course", "seed", "reached_goal", "failure", "time_s", "distance_m",
-                "optimal_time_s", "score", "privileged", "wall_s", "error")
+                "optimal_time_s", "score", "privileged", "wall_s", "error", "machine",
+                "code_version", "trajectory")
 SECTION_FIELDS = ("method", "course", "seed", "index", "type", "length_m", "entered",
                   "crossed", "failed", "time_s")
 
@@ -105,50 +113,89 @@ def BenchTrialKeys(folder: Path) -> tuple[str, int, int]:
     return folder.parts[-3], int(folder.parts[-2][1:]), int(folder.name[4:])
 
 
-def ReadTrials(out: str | Path) -> tuple[list[dict], list[dict]]:
-    """(trial rows, section rows) of every trial folder under OUT/trials (errors included)."""
+def ReadTrials(out: str | Path, records: str | Path | None = None,
+               keys: set[tuple[str, int, int]] | None = None
+               ) -> tuple[list[dict], list[dict]]:
+    """(trial rows, section rows): with `records`, of the records there (only `keys`, the
+    (method, course, seed) of a run, when given) and of the trials under OUT/trials that raised
+    and have no record; else of every trial folder under OUT/trials (errors included)."""
     trials, sections = [], []
-    for folder in sorted(Path(out).glob("trials/*/c*/seed*")):
-        method, course, seed = BenchTrialKeys(folder)
+    for method, course, seed, result, error in _Trials(out, records, keys):
         row = {"method": method, "course": course, "seed": seed}
-        result = ReadTrialResult(folder / "result.json")
         if result is not None:
             row.update({k: result.get(k) for k in TRIAL_FIELDS if k not in row})
+            row["machine"] = MachineLabel(result.get("machine"))
+            row["code_version"] = result.get("code_version") or "unrecorded"
             row["error"] = ""
             for crossing in result.get("sections", []):
                 sections.append({"method": method, "course": course, "seed": seed,
                                  **{k: crossing.get(k) for k in SECTION_FIELDS[3:]}})
-        elif (folder / "error.txt").exists():
-            lines = (folder / "error.txt").read_text().strip().splitlines()
-            row["error"] = lines[-1] if lines else "error"
         else:
-            continue
+            row["error"] = error
         trials.append(row)
     return trials, sections
 
 
-def ReadLeaderSequences(out: str | Path) -> dict[str, list[dict]]:
+def _Trials(out: str | Path, records: str | Path | None,
+            keys: set[tuple[str, int, int]] | None):
+    """(method, course, seed, result or None, error text or None) of each trial, sorted."""
+    found: dict[tuple[str, int, int], tuple[dict | None, str | None]] = {}
+    if records is not None:
+        for record in ReadRecords(records):
+            key = (record["method"], int(record["course"]), int(record["seed"]))
+            if keys is None or key in keys:
+                found[key] = (record["result"], None)
+    for folder in sorted(Path(out).glob("trials/*/c*/seed*")) if out is not None else []:
+        key = BenchTrialKeys(folder)
+        if key in found or (records is not None and keys is not None and key not in keys):
+            continue
+        result = ReadTrialResult(folder / "result.json")  # a trial whose record is missing
+        if result is not None:
+            found[key] = (result, None)
+        elif (folder / "error.txt").exists():
+            lines = (folder / "error.txt").read_text().strip().splitlines()
+            found[key] = (None, lines[-1] if lines else "error")
+    for key in sorted(found):
+        yield (*key, *found[key])
+
+
+def ReadLeaderSequences(out: str | Path, records: str | Path | None = None,
+                        keys: set[tuple[str, int, int]] | None = None
+                        ) -> dict[str, list[dict]]:
     """Per method, the `LeaderSequence` of each NAUTS trial: from its result, or recomputed
     from its logs (a run made before results kept them)."""
     from nauts_drake.evaluation.adaptation import LeaderSequence
     from nauts_drake.world.courses import GenerateCourse
 
     found: dict[str, list[dict]] = {}
-    for folder in sorted(Path(out).glob("trials/*/c*/seed*")):
-        result = ReadTrialResult(folder / "result.json")
+    for method, course, seed, result, _ in _Trials(out, records, keys):
         if result is None:
             continue
         sequence = result.get("leaders")
-        if sequence is None and (folder / "logs.npz").exists():
-            with np.load(folder / "logs.npz") as logs:
+        logs_path = (Path(out) / "trials" / method / f"c{course}" / f"seed{seed}" / "logs.npz"
+                     if out is not None else None)
+        if sequence is None and logs_path is not None and logs_path.exists():
+            with np.load(logs_path) as logs:
                 if "policy_weights" in logs.files and "policy_names" in logs.files:
                     sequence = LeaderSequence(
-                        GenerateCourse(int(folder.parts[-2][1:])), logs["t"],
-                        logs["true_pose"], logs["policy_weights"],
-                        [str(n) for n in logs["policy_names"]])
+                        GenerateCourse(course), logs["t"], logs["true_pose"],
+                        logs["policy_weights"], [str(n) for n in logs["policy_names"]])
         if sequence is not None:
-            found.setdefault(folder.parts[-3], []).append(sequence)
+            found.setdefault(method, []).append(sequence)
     return found
+
+
+def RunRecords(out: str | Path, settings: dict
+               ) -> tuple[Path | None, set[tuple[str, int, int]] | None]:
+    """The records folder a bench run kept (bench.json's `records`, when it still exists) and
+    the run's trial keys (its methods on its (course, seed) pairs); (None, None) for a run
+    without records, whose trial folders are the source."""
+    folder = settings.get("records")
+    if not folder or not Path(folder).is_dir() or "pairs" not in settings:
+        return None, None
+    keys = {(method, int(course), int(seed)) for method in settings.get("methods", [])
+            for course, seed in settings["pairs"]}
+    return Path(folder), keys
 
 
 def MethodRows(trials: list[dict]) -> list[MethodRow]:
@@ -201,16 +248,46 @@ def SectionRates(sections: list[dict]) -> dict[str, dict[str, tuple[int, int]]]:
 
 def Report(out: str | Path, reference: str = "nauts", wall_s: float | None = None,
            figures: bool = True) -> Path:
-    """Writes results.csv, sections.csv, results.md (and the figures) of a bench run."""
+    """Writes results.csv, sections.csv, results.md (and the figures) of a bench run: from the
+    records it kept (`RunRecords`), else from its trial folders."""
+    out = Path(out)
+    settings = json.loads((out / "bench.json").read_text()) if (out / "bench.json").exists() else {}
+    records, keys = RunRecords(out, settings)
+    trials, sections = ReadTrials(out, records, keys)
+    leaders = ReadLeaderSequences(out, records, keys)
+    return _WriteReport(out, settings, trials, sections, leaders, reference, wall_s, figures)
+
+
+def ReportRecords(records: str | Path, out: str | Path, reference: str = "nauts",
+                  figures: bool = True) -> Path:
+    """Writes the report of every record in a records folder into `out` (no logs needed; the
+    trial table links each record)."""
+    records, out = Path(records), Path(out)
+    found = ReadRecords(records)
+    suites = sorted({f"{r['suite']} (generator version {r['generator_version']})" for r in found})
+    settings = {"suite": ", ".join(suites) or "?",
+                "commands": list(dict.fromkeys(r.get("command") or "" for r in found)),
+                "records": str(records)}
+    settings["commands"] = [c for c in settings["commands"] if c]
+    trials, sections = ReadTrials(None, records)
+    leaders = ReadLeaderSequences(None, records)
+    for trial in trials:
+        trial["record"] = RecordPath(records, trial["method"], trial["course"], trial["seed"])
+    return _WriteReport(out, settings, trials, sections, leaders, reference, None, figures)
+
+
+def _WriteReport(out: Path, settings: dict, trials: list[dict], sections: list[dict],
+                 leaders: dict[str, list[dict]], reference: str, wall_s: float | None,
+                 figures: bool) -> Path:
     from nauts_drake.world.courses import SECTION_TYPES
 
-    out = Path(out)
-    trials, sections = ReadTrials(out)
+    out.mkdir(parents=True, exist_ok=True)
     WriteCsv(out / "results.csv", trials, TRIAL_FIELDS)
     WriteCsv(out / "sections.csv", sections, SECTION_FIELDS)
-    settings = json.loads((out / "bench.json").read_text()) if (out / "bench.json").exists() else {}
     rows = MethodRows(trials)
     lines = [f"# Benchmark: suite `{settings.get('suite', '?')}`", ""]
+    if settings.get("records"):
+        lines.append(f"- trials from the records in `{settings['records']}`")
     for command in settings.get("commands", []):
         lines.append(f"- `{command}`")
     source = settings.get("rejudged_from")
@@ -237,7 +314,6 @@ def Report(out: str | Path, reference: str = "nauts", wall_s: float | None = Non
     if qualifiers:
         lines += ["", "## Qualification: the demonstrators by section type", "",
                   FormatQualification(qualifiers)]
-    leaders = ReadLeaderSequences(out)
     if leaders:
         lines += ["", "## Do the weights follow the terrain? (leading policy by section type)",
                   "", "U = I(leader; section) / H(leader), pooled over the method's trials "
@@ -257,6 +333,9 @@ def Report(out: str | Path, reference: str = "nauts", wall_s: float | None = Non
     cost = FormatCost(trials)
     if cost:
         lines += ["", "## What the rows cost (each trial's own wall time)", "", cost]
+    machines = FormatMachines(trials)
+    if machines:
+        lines += ["", "## Where the trials ran", "", machines]
     if figures and rows:
         PlotScores(rows, out / "scores.png")
         if rates:
@@ -268,17 +347,24 @@ def Report(out: str | Path, reference: str = "nauts", wall_s: float | None = Non
     AtomicWriteText(path, "\n".join(lines) + "\n")
     WriteHtmlReport("\n".join(lines), out / "report.html",
                     [out / "scores.png", out / "sections.png", out / "profile.png"] if figures
-                    else [], [_TrialLink(t) for t in trials],
+                    else [], [_TrialLink(out, t) for t in trials],
                     title=f"nauts-drake benchmark: {settings.get('suite', '?')}")
     return path
 
 
-def _TrialLink(trial: dict) -> dict:
+def _TrialLink(out: Path, trial: dict) -> dict:
+    """The trial's row in report.html, linked to the files of it that exist: its result and
+    logs under OUT/trials, its error, or (a report of records) its record."""
+    import os
+
     folder = f"trials/{trial['method']}/c{trial['course']}/seed{trial['seed']}"
     verdict = ("error" if trial["error"] else "goal" if trial["reached_goal"]
                else trial["failure"])
-    files = ({"error": f"{folder}/error.txt"} if trial["error"] else
-             {"result": f"{folder}/result.json", "logs": f"{folder}/logs.npz"})
+    candidates = ({"error": f"{folder}/error.txt"} if trial["error"] else
+                  {"result": f"{folder}/result.json", "logs": f"{folder}/logs.npz"})
+    files = {name: path for name, path in candidates.items() if (out / path).exists()}
+    if "record" in trial:
+        files["record"] = os.path.relpath(Path(trial["record"]).resolve(), out.resolve())
     return {"label": {"method": trial["method"], "course": trial["course"],
                       "seed": trial["seed"], "verdict": verdict,
                       "time (s)": "" if trial["error"] else f"{float(trial['time_s']):.1f}",
@@ -318,6 +404,21 @@ def FormatCost(trials: list[dict], workers: int = 2) -> str:
     hours = total / workers / 3600
     lines += ["", f"Every row here: {total:.0f} s of trial time, about {hours:.2f} h at "
               f"{workers} workers before start-up and builds."]
+    return "\n".join(lines)
+
+
+def FormatMachines(trials: list[dict]) -> str:
+    """Per method, how many of its trials ran on each machine and with which code versions."""
+    judged = [t for t in trials if not t["error"]]
+    if not judged:
+        return ""
+    lines = ["| method | machines (trials) | code versions (trials) |", "|---|---|---|"]
+    for method in dict.fromkeys(t["method"] for t in judged):
+        mine = [t for t in judged if t["method"] == method]
+        machines = Counter(t.get("machine") or "unrecorded" for t in mine)
+        codes = Counter(t.get("code_version") or "unrecorded" for t in mine)
+        lines.append(f"| {method} | " + "; ".join(f"{m} ({n})" for m, n in machines.items())
+                     + " | " + "; ".join(f"`{c}` ({n})" for c, n in codes.items()) + " |")
     return "\n".join(lines)
 
 

@@ -12,12 +12,18 @@
   most section types.
 - `RunBench(suite, methods, out, ...)` runs every (method, course, seed) trial through the
   campaign's worker (`nauts_drake.jobs.campaign.RunTrial`: the same judge and metrics), adds
-  the score and the section crossings to each `result.json`, and writes the report. Trials keep
-  their own folders (`OUT/trials/<method>/c<course>/seed<seed>/`), written atomically; `resume`
-  skips the finished ones and refuses another suite or generator version (`bench.json`); a
-  trial that raises is recorded in `error.txt` and the run goes on.
-- The report (`nauts_drake.evaluation.benchmark`) is rebuilt from the trial folders alone by
-  `Report(out)`.
+  the score, the section crossings, the machine, the code version and the trajectory's digest
+  to each `result.json`, and writes the report. Trials keep their own folders
+  (`OUT/trials/<method>/c<course>/seed<seed>/`: the logs and the result), written atomically;
+  with `records`, each finished trial also leaves its small record in the tracked records
+  folder (`<records>/<suite>-v<version>/<method>/c<course>_s<seed>.json`,
+  `nauts_drake.evaluation.records`). `resume` skips the trials that have a record or a result
+  (in a fresh clone with no `OUT`, the records alone), refuses a record of another trial naming
+  the field, a corrupt record naming the file, and another suite or generator version
+  (`bench.json`); a trial that raises is recorded in `error.txt` and the run goes on.
+- The report (`nauts_drake.evaluation.benchmark`) is rebuilt from the records (or, for a run
+  made without them, from the trial folders) by `Report(out)`; `ReportRecords(records, out)`
+  reports a records folder alone, every method in it.
 - `Rejudge(source, out)` carries a finished run of an older generator version over to this
   one when the two differ only in their failure rules (version 2 -> 3: the ride limit): each
   logged trial replays through this version's judge.
@@ -30,6 +36,14 @@ from pathlib import Path
 
 import numpy as np
 
+from nauts_drake.evaluation.records import (
+    BenchRecordsFolder,
+    MakeRecord,
+    ReadRecord,
+    RecordError,
+    RecordPath,
+    WriteRecord,
+)
 from nauts_drake.evaluation.report import ReadTrialResult
 from nauts_drake.io import AtomicWriteBytes, AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.collect import DEMONSTRATORS
@@ -246,9 +260,11 @@ def RunBenchTrial(task: dict) -> dict:
 
 def MeasureBenchTrial(task: dict, logs: dict, summary: dict) -> dict:
     """The benchmark's own fields of a finished trial: its keys, OT, the score, the section
-    crossings and, for NAUTS (logs with `policy_weights`), the leader sequence."""
+    crossings, where it ran (the machine, the code version), its trajectory's digest and, for
+    NAUTS (logs with `policy_weights`), the leader sequence."""
     from nauts_drake.evaluation.adaptation import LeaderSequence
     from nauts_drake.evaluation.benchmark import Score
+    from nauts_drake.evaluation.records import MachineInfo, TrajectoryDigest
     from nauts_drake.evaluation.sections import SectionCrossings
     from nauts_drake.world.courses import GenerateCourse
 
@@ -259,7 +275,9 @@ def MeasureBenchTrial(task: dict, logs: dict, summary: dict) -> dict:
                 "optimal_time_s": course.optimal_time_s,
                 "score": Score(summary["reached_goal"], summary["time_s"],
                                course.optimal_time_s),
-                "sections": [dc.asdict(c) for c in crossings]}
+                "sections": [dc.asdict(c) for c in crossings],
+                "code_version": task.get("code_version", "unknown"),
+                "machine": MachineInfo(), "trajectory": TrajectoryDigest(logs)}
     if "policy_weights" in logs and "policy_names" in logs:
         measured["leaders"] = LeaderSequence(course, logs["t"], logs["true_pose"],
                                              logs["policy_weights"],
@@ -335,6 +353,9 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
             summary[metric.name] = metric.compute(run)
         summary.update(MeasureBenchTrial({"method": method, "course": course, "seed": seed},
                                          logs, summary))
+        # The trajectory was simulated where the source ran, by the source's code.
+        summary["machine"] = result.get("machine")
+        summary["code_version"] = result.get("code_version", "unknown")
         AtomicWriteBytes(target / "logs.npz", NpzBytes(logs))
         AtomicWriteText(target / "result.json", json.dumps(summary, indent=2) + "\n")
     settings = {**recorded, "generator_version": GENERATOR_VERSION,
@@ -347,11 +368,14 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
 
 def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int = 1,
              executor: str = "local", address: str | None = None, resume: bool = False,
-             courses: int | None = None, progress: bool = True, command: str = "") -> Path:
-    """Runs the suite for every method (see the module docstring); returns results.md's path."""
+             courses: int | None = None, progress: bool = True, command: str = "",
+             records: str | Path | None = None) -> Path:
+    """Runs the suite for every method (see the module docstring); returns results.md's path.
+    `records`: the root of the tracked records (the CLI's `results/bench`), or None for none."""
     from pydrake.common.yaml import yaml_dump_typed
 
     from nauts_drake.evaluation.benchmark import Report
+    from nauts_drake.jobs.provenance import CodeVersion
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
     from nauts_drake.world.courses import GENERATOR_VERSION
 
@@ -366,6 +390,9 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
     settings = {"suite": suite_name, "generator_version": GENERATOR_VERSION,
                 "courses": sorted({c for c, _ in trials}), "trials": len(trials)}
     _CheckSettings(out, settings, resume)
+    folder_of_records = (BenchRecordsFolder(records, suite_name, GENERATOR_VERSION)
+                         if records is not None else None)
+    recorded_trials = _RecordedTrials(folder_of_records, suite_name, methods, trials, resume)
     executor_ = Executor(executor, workers, address)
     if resume:
         RemoveStaleTemps(out)
@@ -373,13 +400,24 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
         resume and (out / "bench.json").exists()) else {}
     settings["methods"] = list(dict.fromkeys([*recorded.get("methods", []), *methods]))
     settings["commands"] = [*recorded.get("commands", []), command]
+    if folder_of_records is not None:
+        settings["records"] = str(folder_of_records)
+        settings["pairs"] = [list(pair) for pair in trials]
     out.mkdir(parents=True, exist_ok=True)
     AtomicWriteText(out / "bench.json", json.dumps(settings, indent=2) + "\n")
+    code_version = CodeVersion()
     tasks, done = [], 0
     for course, seed in trials:  # course by course: a stopped run has every method alike
         for method in methods:
             folder = out / "trials" / method / f"c{course}" / f"seed{seed}"
-            if ReadTrialResult(folder / "result.json") is not None:
+            if (method, course, seed) in recorded_trials:
+                done += 1
+                continue
+            finished = ReadTrialResult(folder / "result.json")
+            if finished is not None:
+                if folder_of_records is not None:  # a trial of a run made before its records
+                    WriteRecord(folder_of_records, MakeRecord(
+                        _Identity(suite_name, method, course, seed), finished, command))
                 done += 1
                 continue
             (folder / "error.txt").unlink(missing_ok=True)
@@ -388,7 +426,7 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
                 WriteCourseDiagram(out, course, seed)
             spec = LoadDiagramSpec(diagram, list(METHODS[method].overrides))
             tasks.append({"diagram": str(diagram), "folder": str(folder), "method": method,
-                          "course": course, "seed": seed,
+                          "course": course, "seed": seed, "code_version": code_version,
                           "spec_yaml": yaml_dump_typed(spec, schema=DiagramSpec)})
     bar = ProgressBar(done + len(tasks), "trial", progress, initial=done)
     started = time.perf_counter()
@@ -399,12 +437,49 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
                 folder = Path(task["folder"])
                 folder.mkdir(parents=True, exist_ok=True)
                 AtomicWriteText(folder / "error.txt", result["traceback"])
+            elif folder_of_records is not None:
+                WriteRecord(folder_of_records, MakeRecord(
+                    _Identity(suite_name, task["method"], task["course"], task["seed"]),
+                    result, command))
             bar.Advance(f"{task['method']} c{task['course']} seed {task['seed']}: "
                         + ("error" if "error" in result else "goal" if result["reached_goal"]
                            else str(result["failure"] or result["stopped"])))
     finally:
         bar.Close()
     return Report(out, wall_s=time.perf_counter() - started)
+
+
+def _Identity(suite_name: str, method: str, course: int, seed: int) -> dict:
+    """The identity fields of a trial's record (`nauts_drake.evaluation.records.IDENTITY`)."""
+    from nauts_drake.world.courses import GENERATOR_VERSION
+
+    return {"suite": suite_name, "generator_version": GENERATOR_VERSION, "method": method,
+            "overrides": list(METHODS[method].overrides), "course": course, "seed": seed}
+
+
+def _RecordedTrials(folder: Path | None, suite_name: str, methods: list[str],
+                    trials: list[tuple[int, int]], resume: bool) -> set[tuple[str, int, int]]:
+    """The (method, course, seed) of this run that `folder` holds records of, each checked to
+    be that trial's (another trial's or a corrupt record raises, naming the file and field).
+    Without `resume`, any record refuses the run: it would be run again beside its record."""
+    if folder is None:
+        return set()
+    found = set()
+    for course, seed in trials:
+        for method in methods:
+            path = RecordPath(folder, method, course, seed)
+            if path.exists():
+                try:
+                    ReadRecord(path, _Identity(suite_name, method, course, seed))
+                except RecordError as e:
+                    raise BenchError(str(e)) from e
+                found.add((method, course, seed))
+    if found and not resume:
+        example = RecordPath(folder, *sorted(found)[0])
+        raise BenchError(f"--records {folder.parent}: holds the records of {len(found)} of "
+                         f"this run's trials (e.g. {example}); pass --resume to continue from "
+                         "them, or another --records folder")
+    return found
 
 
 NEW_FAILURES: dict[int, tuple[str, ...]] = {3: ("shock",), 4: ("off_terrain",)}

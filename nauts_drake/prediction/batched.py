@@ -18,6 +18,14 @@ Precision (`dtype`):
 
 The first call in a process compiles the kernel (about 2 s) unless numba's cache beside this
 file holds it (`cache=True`; it is written on first use where the folder is writable).
+
+The kernels repeat bit for bit on any x86-64 CPU: numba compiles them for the host, and with
+`fastmath` LLVM may fuse multiply-adds, reorder sums and use approximate square roots in ways
+that depend on the CPU it targets (measured: the same trial with numba's target set to a generic
+x86-64 CPU left the host's trajectory at the first forecast). Without it every operation is one
+IEEE-754 operation in the order written, and vectorizing the inducing axis does not change a
+bit (`KERNEL_FASTMATH`; tests/prediction/test_batched.py runs the kernels compiled for both
+targets; docs/benchmark.md, "The same trajectory on any CPU").
 """
 
 from __future__ import annotations
@@ -42,6 +50,9 @@ from nauts_drake.signals import (
 )
 
 PRECISIONS = {"float32": np.float32, "float64": np.float64}
+KERNEL_FASTMATH = False
+"""numba's `fastmath` for the kernels: off, so that they round the same on every CPU (see the
+module docstring; `python benchmarks/cpu_rounding.py --kernel-cost` times both)."""
 
 
 class BatchedPredictorCore:
@@ -188,7 +199,7 @@ class BatchedGpPredictor(LeafSystem):
             state.set_value(self._state[name, PREDICTION_TIME], now)
 
 
-@numba.njit(cache=True, fastmath=False, error_model="numpy")
+@numba.njit(cache=True, fastmath=KERNEL_FASTMATH, error_model="numpy")
 def _SelfMapRoots(x, w_var, b_var, layers, radius):
     """The observation's own covariance maps as each policy sees it, float64 (as
     `PredictorCore._SelfMaps`, the hyperparameters per policy): (sqrt of the maps of layers
@@ -231,7 +242,7 @@ _A0, _A1, _A2, _A3 = 1.5707963050, -0.2145988016, 0.0889789874, -0.0501743046
 _A4, _A5, _A6, _A7 = 0.0308918810, -0.0170881256, 0.0066700901, -0.0012624911
 
 
-@numba.njit(inline="always", fastmath=True, error_model="numpy")
+@numba.njit(inline="always", fastmath=KERNEL_FASTMATH, error_model="numpy")
 def _RootAndCos(window_sum, scale, shift, x_root, z_root, floor, lo, hi):
     """One entry of a layer: sqrt(k_xx k_zz) (floored) and the clamped cosine of the windowed,
     scaled covariance against it. Inlined into the kernel's loops."""
@@ -243,7 +254,7 @@ def _RootAndCos(window_sum, scale, shift, x_root, z_root, floor, lo, hi):
     return root, cos
 
 
-@numba.njit(cache=True, fastmath=True, error_model="numpy")
+@numba.njit(cache=True, fastmath=KERNEL_FASTMATH, error_model="numpy")
 def _KernelMeans(x, z, x_roots, z_roots, w_var, b_var, radius, polynomial_acos, out):
     """out[n, j] = the spatial mean of the last layer's covariance map between the observation
     (as policy n standardizes it) and policy n's inducing input j.

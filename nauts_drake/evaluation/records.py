@@ -1,0 +1,188 @@
+"""Trial records: the small, tracked evidence of a benchmark trial, one file per trial, that a
+report rebuilds from and a run resumes from, in a fresh clone or on another machine
+(docs/benchmark.md, "Records").
+
+A record is a JSON object with
+- its identity (`IDENTITY`): the suite, the generator version, the method, the method's
+  overrides (as the run applied them), the course and the scenario seed; a resume refuses a
+  record whose identity is not the trial's, naming the field;
+- `result`: the trial's `result.json` (the verdict, the metrics, the score, the section
+  crossings, NAUTS's leader sequence at 2 Hz), with its own `machine` and `trajectory` fields;
+- where it ran and with what: `machine` (`MachineInfo`: the CPU, its instruction-set level, the
+  libraries that pick kernels by CPU) and `code_version` (the commit), and the command;
+- `trajectory`: a digest of the trial's logged arrays (`TrajectoryDigest`), so that two records
+  of one trial say whether their trajectories are the same to the last bit.
+
+Records live in `<root>/<suite>-v<generator version>/<method>/c<course>_s<seed>.json`
+(`BenchRecordsFolder`, `RecordPath`): one file per trial, so that records made on two machines
+merge in git without a conflict. A record of a whole NAUTS row (40 trials) is about 150 KB, of a
+row without leader sequences about 60 KB. Files are written atomically.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+from pathlib import Path
+
+from nauts_drake.io import AtomicWriteText, UserInputError
+
+RECORD_VERSION = 1
+IDENTITY = ("suite", "generator_version", "method", "overrides", "course", "seed")
+"""The fields that name the trial a record is of: all must match for a resume to use it."""
+TRAJECTORY_KEYS = ("t", "true_pose", "estimated_state", "twist_command", "policy_weights")
+"""The logged arrays `TrajectoryDigest` covers (those a log has)."""
+LIBRARIES = ("numpy", "numba", "scipy", "torch", "drake")
+
+
+class RecordError(UserInputError):
+    """A record that cannot be used: unreadable, of another version, or of another trial."""
+
+
+def BenchRecordsFolder(root: str | Path, suite: str, generator_version: int) -> Path:
+    return Path(root) / f"{suite}-v{generator_version}"
+
+
+def RecordPath(folder: str | Path, method: str, course: int, seed: int) -> Path:
+    return Path(folder) / method / f"c{course}_s{seed}.json"
+
+
+def MakeRecord(identity: dict, result: dict, command: str = "") -> dict:
+    """A record of a finished trial: `identity` (every `IDENTITY` field) and its result."""
+    missing = [key for key in IDENTITY if key not in identity]
+    if missing:
+        raise ValueError(f"a record needs {', '.join(missing)}")
+    return {"record_version": RECORD_VERSION,
+            **{key: identity[key] for key in IDENTITY},
+            "code_version": result.get("code_version", "unknown"),
+            "machine": result.get("machine"),
+            "trajectory": result.get("trajectory"),
+            "command": command,
+            "result": result}
+
+
+def WriteRecord(folder: str | Path, record: dict) -> Path:
+    """Writes `record` at its `RecordPath` under `folder` (atomically); returns the path. One
+    top-level field per line, each value compact: small files whose diffs read by field."""
+    path = RecordPath(folder, record["method"], record["course"], record["seed"])
+    lines = [f"{json.dumps(key)}: {json.dumps(value, separators=(',', ':'))}"
+             for key, value in record.items()]
+    AtomicWriteText(path, "{\n" + ",\n".join(lines) + "\n}\n")
+    return path
+
+
+def ReadRecord(path: str | Path, expected: dict | None = None) -> dict:
+    """The record at `path`; with `expected` (identity fields), checked to be that trial's.
+    Raises RecordError naming the file and, for another trial's record, the field."""
+    path = Path(path)
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise RecordError(f"{path}: corrupt record ({e}); delete it to run the trial again")\
+            from e
+    if not isinstance(record, dict):
+        raise RecordError(f"{path}: corrupt record (not a JSON object); delete it to run the "
+                          "trial again")
+    if record.get("record_version") != RECORD_VERSION:
+        raise RecordError(f"{path}: record_version {record.get('record_version')!r}, this "
+                          f"code reads version {RECORD_VERSION}")
+    missing = [key for key in (*IDENTITY, "result") if key not in record]
+    result = record.get("result")
+    if not missing and not (isinstance(result, dict) and "reached_goal" in result):
+        missing = ["result.reached_goal"]
+    if missing:
+        raise RecordError(f"{path}: corrupt record (no {', '.join(missing)}); delete it to run "
+                          "the trial again")
+    for key, value in (expected or {}).items():
+        recorded = record[key]
+        if key == "overrides":
+            recorded, value = list(recorded), list(value)
+        if recorded != value:
+            raise RecordError(f"{path}: {key} is {recorded!r} in the record, {value!r} in this "
+                              "run; it is another trial's record (use another --records folder, "
+                              "or delete the record to run the trial again)")
+    return record
+
+
+def ReadRecords(folder: str | Path) -> list[dict]:
+    """Every record under `folder` (method/c*_s*.json), in path order; a corrupt one raises."""
+    return [ReadRecord(path) for path in sorted(Path(folder).glob("*/c*_s*.json"))]
+
+
+def HasRecords(folder: str | Path) -> bool:
+    return any(Path(folder).glob("*/c*_s*.json"))
+
+
+def TrajectoryDigest(logs: dict) -> str:
+    """sha256 (first 16 hex digits) over the names, shapes, dtypes and bytes of the logged
+    arrays in `TRAJECTORY_KEYS`: equal digests, equal trajectories to the last bit."""
+    digest = hashlib.sha256()
+    for key in TRAJECTORY_KEYS:
+        if key in logs:
+            import numpy as np
+
+            array = np.ascontiguousarray(logs[key])
+            digest.update(f"{key}{array.shape}{array.dtype.str}".encode())
+            digest.update(array.tobytes())
+    return digest.hexdigest()[:16]
+
+
+def MachineInfo() -> dict:
+    """Where a trial ran: the CPU's model, its x86-64 level and the SIMD flags that decide which
+    kernels the libraries pick, the platform and the libraries' versions."""
+    model, flags = _CpuInfo()
+    versions = {}
+    for name in LIBRARIES:
+        try:
+            module = __import__("pydrake" if name == "drake" else name)
+            versions[name] = getattr(module, "__version__", "unknown")
+        except ImportError:
+            versions[name] = None
+    return {"cpu": model, "isa": IsaLevel(flags),
+            "simd": [f for f in SIMD_FLAGS if f in flags],
+            "platform": platform.platform(), "python": platform.python_version(), **versions}
+
+
+SIMD_FLAGS = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl", "avx512dq",
+              "avx512_vnni", "avx512_bf16", "avx512_fp16", "amx_tile")
+"""The /proc/cpuinfo flags that decide which kernels numpy, OpenBLAS, glibc and llvm pick."""
+
+
+def IsaLevel(flags: set[str]) -> str:
+    """The x86-64 micro-architecture level (psABI) a set of CPU flags reaches."""
+    v2 = {"sse4_2", "ssse3", "popcnt", "cx16"}
+    v3 = {"avx", "avx2", "fma", "bmi1", "bmi2", "movbe", "f16c"}
+    v4 = {"avx512f", "avx512bw", "avx512cd", "avx512dq", "avx512vl"}
+    if not flags:
+        return platform.machine() or "unknown"
+    level = "x86-64"
+    for name, needed in (("x86-64-v2", v2), ("x86-64-v3", v3), ("x86-64-v4", v4)):
+        if not needed <= flags:
+            break
+        level = name
+    return level
+
+
+def MachineLabel(machine: dict | None) -> str:
+    """A short name for a machine: its CPU model and x86-64 level."""
+    if not machine:
+        return "unrecorded"
+    return f"{machine.get('cpu', '?')} ({machine.get('isa', '?')})"
+
+
+def _CpuInfo() -> tuple[str, set[str]]:
+    model, flags = platform.processor() or platform.machine(), set()
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return model, flags
+    for line in text.splitlines():
+        key, _, value = line.partition(":")
+        key = key.strip()
+        if key == "model name" and value.strip():
+            model = value.strip()
+        elif key == "flags":
+            flags = set(value.split())
+            break
+    return model, flags

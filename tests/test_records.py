@@ -1,0 +1,186 @@
+"""Trial records (nauts_drake.evaluation.records): a bench run resumes from the tracked records
+alone, refuses another trial's record naming the field and a corrupt one naming the file, and
+the report from records equals the report from the run folder."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import nauts_drake.jobs.bench as bench
+from nauts_drake.evaluation.benchmark import Report, ReportRecords, Score
+from nauts_drake.evaluation.records import (
+    BenchRecordsFolder,
+    IsaLevel,
+    MachineInfo,
+    MakeRecord,
+    ReadRecord,
+    RecordPath,
+    TrajectoryDigest,
+    WriteRecord,
+)
+from nauts_drake.jobs.bench import BenchError, RunBench, SuiteTrials
+from nauts_drake.world.courses import GENERATOR_VERSION
+
+METHOD = "gotogoal"
+
+
+def _FakeTrial(ran: list):
+    """A stand-in for the simulation worker: a result made from the trial's keys (a success
+    for even courses), written where the worker writes it; `ran` collects the keys."""
+
+    def Run(task: dict) -> dict:
+        ran.append((task["method"], task["course"], task["seed"]))
+        reached = task["course"] % 2 == 0
+        time_s = 30.0 + task["course"] % 7
+        result = {"reached_goal": reached, "failure": None if reached else "stuck",
+                  "stopped": None, "time_s": time_s, "distance_m": 0.9 * time_s,
+                  "sim_time_s": time_s, "wall_s": time_s / 2, "privileged": False,
+                  "method": task["method"], "course": task["course"], "seed": task["seed"],
+                  "optimal_time_s": 20.0, "score": Score(reached, time_s, 20.0),
+                  "sections": [{"index": 0, "type": "mud", "length_m": 10.0, "entered": True,
+                                "crossed": reached, "failed": not reached, "time_s": 12.0}],
+                  "code_version": task["code_version"], "machine": MachineInfo(),
+                  "trajectory": f"{task['course']:016x}"}
+        folder = Path(task["folder"])
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "result.json").write_text(json.dumps(result))
+        return result
+
+    return Run
+
+
+@pytest.fixture
+def fake(monkeypatch) -> list:
+    ran: list = []
+    monkeypatch.setattr(bench, "RunBenchTrial", _FakeTrial(ran))
+    return ran
+
+
+def _Table(results_md: Path) -> str:
+    """results.md from its first table on (the header names the source and the commands)."""
+    text = results_md.read_text()
+    return text[text.index("| method |"):]
+
+
+def test_a_resume_from_records_alone_runs_exactly_the_trials_without_one(tmp_path, fake):
+    records = tmp_path / "results"
+    trials = SuiteTrials("dev", courses=4)
+    RunBench("dev", [METHOD], tmp_path / "first", courses=2, progress=False,
+             command="first", records=records)
+    assert fake == [(METHOD, c, s) for c, s in trials[:2]]
+    folder = BenchRecordsFolder(records, "dev", GENERATOR_VERSION)
+    assert folder.name == f"dev-v{GENERATOR_VERSION}"
+    written = sorted(folder.glob(f"{METHOD}/c*_s*.json"))
+    assert len(written) == 2 and all(p.stat().st_size < 4000 for p in written)
+    record = ReadRecord(written[0])
+    assert record["overrides"] == list(bench.METHODS[METHOD].overrides)
+    assert record["machine"]["cpu"] and record["command"] == "first"
+
+    # A fresh clone: no run folder, only the records. Four courses: two are recorded.
+    fake.clear()
+    fresh = tmp_path / "fresh"
+    RunBench("dev", [METHOD], fresh, courses=4, progress=False, resume=True, records=records)
+    assert fake == [(METHOD, c, s) for c, s in trials[2:]]
+    assert len(list(folder.glob(f"{METHOD}/c*_s*.json"))) == 4
+    text = (fresh / "results.md").read_text()
+    assert "4 trials on 4 (course, seed) pairs" in text
+    assert f"trials from the records in `{folder}`" in text
+    # The recorded trials' logs are elsewhere: the page links what exists here, and no more.
+    page = (fresh / "report.html").read_text()
+    first = trials[0]
+    assert f"trials/{METHOD}/c{first[0]}/seed{first[1]}/result.json" not in page
+    assert f"trials/{METHOD}/c{trials[3][0]}/seed{trials[3][1]}/result.json" in page
+    # Nothing left: a second resume runs nothing.
+    fake.clear()
+    RunBench("dev", [METHOD], fresh, courses=4, progress=False, resume=True, records=records)
+    assert fake == []
+
+
+def test_records_of_another_trial_are_refused_naming_the_field(tmp_path, fake):
+    records = tmp_path / "results"
+    RunBench("dev", [METHOD], tmp_path / "run", courses=1, progress=False, records=records)
+    folder = BenchRecordsFolder(records, "dev", GENERATOR_VERSION)
+    course, seed = SuiteTrials("dev")[0]
+    path = RecordPath(folder, METHOD, course, seed)
+    good = path.read_text()
+    for field, value in (("generator_version", GENERATOR_VERSION - 1), ("suite", "test"),
+                         ("overrides", ["controller=!GoToGoal {cruise_speed: 0.5}"])):
+        record = json.loads(good)
+        record[field] = value
+        path.write_text(json.dumps(record))
+        with pytest.raises(BenchError, match=f"{path}: {field} is"):
+            RunBench("dev", [METHOD], tmp_path / f"again_{field}", courses=1, progress=False,
+                     resume=True, records=records)
+    # A corrupt record is named, not skipped and not run again silently.
+    path.write_text(good[: len(good) // 2])
+    with pytest.raises(BenchError, match=f"{path}: corrupt record"):
+        RunBench("dev", [METHOD], tmp_path / "again_corrupt", courses=1, progress=False,
+                 resume=True, records=records)
+    path.write_text(json.dumps({**json.loads(good), "result": {"score": 1.0}}))
+    with pytest.raises(BenchError, match="corrupt record .no result.reached_goal"):
+        RunBench("dev", [METHOD], tmp_path / "again_no_verdict", courses=1, progress=False,
+                 resume=True, records=records)
+    # Without --resume, a run whose trials are recorded would run them again: refused.
+    path.write_text(good)
+    with pytest.raises(BenchError, match="holds the records of 1 of this run's trials"):
+        RunBench("dev", [METHOD], tmp_path / "again_plain", courses=1, progress=False,
+                 records=records)
+    assert fake == [(METHOD, course, seed)]
+
+
+def test_the_report_from_records_equals_the_report_from_the_run_folder(tmp_path, fake):
+    records = tmp_path / "results"
+    kept = tmp_path / "kept"
+    RunBench("dev", [METHOD, "nauts"], kept, courses=3, progress=False, records=records)
+    plain = tmp_path / "plain"  # the same trials, no records: the report reads the folders
+    RunBench("dev", [METHOD, "nauts"], plain, courses=3, progress=False, records=None)
+    assert not (plain / "bench.json").read_text().count('"records"')
+    alone = ReportRecords(BenchRecordsFolder(records, "dev", GENERATOR_VERSION),
+                          tmp_path / "from_records", figures=False)
+    tables = {_Table(path) for path in (Report(kept, figures=False),
+                                        Report(plain, figures=False), alone)}
+    assert len(tables) == 1
+    table = tables.pop()
+    assert "| nauts | 3 |" in table and "## Where the trials ran" in table
+    assert f"{MachineInfo()['cpu']} ({MachineInfo()['isa']})" in table
+    assert (tmp_path / "from_records" / "results.csv").read_text() == (
+        plain / "results.csv").read_text()
+    # The records report links each trial's record, relative to the page.
+    page = (tmp_path / "from_records" / "report.html").read_text()
+    assert f'href="../results/dev-v{GENERATOR_VERSION}/nauts/c' in page
+
+
+def test_a_record_is_small_and_says_where_it_ran():
+    result = {"reached_goal": True, "time_s": 10.0, "sections": [], "code_version": "abc1234",
+              "machine": MachineInfo(), "trajectory": "0" * 16}
+    identity = {"suite": "test", "generator_version": 4, "method": "nauts",
+                "overrides": ["controller=!Nauts {}"], "course": 2000, "seed": 2000}
+    record = MakeRecord(identity, result, "nauts-drake bench run ...")
+    assert record["code_version"] == "abc1234" and record["machine"]["isa"].startswith("x86")
+    with pytest.raises(ValueError, match="course"):
+        MakeRecord({k: v for k, v in identity.items() if k != "course"}, result)
+    assert IsaLevel({"sse4_2", "ssse3", "popcnt", "cx16"}) == "x86-64-v2"
+    assert IsaLevel({"sse4_2", "ssse3", "popcnt", "cx16", "avx", "avx2", "fma", "bmi1", "bmi2",
+                     "movbe", "f16c"}) == "x86-64-v3"
+
+
+def test_the_trajectory_digest_sees_the_last_bit():
+    import numpy as np
+
+    logs = {"t": np.arange(5) * 0.05, "true_pose": np.ones((5, 6))}
+    moved = {**logs, "true_pose": logs["true_pose"].copy()}
+    moved["true_pose"][3, 1] = np.nextafter(1.0, 2.0)
+    assert TrajectoryDigest(logs) == TrajectoryDigest({k: v.copy() for k, v in logs.items()})
+    assert TrajectoryDigest(logs) != TrajectoryDigest(moved)
+
+
+def test_write_record_is_one_field_per_line(tmp_path):
+    identity = {"suite": "dev", "generator_version": 4, "method": "m", "overrides": [],
+                "course": 1, "seed": 1}
+    path = WriteRecord(tmp_path, MakeRecord(identity, {"reached_goal": False}))
+    lines = path.read_text().splitlines()
+    assert lines[0] == "{" and lines[-1] == "}" and lines[1].startswith('"record_version": ')
+    assert ReadRecord(path, identity)["result"] == {"reached_goal": False}

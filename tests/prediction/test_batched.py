@@ -98,3 +98,50 @@ def test_models_of_different_kernels_are_refused_by_name(models):
                       model.arrays)
     with pytest.raises(UserInputError, match="ObstacleAvoidance.*forecasts: separate"):
         BatchedPredictorCore([models[0], other])
+
+
+_FORECAST_SCRIPT = """
+import sys
+import numpy as np
+from nauts_drake.prediction.batched import BatchedPredictorCore
+from nauts_drake.prediction.model_file import ReadModelFile
+models = [ReadModelFile(p) for p in sys.argv[2:]]
+rng = np.random.default_rng(7)
+frames = rng.random((6, int(np.prod(BatchedPredictorCore(models).shape))))
+goals = rng.normal(0.0, 3.0, (len(models), 2))
+out = []
+for dtype in (np.float32, np.float64):
+    core = BatchedPredictorCore(models, dtype)
+    for frame in frames:
+        out += [a.ravel() for a in core.Predict(frame, goals)]
+np.save(sys.argv[1], np.concatenate(out))
+"""
+
+
+def _ForecastsCompiledFor(tmp_path: Path, cpu_name: str | None) -> np.ndarray:
+    """The shipped models' batched forecasts (float32 and float64) in a fresh process whose
+    numba compiles for `cpu_name` (None: the host), with a cache of its own."""
+    import os
+    import subprocess
+    import sys
+
+    name = cpu_name or "host"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / f"numba_{name}")}
+    env.pop("NUMBA_CPU_NAME", None)
+    if cpu_name:
+        env["NUMBA_CPU_NAME"] = cpu_name
+    out = tmp_path / f"{name}.npy"
+    subprocess.run([sys.executable, "-c", _FORECAST_SCRIPT, str(out), *map(str, PATHS)],
+                   env=env, check=True, cwd=REPO, timeout=300)
+    return np.load(out)
+
+
+def test_the_forecast_kernels_round_the_same_for_a_generic_cpu_and_for_the_host(tmp_path):
+    """The kernels are compiled for the CPU they run on; without fastmath, the forecasts are
+    the same to the last bit whatever CPU numba targets (docs/benchmark.md, "The same
+    trajectory on any CPU"). With fastmath they were not: the policy weights moved at the
+    first forecast."""
+    host = _ForecastsCompiledFor(tmp_path, None)
+    generic = _ForecastsCompiledFor(tmp_path, "generic")
+    assert np.isfinite(host).all() and host.size > 1000
+    assert host.tobytes() == generic.tobytes()

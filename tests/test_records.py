@@ -177,10 +177,41 @@ def test_the_trajectory_digest_sees_the_last_bit():
     assert TrajectoryDigest(logs) != TrajectoryDigest(moved)
 
 
-def test_write_record_is_one_field_per_line(tmp_path):
+def test_a_record_file_is_one_field_per_line(tmp_path):
     identity = {"suite": "dev", "generator_version": 4, "method": "m", "overrides": [],
                 "course": 1, "seed": 1}
-    path = WriteRecord(tmp_path, MakeRecord(identity, {"reached_goal": False}))
+    path = WriteRecord(RecordPath(tmp_path, "m", 1, 1),
+                       MakeRecord(identity, {"reached_goal": False}))
+    assert path == tmp_path / "m" / "c1_s1.json"
     lines = path.read_text().splitlines()
     assert lines[0] == "{" and lines[-1] == "}" and lines[1].startswith('"record_version": ')
     assert ReadRecord(path, identity)["result"] == {"reached_goal": False}
+
+
+def test_a_campaign_keeps_records_and_resumes_from_them_alone(tmp_path):
+    """A real campaign (two GoToGoal drives on flat ground): its records let a fresh folder
+    resume with nothing to run and the same table; other overrides are another trial's."""
+    from nauts_drake.evaluation.records import CampaignRecordPath
+    from nauts_drake.jobs.campaign import Campaign, CampaignError
+    from tests.conftest import DIAGRAMS
+
+    diagram, records = str(DIAGRAMS / "flat_goto.yaml"), tmp_path / "records"
+    first = Campaign([diagram], ["gotogoal"], 2, tmp_path / "first", progress=False,
+                     records=records)
+    paths = sorted(records.glob("flat_goto/GoToGoal/seed*.json"))
+    assert len(paths) == 2
+    kept = ReadRecord(paths[0], fields=("diagram", "diagram_sha256", "controller", "seed"))
+    assert kept["result"]["reached_goal"] and len(kept["trajectory"]) == 16
+    assert paths[0] == CampaignRecordPath(records, "flat_goto", "GoToGoal", kept["seed"])
+    again = Campaign([diagram], ["gotogoal"], 2, tmp_path / "fresh", progress=False,
+                     resume=True, records=records)
+    assert not (tmp_path / "fresh" / "trials").exists()  # nothing ran
+    assert [r.values for r in again] == [r.values for r in first]
+    assert (tmp_path / "fresh" / "results.md").read_text().split("\n", 2)[2] == (
+        tmp_path / "first" / "results.md").read_text().split("\n", 2)[2]
+    with pytest.raises(CampaignError, match="overrides is"):
+        Campaign([diagram], ["gotogoal"], 2, tmp_path / "other", progress=False, resume=True,
+                 records=records, overrides=["controller.cruise_speed=0.5"])
+    with pytest.raises(CampaignError, match="holds the records of 2"):
+        Campaign([diagram], ["gotogoal"], 2, tmp_path / "plain", progress=False,
+                 records=records)

@@ -27,7 +27,10 @@ def AddParser(commands, groups: OptionGroups) -> None:
     campaign.add_argument("--trials", type=int, default=10,
                           help="trials per (diagram, controller): seeds = the diagram's seed "
                           "+ 0..trials-1 (default 10)")
-
+    campaign.add_argument("--records", default=None, metavar="DIR",
+                          help="also keep each trial's small record in DIR (e.g. under results/ "
+                          "to track it in git); --resume continues from them, in a fresh clone "
+                          "too")
     campaign.set_defaults(run=Run)
 
 
@@ -38,7 +41,7 @@ def Run(args: argparse.Namespace) -> int:
     rows = Campaign(args.diagram, args.controller or [None], args.trials, args.out,
                     overrides=args.overrides, workers=args.workers, executor=args.executor,
                     address=args.address, resume=args.resume, progress=not args.quiet,
-                    command=CommandLine())
+                    command=CommandLine(), records=args.records)
     print(FormatCampaignTable(rows))
     print(f"wrote {Path(args.out) / 'results.csv'} and {Path(args.out) / 'results.md'}",
           file=sys.stderr)

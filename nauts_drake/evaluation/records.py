@@ -15,8 +15,9 @@ A record is a JSON object with
 
 Records live in `<root>/<suite>-v<generator version>/<method>/c<course>_s<seed>.json`
 (`BenchRecordsFolder`, `RecordPath`): one file per trial, so that records made on two machines
-merge in git without a conflict. A record of a whole NAUTS row (40 trials) is about 150 KB, of a
-row without leader sequences about 60 KB. Files are written atomically.
+merge in git without a conflict. A campaign's records (`campaign --records DIR`) are
+`DIR/<diagram>/<controller>/seed<seed>.json`, named by `CAMPAIGN_IDENTITY`. Files are written
+atomically; docs/benchmark.md ("Records") gives their sizes.
 """
 
 from __future__ import annotations
@@ -30,7 +31,11 @@ from nauts_drake.io import AtomicWriteText, UserInputError
 
 RECORD_VERSION = 1
 IDENTITY = ("suite", "generator_version", "method", "overrides", "course", "seed")
-"""The fields that name the trial a record is of: all must match for a resume to use it."""
+"""The fields that name the benchmark trial a record is of: all must match for a resume to use
+it."""
+CAMPAIGN_IDENTITY = ("diagram", "diagram_sha256", "controller", "overrides", "seed")
+"""The same for a campaign's trial: the diagram by name and content, the controller's tag, the
+campaign's overrides, the scenario seed."""
 TRAJECTORY_KEYS = ("t", "true_pose", "estimated_state", "twist_command", "policy_weights")
 """The logged arrays `TrajectoryDigest` covers (those a log has)."""
 LIBRARIES = ("numpy", "numba", "scipy", "torch", "drake")
@@ -48,13 +53,18 @@ def RecordPath(folder: str | Path, method: str, course: int, seed: int) -> Path:
     return Path(folder) / method / f"c{course}_s{seed}.json"
 
 
-def MakeRecord(identity: dict, result: dict, command: str = "") -> dict:
-    """A record of a finished trial: `identity` (every `IDENTITY` field) and its result."""
-    missing = [key for key in IDENTITY if key not in identity]
+def CampaignRecordPath(folder: str | Path, diagram: str, controller: str, seed: int) -> Path:
+    return Path(folder) / diagram / controller / f"seed{seed}.json"
+
+
+def MakeRecord(identity: dict, result: dict, command: str = "",
+               fields: tuple[str, ...] = IDENTITY) -> dict:
+    """A record of a finished trial: `identity` (every one of `fields`) and its result."""
+    missing = [key for key in fields if key not in identity]
     if missing:
         raise ValueError(f"a record needs {', '.join(missing)}")
     return {"record_version": RECORD_VERSION,
-            **{key: identity[key] for key in IDENTITY},
+            **{key: identity[key] for key in fields},
             "code_version": result.get("code_version", "unknown"),
             "machine": result.get("machine"),
             "trajectory": result.get("trajectory"),
@@ -62,19 +72,21 @@ def MakeRecord(identity: dict, result: dict, command: str = "") -> dict:
             "result": result}
 
 
-def WriteRecord(folder: str | Path, record: dict) -> Path:
-    """Writes `record` at its `RecordPath` under `folder` (atomically); returns the path. One
-    top-level field per line, each value compact: small files whose diffs read by field."""
-    path = RecordPath(folder, record["method"], record["course"], record["seed"])
+def WriteRecord(path: str | Path, record: dict) -> Path:
+    """Writes `record` at `path` (atomically); returns the path. One top-level field per line,
+    each value compact: small files whose diffs read by field."""
+    path = Path(path)
     lines = [f"{json.dumps(key)}: {json.dumps(value, separators=(',', ':'))}"
              for key, value in record.items()]
     AtomicWriteText(path, "{\n" + ",\n".join(lines) + "\n}\n")
     return path
 
 
-def ReadRecord(path: str | Path, expected: dict | None = None) -> dict:
-    """The record at `path`; with `expected` (identity fields), checked to be that trial's.
-    Raises RecordError naming the file and, for another trial's record, the field."""
+def ReadRecord(path: str | Path, expected: dict | None = None,
+               fields: tuple[str, ...] = IDENTITY) -> dict:
+    """The record at `path` (with every one of `fields`); with `expected` (identity fields),
+    checked to be that trial's. Raises RecordError naming the file and, for another trial's
+    record, the field."""
     path = Path(path)
     try:
         record = json.loads(path.read_text())
@@ -87,7 +99,7 @@ def ReadRecord(path: str | Path, expected: dict | None = None) -> dict:
     if record.get("record_version") != RECORD_VERSION:
         raise RecordError(f"{path}: record_version {record.get('record_version')!r}, this "
                           f"code reads version {RECORD_VERSION}")
-    missing = [key for key in (*IDENTITY, "result") if key not in record]
+    missing = [key for key in (*fields, "result") if key not in record]
     result = record.get("result")
     if not missing and not (isinstance(result, dict) and "reached_goal" in result):
         missing = ["result.reached_goal"]

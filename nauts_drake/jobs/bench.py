@@ -260,11 +260,9 @@ def RunBenchTrial(task: dict) -> dict:
 
 def MeasureBenchTrial(task: dict, logs: dict, summary: dict) -> dict:
     """The benchmark's own fields of a finished trial: its keys, OT, the score, the section
-    crossings, where it ran (the machine, the code version), its trajectory's digest and, for
-    NAUTS (logs with `policy_weights`), the leader sequence."""
+    crossings and, for NAUTS (logs with `policy_weights`), the leader sequence."""
     from nauts_drake.evaluation.adaptation import LeaderSequence
     from nauts_drake.evaluation.benchmark import Score
-    from nauts_drake.evaluation.records import MachineInfo, TrajectoryDigest
     from nauts_drake.evaluation.sections import SectionCrossings
     from nauts_drake.world.courses import GenerateCourse
 
@@ -275,9 +273,7 @@ def MeasureBenchTrial(task: dict, logs: dict, summary: dict) -> dict:
                 "optimal_time_s": course.optimal_time_s,
                 "score": Score(summary["reached_goal"], summary["time_s"],
                                course.optimal_time_s),
-                "sections": [dc.asdict(c) for c in crossings],
-                "code_version": task.get("code_version", "unknown"),
-                "machine": MachineInfo(), "trajectory": TrajectoryDigest(logs)}
+                "sections": [dc.asdict(c) for c in crossings]}
     if "policy_weights" in logs and "policy_names" in logs:
         measured["leaders"] = LeaderSequence(course, logs["t"], logs["true_pose"],
                                              logs["policy_weights"],
@@ -300,6 +296,7 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
 
     from nauts_drake.evaluation.benchmark import BenchTrialKeys, Report
     from nauts_drake.evaluation.metrics import METRICS, EvaluateTrial, TrialRun
+    from nauts_drake.evaluation.records import TrajectoryDigest
     from nauts_drake.io import NpzBytes
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
     from nauts_drake.world.courses import GENERATOR_VERSION
@@ -353,9 +350,8 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
             summary[metric.name] = metric.compute(run)
         summary.update(MeasureBenchTrial({"method": method, "course": course, "seed": seed},
                                          logs, summary))
-        # The trajectory was simulated where the source ran, by the source's code.
-        summary["machine"] = result.get("machine")
-        summary["code_version"] = result.get("code_version", "unknown")
+        summary["trajectory"] = TrajectoryDigest(logs)  # the cut logs; machine and code
+        # version stay the source's: the trajectory was simulated there
         AtomicWriteBytes(target / "logs.npz", NpzBytes(logs))
         AtomicWriteText(target / "result.json", json.dumps(summary, indent=2) + "\n")
     settings = {**recorded, "generator_version": GENERATOR_VERSION,
@@ -416,7 +412,7 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
             finished = ReadTrialResult(folder / "result.json")
             if finished is not None:
                 if folder_of_records is not None:  # a trial of a run made before its records
-                    WriteRecord(folder_of_records, MakeRecord(
+                    WriteRecord(RecordPath(folder_of_records, method, course, seed), MakeRecord(
                         _Identity(suite_name, method, course, seed), finished, command))
                 done += 1
                 continue
@@ -438,9 +434,10 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
                 folder.mkdir(parents=True, exist_ok=True)
                 AtomicWriteText(folder / "error.txt", result["traceback"])
             elif folder_of_records is not None:
-                WriteRecord(folder_of_records, MakeRecord(
-                    _Identity(suite_name, task["method"], task["course"], task["seed"]),
-                    result, command))
+                WriteRecord(RecordPath(folder_of_records, task["method"], task["course"],
+                                       task["seed"]),
+                            MakeRecord(_Identity(suite_name, task["method"], task["course"],
+                                                 task["seed"]), result, command))
             bar.Advance(f"{task['method']} c{task['course']} seed {task['seed']}: "
                         + ("error" if "error" in result else "goal" if result["reached_goal"]
                            else str(result["failure"] or result["stopped"])))

@@ -8,7 +8,12 @@ overrides. Each trial keeps its own folder, `OUT/trials/<diagram>/<controller>/s
 `logs.npz`, or `error.txt` (the traceback) for a trial that raised. Results are written
 atomically; `resume` skips trials that have a readable `result.json` (an empty or corrupt one
 runs again) and refuses another campaign's settings (`campaign.json`: the diagrams by content,
-the controllers, the trial count, the overrides). Each diagram and controller is named once,
+the controllers, the trial count, the overrides). With `records` (`--records DIR`), each
+finished trial also leaves its small record in `DIR/<diagram>/<controller>/seed<seed>.json`
+(`nauts_drake.evaluation.records`: the result, the machine, the code version, the trajectory's
+digest), and a resume skips the recorded trials, in a fresh clone with no `OUT` too; a record of
+another trial (another diagram content, controller, overrides) is refused naming the field.
+Each diagram and controller is named once,
 and two diagrams may not share a file name (the trial folders are keyed by it). The same judge
 as `simulate` decides every trial. At the end `OUT/results.csv` (one row per trial) and
 `OUT/results.md` (the metrics table) are written, and `OUT/report.html`: the same page,
@@ -28,6 +33,14 @@ from typing import TYPE_CHECKING
 
 from nauts_drake.evaluation.html_report import WriteHtmlReport
 from nauts_drake.evaluation.metrics import METRICS, TrialRun
+from nauts_drake.evaluation.records import (
+    CAMPAIGN_IDENTITY,
+    CampaignRecordPath,
+    MakeRecord,
+    ReadRecord,
+    RecordError,
+    WriteRecord,
+)
 from nauts_drake.evaluation.report import (
     PAPER_RESULTS,
     CampaignRow,
@@ -93,11 +106,13 @@ def TrialOverrides(plan: TrialPlan) -> list[str]:
 
 
 def RunTrial(task: dict, measure: Callable[[RunResult, dict], dict] | None = None) -> dict:
-    """Worker: one trial, its logs and result.json in task["folder"]; returns the result.
-    `measure(run, summary)` adds a job's own fields to the result (the benchmark's score and
-    section crossings) before it is written."""
+    """Worker: one trial, its logs and result.json in task["folder"]; returns the result, with
+    where it ran (`machine`, `code_version`: task["code_version"]) and its `trajectory` digest
+    (`nauts_drake.evaluation.records`). `measure(run, summary)` adds a job's own fields to the
+    result (the benchmark's score and section crossings) before it is written."""
     from pydrake.common.yaml import yaml_load_typed
 
+    from nauts_drake.evaluation.records import MachineInfo, TrajectoryDigest
     from nauts_drake.run import Simulate
     from nauts_drake.spec.diagram import DiagramSpec
     from nauts_drake.spec.registry import EntryFor
@@ -110,6 +125,9 @@ def RunTrial(task: dict, measure: Callable[[RunResult, dict], dict] | None = Non
     for metric in METRICS.values():
         summary[metric.name] = metric.compute(run)
     summary["fixed_speed"] = EntryFor(spec.controller).fixed_speed
+    summary["code_version"] = task.get("code_version", "unknown")
+    summary["machine"] = MachineInfo()
+    summary["trajectory"] = TrajectoryDigest(result.logs)
     if measure is not None:
         summary.update(measure(result, summary))
     AtomicWriteText(folder / "result.json", json.dumps(summary, indent=2) + "\n")
@@ -119,8 +137,10 @@ def RunTrial(task: dict, measure: Callable[[RunResult, dict], dict] | None = Non
 def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, out: str | Path,
              overrides: list[str] | None = None, workers: int = 1, executor: str = "local",
              address: str | None = None, resume: bool = False, progress: bool = True,
-             command: str = "") -> list[CampaignRow]:
-    """Runs the campaign (see the module docstring); returns the metrics table's rows."""
+             command: str = "", records: str | Path | None = None) -> list[CampaignRow]:
+    """Runs the campaign (see the module docstring); returns the metrics table's rows. With
+    `records`, each finished trial leaves its record there and a resume skips the recorded
+    trials (in a fresh clone with no OUT too)."""
     from pydrake.common.yaml import yaml_dump_typed
 
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
@@ -141,16 +161,26 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
                 "overrides": list(overrides or [])}
     executor_ = Executor(executor, workers, address)
     _CheckResumedSettings(out, settings, resume)
+    records_folder = Path(records) if records is not None else None
     if resume:
         RemoveStaleTemps(out)
-    tasks, records = [], []
+    from nauts_drake.jobs.provenance import CodeVersion
+
+    code_version = CodeVersion()
+    tasks, records, recorded = [], [], []
     for plan in plans:
         spec = LoadDiagramSpec(plan.diagram, TrialOverrides(plan))
         tag = EntryFor(spec.controller).tag
         folder = plan.Folder(out, tag)
         record = {"diagram": Path(plan.diagram).stem, "controller": tag, "seed": plan.seed,
-                  "folder": folder}
+                  "folder": folder, "identity": _Identity(plan, tag, settings)}
         records.append(record)
+        if records_folder is not None:
+            kept = _ReadKeptRecord(records_folder, record["identity"])
+            if kept is not None:
+                recorded.append(kept)
+                record["result"] = kept["result"]
+                continue
         if resume and (folder / "result.json").exists():
             finished = ReadTrialResult(folder / "result.json")
             if finished is not None:
@@ -158,7 +188,12 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
                 continue
         (folder / "error.txt").unlink(missing_ok=True)
         tasks.append({"diagram": plan.diagram, "folder": str(folder), "record": len(records) - 1,
+                      "code_version": code_version,
                       "spec_yaml": yaml_dump_typed(spec, schema=DiagramSpec)})
+    if recorded and not resume:
+        raise CampaignError(f"--records {records_folder}: holds the records of "
+                            f"{len(recorded)} of this campaign's trials; pass --resume to "
+                            "continue from them, or another --records folder")
     out.mkdir(parents=True, exist_ok=True)
     AtomicWriteText(out / "campaign.json", json.dumps({**settings, "command": command},
                                                       indent=2) + "\n")
@@ -174,6 +209,11 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
                 record["error"] = result["error"]
             else:
                 record["result"] = result
+                if records_folder is not None:
+                    identity = record["identity"]
+                    WriteRecord(CampaignRecordPath(records_folder, identity["diagram"],
+                                                   identity["controller"], identity["seed"]),
+                                MakeRecord(identity, result, command, CAMPAIGN_IDENTITY))
             bar.Advance(f"{record['diagram']} {record['controller']} seed {record['seed']}: "
                      + ("error" if "error" in result else
                         "goal" if result["reached_goal"] else
@@ -183,6 +223,25 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
     rows = SummarizeTrials(records)
     _WriteResults(out, records, rows, command, time.perf_counter() - started)
     return rows
+
+
+def _Identity(plan: TrialPlan, controller_tag: str, settings: dict) -> dict:
+    """A campaign trial's record identity (`CAMPAIGN_IDENTITY`)."""
+    stem = Path(plan.diagram).stem
+    return {"diagram": stem, "diagram_sha256": settings["diagrams"][stem],
+            "controller": controller_tag, "overrides": list(plan.overrides), "seed": plan.seed}
+
+
+def _ReadKeptRecord(folder: Path, identity: dict) -> dict | None:
+    """The trial's record in `folder`, or None; another trial's or a corrupt record raises."""
+    path = CampaignRecordPath(folder, identity["diagram"], identity["controller"],
+                              identity["seed"])
+    if not path.exists():
+        return None
+    try:
+        return ReadRecord(path, identity, CAMPAIGN_IDENTITY)
+    except RecordError as e:
+        raise CampaignError(str(e)) from e
 
 
 def _CheckNames(diagrams: list[str], controllers: list[str | None]) -> None:

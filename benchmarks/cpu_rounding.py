@@ -87,7 +87,8 @@ def Compare(reference: Path, other: Path) -> tuple[list[str], float]:
 
 def KernelCost(repeats: int) -> None:
     """The batched forecast (five shipped models, float32, one thread) with the shipped kernels
-    and with the same kernels compiled with `fastmath`, interleaved: medians and their ratio."""
+    and with `controller.fastmath` (the kernels before issue 33), interleaved: medians and
+    their ratio."""
     import statistics
     import time
 
@@ -100,24 +101,19 @@ def KernelCost(repeats: int) -> None:
     numba.set_num_threads(1)
     names = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")
     models = [ReadModelFile(ResolveModelPath(f"models/policies/{n}.npz")) for n in names]
-    core = batched.BatchedPredictorCore(models, np.float32)
+    shape = batched.BatchedPredictorCore(models, np.float32).shape
     rng = np.random.default_rng(0)
-    frames = [rng.random(int(np.prod(core.shape))) for _ in range(8)]
+    frames = [rng.random(int(np.prod(shape))) for _ in range(8)]
     goals = np.tile([4.0, 1.0], (len(names), 1))
-    kernels = {"shipped (fastmath off)": (batched._SelfMapRoots, batched._KernelMeans),
-               "fastmath on": (numba.njit(fastmath=True, error_model="numpy")(
-                                   batched._SelfMapRoots.py_func),
-                               numba.njit(fastmath=True, error_model="numpy")(
-                                   batched._KernelMeans.py_func))}
-    times: dict[str, list[float]] = {name: [] for name in kernels}
+    cores = {"shipped (fastmath off)": batched.BatchedPredictorCore(models, np.float32),
+             "fastmath on": batched.BatchedPredictorCore(models, np.float32, fastmath=True)}
+    times: dict[str, list[float]] = {name: [] for name in cores}
     for _ in range(repeats):
-        for name, (roots, means) in kernels.items():
-            batched._SelfMapRoots, batched._KernelMeans = roots, means
+        for name, core in cores.items():
             started = time.perf_counter()
             for frame in frames:
                 core.Predict(frame, goals)
             times[name].append((time.perf_counter() - started) / len(frames) * 1e3)
-    batched._SelfMapRoots, batched._KernelMeans = kernels["shipped (fastmath off)"]
     base = statistics.median(times["fastmath on"])
     print("| kernels | five forecasts, median (ms) | ratio to fastmath on |")
     print("|---|---:|---:|")

@@ -169,7 +169,8 @@ def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: Controller
                   negotiator.GetInputPort(RELATIVE_GOAL))
     if config.forecasts == "batched":
         predictors = inner.AddNamedSystem("nauts.predictors", BatchedGpPredictor(
-            models, names, period=config.dt, precision=config.precision))
+            models, names, period=config.dt, precision=config.precision,
+            fastmath=config.fastmath))
         _CheckObservationSize(predictors, paths[0], setup)
         inner.ConnectInput(observation, predictors.GetInputPort(OBSERVATION))
         inner.Connect(relative_goal.GetOutputPort(RELATIVE_GOAL),

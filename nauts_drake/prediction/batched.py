@@ -58,10 +58,11 @@ module docstring; `python benchmarks/cpu_rounding.py --kernel-cost` times both).
 class BatchedPredictorCore:
     """The N models' predictions for one observation and N relative goals in one evaluation."""
 
-    def __init__(self, models: Sequence[ModelFile], dtype=np.float32):
+    def __init__(self, models: Sequence[ModelFile], dtype=np.float32, fastmath: bool = False):
         if not models:
             raise ValueError("a batched predictor needs at least one model")
         self.dtype = np.dtype(dtype)
+        self._self_map_roots, self._kernel_means = Kernels(fastmath)
         cores = [PredictorCore(model) for model in models]  # float64: the stacked arrays' source
         first = cores[0]
         for model, core in zip(models, cores, strict=True):
@@ -114,10 +115,11 @@ class BatchedPredictorCore:
         """(actions (N, T, 2), states (N, T, 3), latent variances (N,)) for one observation
         (C*H*W or C x H x W, in [0, 1]) and each policy's relative goal (N x 2, metres)."""
         x = self._Prepare(np.asarray(observation, np.float64).reshape(self.shape))
-        x_roots, last_mean = _SelfMapRoots(x, self.w_var, self.b_var, self.layers, self.radius)
-        _KernelMeans(x.astype(self.dtype), self.z, x_roots.astype(self.dtype), self.z_roots,
-                     self._kernel_w_var, self._kernel_b_var, self.radius,
-                     self._polynomial_acos, self._k_mean)
+        x_roots, last_mean = self._self_map_roots(x, self.w_var, self.b_var, self.layers,
+                                                  self.radius)
+        self._kernel_means(x.astype(self.dtype), self.z, x_roots.astype(self.dtype),
+                           self.z_roots, self._kernel_w_var, self._kernel_b_var, self.radius,
+                           self._polynomial_acos, self._k_mean)
         k_obs = self.rb_var[:, None] + self.rw_var[:, None] * self._k_mean  # float64 (N, m)
         goals = np.asarray(goals, np.float64).reshape(len(self), 2)
         d2 = ((self.z_goals - goals[:, None, :]) ** 2).sum(axis=2)
@@ -154,13 +156,13 @@ class BatchedGpPredictor(LeafSystem):
     """
 
     def __init__(self, models: Sequence[ModelFile], names: Sequence[str], period: float,
-                 precision: str = "float32"):
+                 precision: str = "float32", fastmath: bool = False):
         super().__init__()
         if not period > 0:
             raise ValueError(f"predictor period must be positive, got {period}")
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {sorted(PRECISIONS)}, got {precision!r}")
-        self.core = BatchedPredictorCore(models, PRECISIONS[precision])
+        self.core = BatchedPredictorCore(models, PRECISIONS[precision], fastmath)
         self.names = list(names)
         t = self.core.horizon
         self._observation = self.DeclareVectorInputPort(OBSERVATION, int(np.prod(self.core.shape)))
@@ -235,6 +237,23 @@ def _SelfMapRoots(x, w_var, b_var, layers, radius):
                     total += window[i, j] / 2.0
         last[n] = total / (h * w)
     return roots, last
+
+
+def Kernels(fastmath: bool = False):
+    """(self-map kernel, kernel means) compiled without fastmath (the shipped kernels, the same
+    bits on any CPU), or with `fastmath` on the means kernel as before issue 33 (about 8 %
+    faster there; rounds by the CPU numba targets). The fastmath pair is compiled on first use
+    in each process, not cached: numba's cache would not tell it from the shipped pair."""
+    global _FASTMATH_KERNELS
+    if not fastmath:
+        return _SelfMapRoots, _KernelMeans
+    if _FASTMATH_KERNELS is None:
+        _FASTMATH_KERNELS = (_SelfMapRoots, numba.njit(fastmath=True, error_model="numpy")(
+            _KernelMeans.py_func))
+    return _FASTMATH_KERNELS
+
+
+_FASTMATH_KERNELS = None
 
 
 # Abramowitz & Stegun 4.4.46: acos(a) = sqrt(1 - a) (A0 + A1 a + ... + A7 a^7), 0 <= a <= 1.

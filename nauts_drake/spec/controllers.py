@@ -136,6 +136,10 @@ class Nauts:
     """Floating point of the forecasts' kernel: "float32" (the readout stays float64; the gap to
     float64 is in nauts_drake.prediction.batched) or "float64" (the training code's
     arithmetic)."""
+    fastmath: bool = False
+    """Batched forecasts: compile the kernel with numba's fastmath, as before issue 33 (about 8 %
+    faster forecasts; the trajectory then depends on the CPU: docs/benchmark.md, "The same
+    trajectory on any CPU"). Off: the same bits on any x86-64 CPU."""
 
     def Problems(self) -> list[Problem]:
         problems = Problems()

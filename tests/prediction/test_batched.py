@@ -145,3 +145,29 @@ def test_the_forecast_kernels_round_the_same_for_a_generic_cpu_and_for_the_host(
     generic = _ForecastsCompiledFor(tmp_path, "generic")
     assert np.isfinite(host).all() and host.size > 1000
     assert host.tobytes() == generic.tobytes()
+
+
+@pytest.mark.slow
+def test_a_nauts_trial_logs_the_same_bits_for_a_generic_cpu_and_for_the_host(tmp_path):
+    """The README's tall-grass drive with NAUTS, 3 s (15 forecasts), in two fresh processes
+    whose numba targets a generic x86-64 CPU and the host: every logged array is equal."""
+    import os
+    import subprocess
+    import sys
+
+    logs = {}
+    for name in ("host", "generic"):
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / f"numba_{name}")}
+        env.pop("NUMBA_CPU_NAME", None)
+        if name == "generic":
+            env["NUMBA_CPU_NAME"] = "generic"
+        logs[name] = tmp_path / f"{name}.npz"
+        subprocess.run([sys.executable, "-m", "nauts_drake.cli", "simulate",
+                        str(REPO / "diagrams" / "tall_grass.yaml"), "--controller", "nauts",
+                        "--duration", "3", "--logs", str(logs[name]), "--quiet"],
+                       env=env, check=True, cwd=tmp_path, timeout=600, capture_output=True)
+    with np.load(logs["host"]) as host, np.load(logs["generic"]) as generic:
+        assert host.files == generic.files and "policy_weights" in host.files
+        assert np.ptp(host["policy_weights"][host["t"] > 0.3], axis=0).max() > 0  # negotiating
+        for key in host.files:
+            assert host[key].tobytes() == generic[key].tobytes(), key

@@ -151,6 +151,13 @@ def test_the_report_from_records_equals_the_report_from_the_run_folder(tmp_path,
     # The records report links each trial's record, relative to the page.
     page = (tmp_path / "from_records" / "report.html").read_text()
     assert f'href="../results/dev-v{GENERATOR_VERSION}/nauts/c' in page
+    # The command: a records folder's report goes to --out; a folder that is neither is named.
+    from nauts_drake.cli import main
+
+    folder = BenchRecordsFolder(records, "dev", GENERATOR_VERSION)
+    assert main(["bench", "report", str(folder), "--out", str(tmp_path / "cli")]) == 0
+    assert _Table(tmp_path / "cli" / "results.md").startswith(table.rstrip())  # + figures
+    assert main(["bench", "report", str(tmp_path / "from_records" / "nothing")]) == 2
 
 
 def test_a_record_is_small_and_says_where_it_ran():

@@ -143,15 +143,16 @@ def TrajectoryDigest(logs: dict) -> str:
 def MachineInfo() -> dict:
     """Where a trial ran: the CPU's model, its x86-64 level and the SIMD flags that decide which
     kernels the libraries pick, the platform and the libraries' versions."""
-    model, flags = _CpuInfo()
+    from importlib import metadata
+
+    model, family_model, flags = _CpuInfo()
     versions = {}
     for name in LIBRARIES:
         try:
-            module = __import__("pydrake" if name == "drake" else name)
-            versions[name] = getattr(module, "__version__", "unknown")
-        except ImportError:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
             versions[name] = None
-    return {"cpu": model, "isa": IsaLevel(flags),
+    return {"cpu": model, "cpu_family_model": family_model, "isa": IsaLevel(flags),
             "simd": [f for f in SIMD_FLAGS if f in flags],
             "platform": platform.platform(), "python": platform.python_version(), **versions}
 
@@ -183,18 +184,22 @@ def MachineLabel(machine: dict | None) -> str:
     return f"{machine.get('cpu', '?')} ({machine.get('isa', '?')})"
 
 
-def _CpuInfo() -> tuple[str, set[str]]:
-    model, flags = platform.processor() or platform.machine(), set()
+def _CpuInfo() -> tuple[str, str, set[str]]:
+    """(model name, "family/model" numbers, flags) of the first CPU in /proc/cpuinfo (a
+    virtual machine may show only the vendor's family name; the numbers tell its generation)."""
+    model, numbers, flags = platform.processor() or platform.machine(), {}, set()
     try:
         text = Path("/proc/cpuinfo").read_text()
     except OSError:
-        return model, flags
+        return model, "", flags
     for line in text.splitlines():
         key, _, value = line.partition(":")
         key = key.strip()
         if key == "model name" and value.strip():
             model = value.strip()
+        elif key in ("cpu family", "model"):
+            numbers[key] = value.strip()
         elif key == "flags":
             flags = set(value.split())
             break
-    return model, flags
+    return model, f"{numbers.get('cpu family', '?')}/{numbers.get('model', '?')}", flags

@@ -15,6 +15,7 @@ from nauts_drake.evaluation.records import (
     BenchRecordsFolder,
     IsaLevel,
     MachineInfo,
+    MachineLabel,
     MakeRecord,
     ReadRecord,
     RecordPath,
@@ -145,7 +146,7 @@ def test_the_report_from_records_equals_the_report_from_the_run_folder(tmp_path,
     assert len(tables) == 1
     table = tables.pop()
     assert "| nauts | 3 |" in table and "## Where the trials ran" in table
-    assert f"{MachineInfo()['cpu']} ({MachineInfo()['isa']})" in table
+    assert f"| nauts | {MachineLabel(MachineInfo())} (3) |" in table
     assert (tmp_path / "from_records" / "results.csv").read_text() == (
         plain / "results.csv").read_text()
     # The records report links each trial's record, relative to the page.

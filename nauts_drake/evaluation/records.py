@@ -178,10 +178,11 @@ def IsaLevel(flags: set[str]) -> str:
 
 
 def MachineLabel(machine: dict | None) -> str:
-    """A short name for a machine: its CPU model and x86-64 level."""
+    """A short name for a machine: its CPU model, family/model numbers and x86-64 level."""
     if not machine:
         return "unrecorded"
-    return f"{machine.get('cpu', '?')} ({machine.get('isa', '?')})"
+    numbers = f" {machine['cpu_family_model']}" if machine.get("cpu_family_model") else ""
+    return f"{machine.get('cpu', '?')}{numbers} ({machine.get('isa', '?')})"
 
 
 def _CpuInfo() -> tuple[str, str, set[str]]:

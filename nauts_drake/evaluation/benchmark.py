@@ -307,9 +307,9 @@ def _WriteReport(out: Path, settings: dict, trials: list[dict], sections: list[d
                   f"test has 80 % power for a success-rate difference of about "
                   f"{DetectableDifference(n, pooled):.0%} (normal approximation, "
                   "unpaired: the paired McNemar test sees less when failures are shared)."]
-    if any(t["method"] == reference for t in trials):
-        lines += ["", f"## Paired against `{reference}`", "", FormatPairedTable(
-            PairedRows(trials, reference))]
+    paired = PairedRows(trials, reference)
+    if paired:
+        lines += ["", f"## Paired against `{reference}`", "", FormatPairedTable(paired)]
     qualifiers = [r for r in sections if r["method"].startswith("demo_")]
     if qualifiers:
         lines += ["", "## Qualification: the demonstrators by section type", "",

@@ -223,3 +223,22 @@ def test_a_campaign_keeps_records_and_resumes_from_them_alone(tmp_path):
     with pytest.raises(CampaignError, match="holds the records of 2"):
         Campaign([diagram], ["gotogoal"], 2, tmp_path / "plain", progress=False,
                  records=records)
+
+
+def test_diff_records_counts_repeated_trajectories_and_changed_verdicts(tmp_path, fake):
+    from nauts_drake.evaluation.records import DiffRecords, ReadRecords
+
+    for name in ("a", "b"):
+        RunBench("dev", [METHOD], tmp_path / f"run_{name}", courses=3, progress=False,
+                 records=tmp_path / name)
+    folder_b = BenchRecordsFolder(tmp_path / "b", "dev", GENERATOR_VERSION)
+    changed = ReadRecords(folder_b)[1]
+    changed["trajectory"] = "f" * 16
+    changed["result"] = {**changed["result"], "reached_goal": False, "failure": "shock"}
+    WriteRecord(RecordPath(folder_b, METHOD, changed["course"], changed["seed"]), changed)
+    [row] = DiffRecords(BenchRecordsFolder(tmp_path / "a", "dev", GENERATOR_VERSION), folder_b)
+    assert (row["shared"], row["same_trajectory"]) == (3, 2)
+    expected = 0 if changed["course"] % 2 else 1  # the fake succeeds on even courses
+    assert row["verdict_changes"] == 1
+    assert row["changed"][0].endswith("-> shock")
+    assert row["successes"][0] - row["successes"][1] == expected

@@ -66,6 +66,16 @@ def AddParser(commands, groups: OptionGroups) -> None:
                         "out/bench/report-<records folder's name>)")
     report.set_defaults(run=RunReport)
 
+    diff = actions.add_parser(
+        "diff", parents=[groups.common], help="do two records folders repeat each other?",
+        description="Per method, the trials two records folders share (e.g. a row run again on "
+        "another machine): how many repeat the same trajectory (equal digests), how many "
+        "reach another verdict, and which machines made each side.")
+    diff.add_argument("first", metavar="RECORDS")
+    diff.add_argument("second", metavar="RECORDS")
+    diff.add_argument("--labels", nargs=2, default=("first", "second"), metavar=("A", "B"))
+    diff.set_defaults(run=RunDiff)
+
     rejudge = actions.add_parser(
         "rejudge", parents=[groups.common],
         help="judge a run of an older generator version by this version's failure rules",
@@ -129,4 +139,20 @@ def RunRejudge(args: argparse.Namespace) -> int:
     if not (Path(args.source) / "bench.json").is_file():
         raise BenchError(f"{args.source}: no bench.json (not a `bench run --out` folder)")
     print(Rejudge(args.source, args.out).read_text())
+    return 0
+
+
+def RunDiff(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from nauts_drake.evaluation.records import DiffRecords, FormatDiff, HasRecords
+    from nauts_drake.jobs.bench import BenchError
+
+    for folder in (args.first, args.second):
+        if not HasRecords(folder):
+            raise BenchError(f"{folder}: not a records folder (no <method>/c<course>_s<seed>.json)")
+    rows = DiffRecords(Path(args.first), Path(args.second))
+    if not rows:
+        raise BenchError(f"{args.first} and {args.second} share no trial")
+    print(FormatDiff(rows, tuple(args.labels)))
     return 0

@@ -204,3 +204,51 @@ def _CpuInfo() -> tuple[str, str, set[str]]:
             flags = set(value.split())
             break
     return model, f"{numbers.get('cpu family', '?')}/{numbers.get('model', '?')}", flags
+
+
+def DiffRecords(first: str | Path, second: str | Path) -> list[dict]:
+    """Per method, the trials two records folders share: how many, how many repeat the same
+    trajectory (equal digests), how many reach another verdict, and which machines made each
+    side (e.g. a row run again on another machine, or with another kernel)."""
+    def Index(folder):
+        return {(r["method"], int(r["course"]), int(r["seed"])): r for r in ReadRecords(folder)}
+
+    a, b = Index(first), Index(second)
+    rows = []
+    for method in dict.fromkeys(m for m, _, _ in sorted(a)):
+        shared = sorted(k for k in a if k[0] == method and k in b)
+        if not shared:
+            continue
+        verdicts = [(Verdict(a[k]["result"]), Verdict(b[k]["result"])) for k in shared]
+        rows.append({
+            "method": method, "shared": len(shared),
+            "same_trajectory": sum(a[k].get("trajectory") is not None
+                                   and a[k].get("trajectory") == b[k].get("trajectory")
+                                   for k in shared),
+            "verdict_changes": sum(x != y for x, y in verdicts),
+            "changed": [f"c{k[1]} s{k[2]}: {x} -> {y}"
+                        for k, (x, y) in zip(shared, verdicts, strict=True) if x != y],
+            "successes": (sum(x == "goal" for x, _ in verdicts),
+                          sum(y == "goal" for _, y in verdicts)),
+            "machines": (sorted({MachineLabel(a[k].get("machine")) for k in shared}),
+                         sorted({MachineLabel(b[k].get("machine")) for k in shared}))})
+    return rows
+
+
+def Verdict(result: dict) -> str:
+    """"goal", the failure, or how the run stopped."""
+    if result.get("reached_goal"):
+        return "goal"
+    return str(result.get("failure") or result.get("stopped") or "none")
+
+
+def FormatDiff(rows: list[dict], labels: tuple[str, str]) -> str:
+    lines = [f"| method | shared trials | same trajectory | verdict changes | successes "
+             f"{labels[0]} / {labels[1]} | machines {labels[0]} | machines {labels[1]} | "
+             "changed |", "|---|---:|---:|---:|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['method']} | {r['shared']} | {r['same_trajectory']} | "
+                     f"{r['verdict_changes']} | {r['successes'][0]} / {r['successes'][1]} | "
+                     f"{'; '.join(r['machines'][0])} | {'; '.join(r['machines'][1])} | "
+                     f"{'; '.join(r['changed']) or '—'} |")
+    return "\n".join(lines)

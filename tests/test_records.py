@@ -242,3 +242,19 @@ def test_diff_records_counts_repeated_trajectories_and_changed_verdicts(tmp_path
     assert row["verdict_changes"] == 1
     assert row["changed"][0].endswith("-> shock")
     assert row["successes"][0] - row["successes"][1] == expected
+
+
+def test_a_record_gives_back_the_result_it_was_made_of():
+    from nauts_drake.evaluation.records import TrialResult
+
+    result = {"reached_goal": True, "time_s": 12.5, "sections": [{"type": "mud"}],
+              "leaders": {"leader": ["a", "a", "tie", "b", "b", "b"],
+                          "margin": [0.2, 0.1, 0.0, 0.3, 0.3, 0.2],
+                          "section": ["mud"] * 4 + ["gravel"] * 2},
+              "code_version": "abc", "machine": {"cpu": "x"}, "trajectory": "1" * 16}
+    identity = {"suite": "dev", "generator_version": 4, "method": "nauts", "overrides": [],
+                "course": 1, "seed": 1}
+    record = MakeRecord(identity, result)
+    assert record["result"]["leaders"]["leader"] == [["a", 2], ["tie", 1], ["b", 3]]
+    assert "machine" not in record["result"] and record["machine"] == {"cpu": "x"}
+    assert TrialResult(json.loads(json.dumps(record))) == result

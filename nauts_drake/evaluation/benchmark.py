@@ -44,7 +44,7 @@ from nauts_drake.evaluation.adaptation import (
 )
 from nauts_drake.evaluation.html_report import WriteHtmlReport
 from nauts_drake.evaluation.paired import BootstrapMean, DetectableDifference, ExactMcNemar, Wilson
-from nauts_drake.evaluation.records import MachineLabel, ReadRecords, RecordPath
+from nauts_drake.evaluation.records import MachineLabel, ReadRecords, RecordPath, TrialResult
 from nauts_drake.evaluation.report import ReadTrialResult
 from nauts_drake.evaluation.sections import IsTrue, Qualification, QualificationVerdict
 from nauts_drake.io import AtomicWriteBytes, AtomicWriteText
@@ -144,7 +144,7 @@ def _Trials(out: str | Path, records: str | Path | None,
         for record in ReadRecords(records):
             key = (record["method"], int(record["course"]), int(record["seed"]))
             if keys is None or key in keys:
-                found[key] = (record["result"], None)
+                found[key] = (TrialResult(record), None)
     for folder in sorted(Path(out).glob("trials/*/c*/seed*")) if out is not None else []:
         key = BenchTrialKeys(folder)
         if key in found or (records is not None and keys is not None and key not in keys):

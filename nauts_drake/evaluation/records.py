@@ -7,7 +7,8 @@ A record is a JSON object with
   overrides (as the run applied them), the course and the scenario seed; a resume refuses a
   record whose identity is not the trial's, naming the field;
 - `result`: the trial's `result.json` (the verdict, the metrics, the score, the section
-  crossings, NAUTS's leader sequence at 2 Hz), with its own `machine` and `trajectory` fields;
+  crossings, NAUTS's leader sequence at 2 Hz, its leaders and sections as runs), less the
+  fields kept beside it (`WHERE`); `TrialResult(record)` gives the result as it was;
 - where it ran and with what: `machine` (`MachineInfo`: the CPU, its instruction-set level, the
   libraries that pick kernels by CPU) and `code_version` (the commit), and the command;
 - `trajectory`: a digest of the trial's logged arrays (`TrajectoryDigest`), so that two records
@@ -29,7 +30,7 @@ from pathlib import Path
 
 from nauts_drake.io import AtomicWriteText, UserInputError
 
-RECORD_VERSION = 1
+RECORD_VERSION = 2
 IDENTITY = ("suite", "generator_version", "method", "overrides", "course", "seed")
 """The fields that name the benchmark trial a record is of: all must match for a resume to use
 it."""
@@ -63,13 +64,48 @@ def MakeRecord(identity: dict, result: dict, command: str = "",
     missing = [key for key in fields if key not in identity]
     if missing:
         raise ValueError(f"a record needs {', '.join(missing)}")
+    stored = {k: v for k, v in result.items() if k not in WHERE}
+    if isinstance(stored.get("leaders"), dict):
+        stored["leaders"] = {k: RunLengths(v) if k in RUN_LENGTH_KEYS else v
+                             for k, v in stored["leaders"].items()}
     return {"record_version": RECORD_VERSION,
             **{key: identity[key] for key in fields},
             "code_version": result.get("code_version", "unknown"),
             "machine": result.get("machine"),
             "trajectory": result.get("trajectory"),
             "command": command,
-            "result": result}
+            "result": stored}
+
+
+WHERE = ("code_version", "machine", "trajectory")
+"""The result's fields a record keeps once, beside the identity (and `TrialResult` puts back)."""
+RUN_LENGTH_KEYS = ("leader", "section")
+"""A leader sequence's lists that a record keeps as [value, count] runs (most of a NAUTS
+record otherwise)."""
+
+
+def TrialResult(record: dict) -> dict:
+    """The trial's `result.json` as it was, from its record."""
+    result = dict(record["result"])
+    if isinstance(result.get("leaders"), dict):
+        result["leaders"] = {k: FromRunLengths(v) if k in RUN_LENGTH_KEYS else v
+                             for k, v in result["leaders"].items()}
+    result.update({key: record.get(key) for key in WHERE})
+    return result
+
+
+def RunLengths(values: list) -> list[list]:
+    runs: list[list] = []
+    for value in values:
+        if runs and runs[-1][0] == value:
+            runs[-1][1] += 1
+        else:
+            runs.append([value, 1])
+    return runs
+
+
+def FromRunLengths(runs: list[list]) -> list:
+    return [value for value, count in runs for _ in range(int(count))]
 
 
 def WriteRecord(path: str | Path, record: dict) -> Path:

@@ -39,6 +39,7 @@ from nauts_drake.evaluation.records import (
     MakeRecord,
     ReadRecord,
     RecordError,
+    TrialResult,
     WriteRecord,
 )
 from nauts_drake.evaluation.report import (
@@ -179,7 +180,7 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
             kept = _ReadKeptRecord(records_folder, record["identity"])
             if kept is not None:
                 recorded.append(kept)
-                record["result"] = kept["result"]
+                record["result"] = TrialResult(kept)
                 continue
         if resume and (folder / "result.json").exists():
             finished = ReadTrialResult(folder / "result.json")

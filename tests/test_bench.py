@@ -463,6 +463,24 @@ def test_rejudge_cuts_a_trial_at_a_shock_the_new_rules_see_and_copies_the_rest(t
     recorded = json.loads((tmp_path / "v3/bench.json").read_text())
     assert recorded["generator_version"] == GENERATOR_VERSION
     assert recorded["rejudged_from"]["verdicts_changed"] == 1
+    # With records: a method this code does not know is refused; a known one (the bumped
+    # trial as GoToGoal's) gets its new verdict recorded under this version, and the
+    # rejudged run's report reads those records.
+    from nauts_drake.evaluation.records import BenchRecordsFolder, ReadRecord, RecordPath
+
+    with pytest.raises(BenchError, match="'bumped' is not one this code knows"):
+        Rejudge(source, tmp_path / "v3_records", records=tmp_path / "records")
+    for method in ("smooth", "stuck"):
+        import shutil
+
+        shutil.rmtree(source / "trials" / method)
+    (source / "trials" / "bumped").rename(source / "trials" / "gotogoal")
+    Rejudge(source, tmp_path / "v3_records", records=tmp_path / "records")
+    record = ReadRecord(RecordPath(BenchRecordsFolder(tmp_path / "records", "dev",
+                                                      GENERATOR_VERSION), "gotogoal", course, seed))
+    assert record["result"]["failure"] == "shock" and record["trajectory"]
+    text = (tmp_path / "v3_records" / "results.md").read_text()
+    assert "trials from the records in" in text and "| gotogoal | 1 | 0/1 " in text
     # A source whose course differs in more than its failure rules is refused.
     path.write_text(yaml_dump_typed(dc.replace(older, scenario=dc.replace(
         older.scenario, time_limit=1.0)), schema=DiagramSpec))

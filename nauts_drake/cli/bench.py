@@ -85,6 +85,10 @@ def AddParser(commands, groups: OptionGroups) -> None:
         "rescored, the others are copied. Writes a new run folder and its report.")
     rejudge.add_argument("source", metavar="DIR", help="the finished run")
     rejudge.add_argument("--out", required=True, metavar="DIR", help="the rejudged run")
+    rejudge.add_argument("--records", default=RECORDS_ROOT, metavar="DIR",
+                         help=f"where the rejudged trials' records go (default {RECORDS_ROOT})")
+    rejudge.add_argument("--no-records", dest="records", action="store_const", const=None,
+                         help="keep no records")
     rejudge.set_defaults(run=RunRejudge)
 
 
@@ -138,7 +142,7 @@ def RunRejudge(args: argparse.Namespace) -> int:
 
     if not (Path(args.source) / "bench.json").is_file():
         raise BenchError(f"{args.source}: no bench.json (not a `bench run --out` folder)")
-    print(Rejudge(args.source, args.out).read_text())
+    print(Rejudge(args.source, args.out, records=args.records).read_text())
     return 0
 
 

@@ -281,7 +281,7 @@ def MeasureBenchTrial(task: dict, logs: dict, summary: dict) -> dict:
     return measured
 
 
-def Rejudge(source: str | Path, out: str | Path) -> Path:
+def Rejudge(source: str | Path, out: str | Path, records: str | Path | None = None) -> Path:
     """A finished bench run of an older generator version judged by this version's rules,
     where only the rules differ: every course diagram of `source` must equal this version's
     but for `failure`. Each trial's logs replay through `TrialJudge` with this version's
@@ -289,7 +289,8 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
     only stops the simulation). A trial that a rule the old version did not have ends before
     its recorded end (`NewVerdict`) is cut there, and its result, metrics, score and crossings
     are recomputed; the others are copied as they were. Writes a bench run folder (bench.json
-    records the source); returns results.md's path."""
+    records the source) and, with `records`, each rejudged trial's record under this version's
+    records folder (none may be there yet); returns results.md's path."""
     import shutil
 
     from pydrake.common.yaml import yaml_dump_typed
@@ -312,6 +313,19 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
     added = FailuresAddedSince(recorded.get("generator_version"))
     changed = 0
     folders = sorted(source.glob("trials/*/c*/seed*"))
+    suite_name = recorded.get("suite", "?")
+    folder_of_records = (BenchRecordsFolder(records, suite_name, GENERATOR_VERSION)
+                         if records is not None else None)
+    if folder_of_records is not None:
+        for folder in folders:
+            method, course, seed = BenchTrialKeys(folder)
+            if method not in METHODS:
+                raise BenchError(f"{folder}: method {method!r} is not one this code knows; its "
+                                 "record would have no overrides (rejudge with --no-records)")
+            if RecordPath(folder_of_records, method, course, seed).exists():
+                raise BenchError(f"--records {records}: already holds "
+                                 f"{RecordPath(folder_of_records, method, course, seed)}")
+    kept = []
     for folder in folders:
         result = ReadTrialResult(folder / "result.json")
         if result is None or not (folder / "logs.npz").exists():
@@ -332,9 +346,13 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
                                 terrain=scenario.terrain)
         target = out / "trials" / method / f"c{course}" / f"seed{seed}"
         target.mkdir(parents=True, exist_ok=True)
+        kept.append((method, course, seed))
         if not NewVerdict(verdict, result, added):
             shutil.copy2(folder / "logs.npz", target / "logs.npz")
             AtomicWriteText(target / "result.json", json.dumps(result, indent=2) + "\n")
+            if folder_of_records is not None:
+                WriteRecord(RecordPath(folder_of_records, method, course, seed), MakeRecord(
+                    _Identity(suite_name, method, course, seed), result, "bench rejudge"))
             continue
         changed += 1
         keep = logs["t"] <= verdict.time_s + 1e-9
@@ -354,10 +372,20 @@ def Rejudge(source: str | Path, out: str | Path) -> Path:
         # version stay the source's: the trajectory was simulated there
         AtomicWriteBytes(target / "logs.npz", NpzBytes(logs))
         AtomicWriteText(target / "result.json", json.dumps(summary, indent=2) + "\n")
+        if folder_of_records is not None:
+            WriteRecord(RecordPath(folder_of_records, method, course, seed), MakeRecord(
+                _Identity(suite_name, method, course, seed), summary, "bench rejudge"))
     settings = {**recorded, "generator_version": GENERATOR_VERSION,
                 "rejudged_from": {"folder": str(source),
                                   "generator_version": recorded.get("generator_version"),
                                   "trials": len(folders), "verdicts_changed": changed}}
+    settings.pop("records", None)  # the source's records are of its own version
+    settings.pop("pairs", None)
+    if folder_of_records is not None:
+        settings["records"] = str(folder_of_records)
+        settings["pairs"] = sorted({(c, s) for _, c, s in kept})
+        settings["methods"] = list(dict.fromkeys([*settings.get("methods", []),
+                                                  *(m for m, _, _ in kept)]))
     AtomicWriteText(out / "bench.json", json.dumps(settings, indent=2) + "\n")
     return Report(out)
 

@@ -119,8 +119,13 @@ def ReadTrials(out: str | Path, records: str | Path | None = None,
     """(trial rows, section rows): with `records`, of the records there (only `keys`, the
     (method, course, seed) of a run, when given) and of the trials under OUT/trials that raised
     and have no record; else of every trial folder under OUT/trials (errors included)."""
+    return _Rows(_Trials(out, _Load(records), keys))
+
+
+def _Rows(entries: list[tuple]) -> tuple[list[dict], list[dict]]:
+    """`ReadTrials`' rows of `_Trials` entries."""
     trials, sections = [], []
-    for method, course, seed, result, error in _Trials(out, records, keys):
+    for method, course, seed, result, error in entries:
         row = {"method": method, "course": course, "seed": seed}
         if result is not None:
             row.update({k: result.get(k) for k in TRIAL_FIELDS if k not in row})
@@ -136,12 +141,18 @@ def ReadTrials(out: str | Path, records: str | Path | None = None,
     return trials, sections
 
 
-def _Trials(out: str | Path, records: str | Path | None,
-            keys: set[tuple[str, int, int]] | None):
-    """(method, course, seed, result or None, error text or None) of each trial, sorted."""
+def _Load(records: str | Path | None) -> list[dict] | None:
+    return ReadRecords(records) if records is not None else None
+
+
+def _Trials(out: str | Path | None, records: list[dict] | None,
+            keys: set[tuple[str, int, int]] | None) -> list[tuple]:
+    """(method, course, seed, result or None, error text or None) of each trial, sorted: from
+    `records` (read records; only `keys` when given), then the trial folders under OUT/trials
+    that have none."""
     found: dict[tuple[str, int, int], tuple[dict | None, str | None]] = {}
     if records is not None:
-        for record in ReadRecords(records):
+        for record in records:
             key = (record["method"], int(record["course"]), int(record["seed"]))
             if keys is None or key in keys:
                 found[key] = (TrialResult(record), None)
@@ -155,8 +166,7 @@ def _Trials(out: str | Path, records: str | Path | None,
         elif (folder / "error.txt").exists():
             lines = (folder / "error.txt").read_text().strip().splitlines()
             found[key] = (None, lines[-1] if lines else "error")
-    for key in sorted(found):
-        yield (*key, *found[key])
+    return [(*key, *found[key]) for key in sorted(found)]
 
 
 def ReadLeaderSequences(out: str | Path, records: str | Path | None = None,
@@ -164,11 +174,16 @@ def ReadLeaderSequences(out: str | Path, records: str | Path | None = None,
                         ) -> dict[str, list[dict]]:
     """Per method, the `LeaderSequence` of each NAUTS trial: from its result, or recomputed
     from its logs (a run made before results kept them)."""
+    return _Leaders(out, _Trials(out, _Load(records), keys))
+
+
+def _Leaders(out: str | Path | None, entries: list[tuple]) -> dict[str, list[dict]]:
+    """`ReadLeaderSequences` of `_Trials` entries."""
     from nauts_drake.evaluation.adaptation import LeaderSequence
     from nauts_drake.world.courses import GenerateCourse
 
     found: dict[str, list[dict]] = {}
-    for method, course, seed, result, _ in _Trials(out, records, keys):
+    for method, course, seed, result, _ in entries:
         if result is None:
             continue
         sequence = result.get("leaders")
@@ -253,9 +268,10 @@ def Report(out: str | Path, reference: str = "nauts", wall_s: float | None = Non
     out = Path(out)
     settings = json.loads((out / "bench.json").read_text()) if (out / "bench.json").exists() else {}
     records, keys = RunRecords(out, settings)
-    trials, sections = ReadTrials(out, records, keys)
-    leaders = ReadLeaderSequences(out, records, keys)
-    return _WriteReport(out, settings, trials, sections, leaders, reference, wall_s, figures)
+    entries = _Trials(out, _Load(records), keys)  # every record and result read once
+    trials, sections = _Rows(entries)
+    return _WriteReport(out, settings, trials, sections, _Leaders(out, entries), reference,
+                        wall_s, figures)
 
 
 def ReportRecords(records: str | Path, out: str | Path, reference: str = "nauts",
@@ -269,8 +285,9 @@ def ReportRecords(records: str | Path, out: str | Path, reference: str = "nauts"
                 "commands": list(dict.fromkeys(r.get("command") or "" for r in found)),
                 "records": str(records)}
     settings["commands"] = [c for c in settings["commands"] if c]
-    trials, sections = ReadTrials(None, records)
-    leaders = ReadLeaderSequences(None, records)
+    entries = _Trials(None, found, None)
+    trials, sections = _Rows(entries)
+    leaders = _Leaders(None, entries)
     for trial in trials:
         trial["record"] = RecordPath(records, trial["method"], trial["course"], trial["seed"])
     return _WriteReport(out, settings, trials, sections, leaders, reference, None, figures)

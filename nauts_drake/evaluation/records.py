@@ -165,11 +165,11 @@ def HasRecords(folder: str | Path) -> bool:
 def TrajectoryDigest(logs: dict) -> str:
     """sha256 (first 16 hex digits) over the names, shapes, dtypes and bytes of the logged
     arrays in `TRAJECTORY_KEYS`: equal digests, equal trajectories to the last bit."""
+    import numpy as np
+
     digest = hashlib.sha256()
     for key in TRAJECTORY_KEYS:
         if key in logs:
-            import numpy as np
-
             array = np.ascontiguousarray(logs[key])
             digest.update(f"{key}{array.shape}{array.dtype.str}".encode())
             digest.update(array.tobytes())

@@ -121,19 +121,25 @@ np.save(sys.argv[1], np.concatenate(out))
 def _ForecastsCompiledFor(tmp_path: Path, cpu_name: str | None) -> np.ndarray:
     """The shipped models' batched forecasts (float32 and float64) in a fresh process whose
     numba compiles for `cpu_name` (None: the host), with a cache of its own."""
-    import os
     import subprocess
     import sys
 
-    name = cpu_name or "host"
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / f"numba_{name}")}
+    out = tmp_path / f"{cpu_name or 'host'}.npy"
+    subprocess.run([sys.executable, "-c", _FORECAST_SCRIPT, str(out), *map(str, PATHS)],
+                   env=_NumbaEnvironment(tmp_path, cpu_name), check=True, cwd=REPO, timeout=300)
+    return np.load(out)
+
+
+def _NumbaEnvironment(tmp_path: Path, cpu_name: str | None) -> dict[str, str]:
+    """This process's environment with numba compiling for `cpu_name` (None: the host) into a
+    cache folder of its own."""
+    import os
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / f"numba_{cpu_name or 'host'}")}
     env.pop("NUMBA_CPU_NAME", None)
     if cpu_name:
         env["NUMBA_CPU_NAME"] = cpu_name
-    out = tmp_path / f"{name}.npy"
-    subprocess.run([sys.executable, "-c", _FORECAST_SCRIPT, str(out), *map(str, PATHS)],
-                   env=env, check=True, cwd=REPO, timeout=300)
-    return np.load(out)
+    return env
 
 
 def test_the_forecast_kernels_round_the_same_for_a_generic_cpu_and_for_the_host(tmp_path):
@@ -151,21 +157,17 @@ def test_the_forecast_kernels_round_the_same_for_a_generic_cpu_and_for_the_host(
 def test_a_nauts_trial_logs_the_same_bits_for_a_generic_cpu_and_for_the_host(tmp_path):
     """The README's tall-grass drive with NAUTS, 3 s (15 forecasts), in two fresh processes
     whose numba targets a generic x86-64 CPU and the host: every logged array is equal."""
-    import os
     import subprocess
     import sys
 
     logs = {}
     for name in ("host", "generic"):
-        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / f"numba_{name}")}
-        env.pop("NUMBA_CPU_NAME", None)
-        if name == "generic":
-            env["NUMBA_CPU_NAME"] = "generic"
         logs[name] = tmp_path / f"{name}.npz"
         subprocess.run([sys.executable, "-m", "nauts_drake.cli", "simulate",
                         str(REPO / "diagrams" / "tall_grass.yaml"), "--controller", "nauts",
                         "--duration", "3", "--logs", str(logs[name]), "--quiet"],
-                       env=env, check=True, cwd=tmp_path, timeout=600, capture_output=True)
+                       env=_NumbaEnvironment(tmp_path, None if name == "host" else name),
+                       check=True, cwd=tmp_path, timeout=600, capture_output=True)
     with np.load(logs["host"]) as host, np.load(logs["generic"]) as generic:
         assert host.files == generic.files and "policy_weights" in host.files
         assert np.ptp(host["policy_weights"][host["t"] > 0.3], axis=0).max() > 0  # negotiating

@@ -159,7 +159,8 @@ def test_collector_resume_refuses_other_settings_and_never_shrinks_a_dataset(tmp
     out = tmp_path / "d"
     WriteShard(out / "MaxSpeed" / "concrete_e00000.npz", _Shard(episode=0))
     record = {"policies": ["MaxSpeed"], "terrains": ["concrete"], "samples_per_policy": 200,
-              "seed": 0, "dt": 0.2, "horizon": 9, "command": "x", "complete": False}
+              "seed": 0, "dt": 0.2, "horizon": 9, "bearing": "full", "command": "x",
+              "complete": False}
     (out / "collection.json").write_text(json.dumps(record))
     before = {p: p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
     kwargs = dict(policies=["max_speed"], seed=0, progress=False, resume=True, out=out)

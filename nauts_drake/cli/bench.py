@@ -66,6 +66,20 @@ def AddParser(commands, groups: OptionGroups) -> None:
                         "out/bench/report-<records folder's name>)")
     report.set_defaults(run=RunReport)
 
+    competence = actions.add_parser(
+        "competence", parents=[groups.common],
+        help="each learned policy alone against its own demonstrator (the competence ratio)",
+        description="From a records folder (e.g. results/bench/dev-v4, after `bench run "
+        "--methods competence` or `competence@SET`): per policy, the learned row alone and its "
+        "demonstrator on the pairs both ran -- success with Wilson intervals, the competence "
+        "ratio (learned / demonstrator successes), discordant pairs and McNemar p, scores, "
+        "falls off the edge, other failures, median pace, section crossings by type.")
+    competence.add_argument("records", metavar="RECORDS")
+    competence.add_argument("--models", nargs="+", default=[""], metavar="SET",
+                            help="model sets (models/policies/<SET>/) whose alone rows to "
+                            "judge; '' or 'shipped' for the shipped models (default)")
+    competence.set_defaults(run=RunCompetence)
+
     diff = actions.add_parser(
         "diff", parents=[groups.common], help="do two records folders repeat each other?",
         description="Per method, the trials two records folders share (e.g. a row run again on "
@@ -133,6 +147,30 @@ def RunReport(args: argparse.Namespace) -> int:
         return 0
     raise BenchError(f"{args.folder}: neither a `bench run --out` folder (no trials folder, "
                      "no bench.json) nor a records folder (no <method>/c<course>_s<seed>.json)")
+
+
+def RunCompetence(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from nauts_drake.evaluation.benchmark import ReadTrials
+    from nauts_drake.evaluation.competence import CompetenceRows, FormatCompetence
+    from nauts_drake.evaluation.records import HasRecords
+    from nauts_drake.jobs.bench import BenchError
+
+    folder = Path(args.records)
+    if not HasRecords(folder):
+        raise BenchError(f"{folder}: not a records folder (no <method>/c<course>_s<seed>.json)")
+    trials, sections = ReadTrials(None, folder)
+    for model_set in args.models:
+        model_set = "" if model_set == "shipped" else model_set
+        rows = CompetenceRows(trials, sections, model_set)
+        if not rows:
+            suffix = f"@{model_set}" if model_set else ""
+            raise BenchError(f"{folder}: no learned row alone_*{suffix} shares a pair with its "
+                             f"demonstrator (run `bench run --methods competence{suffix}` first)")
+        print(f"## {model_set or 'shipped'} models, {folder}\n")
+        print(FormatCompetence(rows) + "\n")
+    return 0
 
 
 def RunRejudge(args: argparse.Namespace) -> int:

@@ -31,6 +31,10 @@ def AddParser(commands, groups: OptionGroups) -> None:
                          help="sample step, seconds (default 0.2: the paper's 5 Hz)")
     collect.add_argument("--horizon", type=int, default=9,
                          help="prediction horizon T in steps (default 9, the paper's)")
+    collect.add_argument("--bearing", choices=("full", "narrow"), default="full",
+                         help="the goal's bearing from the start: 'full' uniform over the whole "
+                         "circle (default), 'narrow' nearly ahead (the draw of the shipped "
+                         "behaviour-cloned models' data)")
     collect.add_argument("--set", dest="overrides", action="append", default=[],
                          metavar="FIELD=VALUE",
                          help="override one field of every episode's spec (repeatable), e.g. "
@@ -48,7 +52,8 @@ def Run(args: argparse.Namespace) -> int:
                      seed=args.seed, workers=args.workers, executor=args.executor,
                      address=args.address, resume=args.resume, dt=args.dt,
                      horizon=args.horizon, progress=not args.quiet,
-                     command=CommandLine(), overrides=tuple(args.overrides))
+                     command=CommandLine(), overrides=tuple(args.overrides),
+                     bearing=args.bearing)
     for line in report.failed:
         print(f"nauts-drake: failed episode: {line}", file=sys.stderr)
     print(json.dumps(dc.asdict(report)))

@@ -28,6 +28,10 @@ def AddParser(commands, groups: OptionGroups) -> None:
     train.add_argument("--inducing", type=int, default=128,
                        help="inducing inputs m (default 128)")
     train.add_argument("--seed", type=int, default=0, help="seed (batches, inducing choice)")
+    train.add_argument("--goal-input", choices=("hindsight", "teacher"), default="hindsight",
+                       help="the model's goal input: the displacement reached at T (default, "
+                       "the paper's) or the teacher's goal clipped to the policy's reach "
+                       "(what the predictor asks at run time)")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.add_argument("--recalibrate", action="store_true",
                        help="do not train: add the per-output noise and fresh held-out metrics "
@@ -48,6 +52,6 @@ def Run(args: argparse.Namespace) -> int:
         return 0
     report = TrainPolicies(Path(args.data), policies, Path(args.out), args.optimizer,
                            args.steps, args.inducing, args.seed, progress=not args.quiet,
-                           command=CommandLine())
+                           command=CommandLine(), goal_input=args.goal_input)
     print(json.dumps(report))
     return 0

@@ -56,6 +56,18 @@ def MakeSamples(planar_estimate: np.ndarray, planar_truth: np.ndarray, command: 
             "bumpiness": bumpiness.reshape(len(at))}
 
 
+def TeacherGoals(planar_estimate: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """The episode's goal [x, y] (world, m) seen from each estimated pose (S, 3) [x, y, yaw]:
+    (S, 2) [dx, dy] in the robot frame -- what the controller's `relative_goal` carried then
+    (the goal the teacher drove to), unlike the hindsight goal never short of the real one."""
+    goal = np.asarray(goal, np.float64)[:2]
+    poses = np.zeros((len(planar_estimate), 3))
+    poses[:, :2] = goal
+    return np.stack([RelativePoses(np.asarray(p, np.float64)[:3], poses[k])[:2]
+                     for k, p in enumerate(planar_estimate)]) if len(planar_estimate) else \
+        np.zeros((0, 2))
+
+
 def PlanarTruth(true_pose: np.ndarray) -> np.ndarray:
     """[x, y, yaw] from logged true poses (rows, 6) [x, y, z, roll, pitch, yaw]."""
     return np.stack([true_pose[:, 0], true_pose[:, 1], true_pose[:, 5]], axis=1)

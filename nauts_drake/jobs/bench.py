@@ -6,6 +6,10 @@
   repeat r runs with scenario seed `TrialSeed(c, r)` (c itself for r = 0).
 - `METHODS` names every row the benchmark runs: a method is overrides on the course's diagram
   (the controller block swapped in, its settings), as `nauts-drake campaign --set` takes them.
+  A model set (a folder `models/policies/<set>/` holding the five policy model files, e.g.
+  retrained ones) adds the learned rows on it as `<row>@<set>` (`alone_MaxSpeed@<set>`,
+  `nauts@<set>`, `uniform_blend@<set>`); `METHOD_SETS` name groups of rows (`competence`:
+  each learned policy alone and each demonstrator, `competence@<set>` on a model set).
 - `Generate(suite, out)` writes each course's diagram (`OUT/courses/c<course>_s<seed>.yaml`:
   the shipped `diagrams/bench/base.yaml` with the course's scenario), its difficulty metrics
   (`OUT/courses.csv`) and, with `figure`, top views of six courses that together show the
@@ -149,7 +153,49 @@ def _Methods() -> dict[str, Method]:
     return {m.name: m for m in methods}
 
 
-METHODS: dict[str, Method] = _Methods()
+MODELS = REPO / "models" / "policies"
+
+
+def ModelSets(root: Path = MODELS) -> list[str]:
+    """The model sets: the folders under `models/policies/` that hold all five policy models."""
+    return sorted(folder.name for folder in root.iterdir() if folder.is_dir()
+                  and all((folder / f"{p}.npz").exists() for p in POLICIES)) \
+        if root.is_dir() else []
+
+
+def _ModelSetMethods(name: str) -> list[Method]:
+    """The learned rows on model set `name` (see the module docstring)."""
+    files = [f"models/policies/{name}/{p}.npz" for p in POLICIES]
+    return [
+        Method(f"nauts@{name}", (f"controller=!Nauts {{policies: [{', '.join(files)}]}}",),
+               f"NAUTS, the shipped default, on the {name} models"),
+        Method(f"uniform_blend@{name}",
+               (f"controller=!Nauts {{objective: uniform, policies: [{', '.join(files)}]}}",),
+               f"the five {name} forecasts blended with w = 1/N"),
+        *(Method(f"alone_{p}@{name}", (f"controller=!Nauts {{policies: [{f}]}}",),
+                 f"the learned {p} policy of the {name} models alone")
+          for p, f in zip(POLICIES, files, strict=True))]
+
+
+METHODS: dict[str, Method] = {**_Methods(), **{m.name: m for name in ModelSets()
+                                               for m in _ModelSetMethods(name)}}
+COMPETENCE = (*(f"alone_{p}" for p in POLICIES), *(f"demo_{d}" for d in DEMONSTRATORS))
+"""The rows of the competence table: each learned policy alone, then each demonstrator."""
+
+
+def ExpandMethods(names: list[str]) -> list[str]:
+    """`names` with each method set replaced by its rows (`competence`, `competence@<set>`),
+    in order."""
+    rows: list[str] = []
+    for name in names:
+        base, _, model_set = name.partition("@")
+        if base == "competence":
+            rows += [f"{m}@{model_set}" if model_set and m.startswith("alone_") else m
+                     for m in COMPETENCE]
+        else:
+            rows.append(name)
+    return rows
+
 QUALIFIERS = tuple(f"demo_{d}" for d in DEMONSTRATORS)
 """The methods the qualification judges the suite by (the five demonstrators)."""
 
@@ -403,6 +449,7 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
     from nauts_drake.world.courses import GENERATOR_VERSION
 
+    methods = ExpandMethods(list(methods))
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise BenchError(f"--methods: unknown {', '.join(unknown)}; known: "

@@ -4,10 +4,14 @@ each episode becomes one shard of training samples (`nauts_drake.data.shards`).
 Episodes. Episode e of a collection with seed S is on training terrain `terrains[e % n]`; its
 world seed, start yaw and goal are drawn from (S, terrain, e) -- not from the policy, so every
 demonstrator drives the same worlds. The start is the terrain's own (its obstacles keep clear
-of it), the yaw uniform in +-0.5 rad, the goal 10-17 m away within +-0.45 rad of straight ahead
-(kept 2 m inside the terrain). An episode runs to its verdict (goal, stuck, flipped, timeout);
-all its samples count, failures included (the stuck and flipped labels need them). Exploration
-episodes judge "stuck" over a shorter window (`EXPLORER_STUCK_WINDOW`).
+of it), the goal 10-17 m away within +-0.45 rad of the terrain's x axis (kept 2 m inside the
+terrain). The start yaw (`BEARINGS`): `full` draws the goal's bearing seen from the robot
+uniformly over the whole circle (the benchmark's courses put the goal anywhere around the start,
+so the data must hold goals to the side and behind); `narrow`, the draw of the collections
+before issue 35, the yaw uniform in +-0.5 rad (the goal nearly ahead). An episode runs to its
+verdict (goal, stuck, flipped, timeout); all its samples count, failures included (the stuck
+and flipped labels need them). Exploration episodes judge "stuck" over a shorter window
+(`EXPLORER_STUCK_WINDOW`).
 
 Stopping rule (deterministic). For each policy the dataset is the shortest prefix of episodes
 0, 1, 2, ... holding at least `samples` samples. Episodes run in parallel batches sized from the
@@ -37,6 +41,7 @@ from nauts_drake.data.shards import ReadShardMeta, Shard, ShardError, ShardMeta,
 from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
+from nauts_drake.signals import WrapAngle
 from nauts_drake.spec.registry import EntryFromTag
 from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
 
@@ -53,6 +58,8 @@ explorer's yaw rate is at most 1 rad/s at about 0.6 m/s (a circle of at least 0.
 so in 4 s its chord is at least 2 * 0.6 * sin(2) = 1.1 m: only a robot held in place is stuck."""
 LOG_PERIOD = 0.05
 """Logging period of collection runs (s); dt must be a multiple of it."""
+BEARINGS = ("full", "narrow")
+"""How the start yaw is drawn against the goal (see the module docstring)."""
 
 
 @dc.dataclass(frozen=True)
@@ -71,23 +78,29 @@ class EpisodePlan:
         return f"{self.terrain}_e{self.episode:05d}.npz"
 
 
-def PlanEpisode(policy: str, terrains: tuple[str, ...], episode: int, seed: int
-                ) -> EpisodePlan:
-    """The episode's terrain, world seed, start and goal (see the module docstring)."""
+def PlanEpisode(policy: str, terrains: tuple[str, ...], episode: int, seed: int,
+                bearing: str = "full") -> EpisodePlan:
+    """The episode's terrain, world seed, start and goal (see the module docstring). The two
+    `bearing` draws take the same random numbers, so they share worlds and goals."""
     from nauts_drake.spec.diagram import LoadDiagramSpec
 
+    if bearing not in BEARINGS:
+        raise CollectionError(f"--bearing {bearing}: one of {', '.join(BEARINGS)}")
     terrain = terrains[episode % len(terrains)]
     rng = np.random.default_rng([seed, zlib.crc32(terrain.encode()), episode])
     scenario = LoadDiagramSpec(DIAGRAMS / f"{terrain}.yaml").scenario
     t = scenario.terrain
     sx, sy = scenario.start[:2]
-    yaw = float(rng.uniform(-0.5, 0.5))
-    distance, bearing = rng.uniform(10.0, 17.0), rng.uniform(-0.45, 0.45)
+    turn = float(rng.uniform(-0.5, 0.5) if bearing == "narrow" else rng.uniform(-math.pi,
+                                                                                   math.pi))
+    distance, bearing_angle = rng.uniform(10.0, 17.0), rng.uniform(-0.45, 0.45)
     margin = 2.0
-    gx = float(np.clip(sx + distance * math.cos(bearing), t.center[0] - t.size_x / 2 + margin,
-                       t.center[0] + t.size_x / 2 - margin))
-    gy = float(np.clip(sy + distance * math.sin(bearing), t.center[1] - t.size_y / 2 + margin,
-                       t.center[1] + t.size_y / 2 - margin))
+    gx = float(np.clip(sx + distance * math.cos(bearing_angle),
+                       t.center[0] - t.size_x / 2 + margin, t.center[0] + t.size_x / 2 - margin))
+    gy = float(np.clip(sy + distance * math.sin(bearing_angle),
+                       t.center[1] - t.size_y / 2 + margin, t.center[1] + t.size_y / 2 - margin))
+    # narrow: `turn` is the yaw; full: it is the goal's bearing seen from the start pose.
+    yaw = turn if bearing == "narrow" else float(WrapAngle(math.atan2(gy - sy, gx - sx) - turn))
     world_seed = int(rng.integers(0, 2**31 - 1))
     return EpisodePlan(policy, terrain, episode, seed, world_seed, (sx, sy, yaw),
                        (round(gx, 3), round(gy, 3)))
@@ -185,10 +198,11 @@ class CollectReport:
 def Collect(policies: list[str], terrains: list[str], samples: int, out: str | Path,
             seed: int = 0, workers: int = 1, executor: str = "local", address: str | None = None,
             resume: bool = False, dt: float = 0.2, horizon: int = 9, progress: bool = True,
-            command: str = "", overrides: tuple[str, ...] = ()) -> CollectReport:
+            command: str = "", overrides: tuple[str, ...] = (), bearing: str = "full"
+            ) -> CollectReport:
     """Collects at least `samples` samples per policy (see the module docstring). `overrides`
     change every episode's spec (e.g. `plant.time_step=0.01`); a resumed collection must
-    use the same ones."""
+    use the same ones, and the same `bearing` draw."""
     import nauts_drake.spec.diagram  # noqa: F401  (registers the blocks: tags resolve)
 
     tags = [EntryFromTag("controller", p).tag for p in policies]
@@ -206,7 +220,7 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
         raise CollectionError(f"--dt {dt}: must be a multiple of {LOG_PERIOD} s")
     overrides = tuple(overrides)
     # Bad overrides fail here, before any work (SpecError names the field).
-    EpisodeSpecYaml(PlanEpisode(tags[0], tuple(terrains), 0, seed), dt, overrides)
+    EpisodeSpecYaml(PlanEpisode(tags[0], tuple(terrains), 0, seed, bearing), dt, overrides)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise CollectionError(f"--out {out}: is a file, not a folder")
@@ -215,7 +229,8 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
         raise CollectionError(f"--out {out}: already holds {len(existing)} shards; pass "
                               "--resume to continue that collection, or another folder")
     settings = {"policies": tags, "terrains": list(terrains), "samples_per_policy": samples,
-                "seed": seed, "dt": dt, "horizon": horizon, "overrides": list(overrides)}
+                "seed": seed, "dt": dt, "horizon": horizon, "overrides": list(overrides),
+                "bearing": bearing}
     if resume:
         _CheckResumedSettings(out / "collection.json", settings)
         RemoveStaleTemps(out)
@@ -258,7 +273,7 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     start, sim_total, failed = time.perf_counter(), 0.0, []
     try:
         while True:
-            tasks = [EpisodeTask(tag, terrain_tuple, k, seed, dt, horizon, out, overrides)
+            tasks = [EpisodeTask(tag, terrain_tuple, k, seed, dt, horizon, out, overrides, bearing)
                      for tag in tags for k in _NextEpisodes(done[tag], samples, workers,
                                                             len(tags), prefix(tag)[0] >= 0)]
             if not tasks:
@@ -307,8 +322,9 @@ def _CheckResumedSettings(path: Path, settings: dict) -> None:
         raise CollectionError(f"{path}: unreadable ({error}); cannot tell what this folder "
                               "collected, so it is not resumed") from None
     recorded.setdefault("overrides", [])
+    recorded.setdefault("bearing", "narrow")  # the only draw before the setting existed
     names = {"policies": "--policy", "terrains": "--terrain", "seed": "--seed", "dt": "--dt",
-             "horizon": "--horizon", "overrides": "--set"}
+             "horizon": "--horizon", "overrides": "--set", "bearing": "--bearing"}
     differences = [f"{flag} {recorded.get(key)} there, {settings[key]} here"
                    for key, flag in names.items() if recorded.get(key) != settings[key]]
     if differences:
@@ -341,9 +357,10 @@ def _NextEpisodes(done: dict[int, int], samples: int, workers: int, policies: in
 
 
 def EpisodeTask(tag: str, terrains: tuple[str, ...], episode: int, seed: int, dt: float,
-                horizon: int, out: Path, overrides: tuple[str, ...] = ()) -> dict:
+                horizon: int, out: Path, overrides: tuple[str, ...] = (),
+                bearing: str = "full") -> dict:
     """The worker's task for one episode (`RunEpisode`): the spec as YAML, where to write."""
-    plan = PlanEpisode(tag, terrains, episode, seed)
+    plan = PlanEpisode(tag, terrains, episode, seed, bearing)
     return {"policy": tag, "terrain": plan.terrain, "episode": episode, "seed": seed,
             "dt": dt, "horizon": horizon, "overrides": list(overrides),
             "spec_yaml": EpisodeSpecYaml(plan, dt, overrides),

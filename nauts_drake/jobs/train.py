@@ -4,7 +4,8 @@ For each policy: its training episodes (by the dataset's `split.json`) train the
 Eq. 1 (`nauts_drake.prediction.train`), its held-out episodes evaluate it
 (`nauts_drake.prediction.evaluate`), and `OUT/<Policy>.npz` (the model file, with the command,
 the data summary and the held-out metrics in its header) and `OUT/<Policy>.log.json` (loss,
-NLL and RMSE per step) are written atomically.
+NLL and RMSE per step) are written atomically. `goal_input` (`GOAL_INPUTS`) picks what the
+model's goal input is; the header's `goal_input` says which (a file without it: hindsight).
 """
 
 from __future__ import annotations
@@ -17,12 +18,21 @@ from pathlib import Path
 import numpy as np
 
 from nauts_drake.data.dataset import LoadPolicySamples
+from nauts_drake.data.samples import TeacherGoals
+from nauts_drake.data.shards import Shard
 from nauts_drake.io import AtomicWriteText, UserInputError
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.prediction.evaluate import HeldOutMetrics, OutputNoise
 from nauts_drake.prediction.model_file import ModelFile, ReadModelFile, WriteModelFile
 from nauts_drake.prediction.predictor import PredictorCore
-from nauts_drake.prediction.train import ToModelFile, Train, TrainConfig
+from nauts_drake.prediction.train import (
+    GOAL_INPUTS,
+    GoalReach,
+    TeacherGoalInput,
+    ToModelFile,
+    Train,
+    TrainConfig,
+)
 from nauts_drake.spec.registry import EntryFromTag
 
 MAX_INDUCING = 4096
@@ -35,7 +45,10 @@ class TrainError(UserInputError):
 
 
 def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, steps: int,
-                  inducing: int, seed: int, progress: bool = True, command: str = "") -> dict:
+                  inducing: int, seed: int, progress: bool = True, command: str = "",
+                  goal_input: str = "hindsight") -> dict:
+    if goal_input not in GOAL_INPUTS:
+        raise TrainError(f"--goal-input {goal_input}: one of {', '.join(GOAL_INPUTS)}")
     if steps < 1:
         raise TrainError(f"--steps {steps}: must be >= 1")
     if not 1 <= inducing <= MAX_INDUCING:
@@ -45,8 +58,7 @@ def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, st
     samples = {}
     for name in policies:  # every policy's data read and checked before any training
         tag = EntryFromTag("controller", name).tag
-        samples[tag] = (LoadPolicySamples(data, tag, "train"),
-                        LoadPolicySamples(data, tag, "validation"))
+        samples[tag] = PolicyTrainingData(data, tag, goal_input)
         if inducing > len(samples[tag][0]["goal"]):
             raise TrainError(f"--inducing {inducing}: more than the {len(samples[tag][0]['goal'])}"
                              f" training samples of {tag} in {data}")
@@ -67,6 +79,7 @@ def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, st
         dt = round(dt, 3)
         model_file = ToModelFile(model, posterior, tag, dt, {
             "command": command, "optimizer": optimizer, "train_config": dc.asdict(config),
+            "goal_input": goal_input,
             "training_seconds": seconds,
             "data": {"dir": str(data), "train_samples": len(train["goal"]),
                      "validation_samples": len(held["goal"]),
@@ -79,6 +92,30 @@ def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, st
         report[tag] = {"bytes": size, "seconds": round(seconds, 1),
                        **model_file.header["held_out"]}
     return report
+
+
+def PolicyTrainingData(data: Path, tag: str, goal_input: str = "hindsight"
+                       ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """One policy's (training, held-out) arrays, with the goal input `goal_input` asks for (the
+    teacher's goal clipped to the reach of the training part's hindsight goals, for both)."""
+    if goal_input == "hindsight":
+        return (LoadPolicySamples(data, tag, "train"),
+                LoadPolicySamples(data, tag, "validation"))
+    train = LoadPolicySamples(data, tag, "train", ShardTeacherGoals)
+    held = LoadPolicySamples(data, tag, "validation", ShardTeacherGoals)
+    reach = GoalReach(train)
+    return TeacherGoalInput(train, reach), TeacherGoalInput(held, reach)
+
+
+def ShardTeacherGoals(shard: Shard) -> dict[str, np.ndarray]:
+    """`teacher_goal` (S, 2): the episode's goal (from the shard's spec) seen from each sample's
+    estimated pose, robot frame, metres (`TeacherGoals`)."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    from nauts_drake.spec.diagram import DiagramSpec
+
+    goal = yaml_load_typed(schema=DiagramSpec, data=shard.meta.spec_yaml).scenario.goal
+    return {"teacher_goal": TeacherGoals(shard.arrays["estimated_state"][:, :3], goal)}
 
 
 def Calibrated(model_file: ModelFile, train: dict[str, np.ndarray],
@@ -105,8 +142,9 @@ def RecalibratePolicies(data: Path, policies: list[str], out: Path) -> dict:
     for name in policies:
         tag = EntryFromTag("controller", name).tag
         path = out / f"{tag}.npz"
-        model_file = Calibrated(ReadModelFile(path), LoadPolicySamples(data, tag, "train"),
-                                LoadPolicySamples(data, tag, "validation"))
+        old = ReadModelFile(path)
+        model_file = Calibrated(old, *PolicyTrainingData(
+            data, tag, old.header.get("goal_input", "hindsight")))
         WriteModelFile(path, ModelFile({k: v for k, v in model_file.header.items()
                                         if k not in ("format", "version")}, model_file.arrays))
         report[tag] = model_file.header["held_out"]

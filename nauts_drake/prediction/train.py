@@ -9,7 +9,9 @@ Eq. 1 (the paper's objective, with the gaps DESIGN.md closes):
   the 5 T outputs). "Held out": at every step the SGPR posterior is built from one random batch
   of training samples (`fit_batch`) and scored on another (`eval_batch`), never on its own.
 - the goal term: the predicted final displacement s_T (de-standardized, metres) against the
-  sample's hindsight goal g (s_0 = 0: states are relative to now).
+  sample's hindsight goal g (s_0 = 0: states are relative to now). With the teacher's goal as
+  the model's input (`GOAL_INPUTS`), the term still compares s_T with the hindsight goal
+  (`hindsight_goal`): the input then says where the robot was sent, the term where it got.
 - w: the log hyperparameters -- the ConvNet-GP's four variances, the goal length scale, the
   noise variance. The inducing inputs are a fixed subset of the training samples.
 
@@ -38,6 +40,11 @@ from nauts_drake.prediction.policy_model import ChooseInducing, PolicyModel, Sta
 from nauts_drake.prediction.sparse_gp import GaussianNlpd, SgprPosterior
 
 OPTIMIZERS = ("adam", "zo")
+GOAL_INPUTS = ("hindsight", "teacher")
+"""What the model's goal input g is in training: `hindsight`, the displacement reached at T (the
+paper's reading, the shipped behaviour-cloned models); `teacher`, the goal the demonstrator was
+driving to, seen from the robot and clipped to the policy's reach -- exactly what the predictor
+asks at run time, for every bearing (docs/prediction.md, "Closed-loop imitation")."""
 
 
 @dc.dataclass
@@ -93,7 +100,7 @@ def MakeModel(train: dict[str, np.ndarray], config: TrainConfig) -> PolicyModel:
     return PolicyModel(config.kernel, horizon, observations[chosen], goals[chosen],
                        observation_scale, Standardizer.Of(flat, axis=0),
                        goal_length=float(np.median(np.linalg.norm(goals, axis=1))) or 1.0,
-                       goal_reach=float(np.percentile(np.linalg.norm(goals, axis=1), 95)))
+                       goal_reach=GoalReach({"goal": train.get("hindsight_goal", goals)}))
 
 
 class Eq1:
@@ -104,6 +111,8 @@ class Eq1:
         self.o = model.Observations(data["observation"],
                                     torch.float32 if config.float32_maps else torch.float64)
         self.g = torch.from_numpy(data["goal"].astype(np.float64))
+        self.reached = torch.from_numpy(data.get("hindsight_goal", data["goal"]).astype(
+            np.float64))
         self.y = model.Targets(data["actions"], data["states"])
 
     def __call__(self, fit: np.ndarray, score: np.ndarray) -> tuple[torch.Tensor, float, float]:
@@ -115,7 +124,7 @@ class Eq1:
         flat = mean * torch.from_numpy(m.output_scale.std) + torch.from_numpy(
             m.output_scale.mean)
         _, states = m.Split(flat)
-        goal_error = ((self.g[score] - states[:, -1, :2]) ** 2).sum(1).mean()
+        goal_error = ((self.reached[score] - states[:, -1, :2]) ** 2).sum(1).mean()
         loss = self.config.lambda1 * nlpd + self.config.lambda2 * goal_error
         rmse = float((mean.detach() - self.y[score]).pow(2).mean().sqrt())
         return loss, float(nlpd.detach()), rmse
@@ -124,8 +133,9 @@ class Eq1:
 def Train(train: dict[str, np.ndarray], config: TrainConfig,
           progress: Callable[[int, float, float], None] | None = None
           ) -> tuple[PolicyModel, SgprPosterior, TrainLog]:
-    """Trains on `train` (LoadPolicySamples arrays); returns the model, its posterior on every
-    training sample, and the training log."""
+    """Trains on `train` (LoadPolicySamples arrays; `goal` the model's goal input, and with the
+    teacher's goal as input `hindsight_goal` beside it, see `TeacherGoalInput`); returns the
+    model, its posterior on every training sample, and the training log."""
     model = MakeModel(train, config)
     objective = Eq1(model, train, config)
     rng = np.random.default_rng(config.seed)
@@ -169,6 +179,20 @@ def Train(train: dict[str, np.ndarray], config: TrainConfig,
         posterior = model.Fit(model.Observations(train["observation"]), objective.g,
                               objective.y)
     return model, posterior, log
+
+
+def TeacherGoalInput(data: dict[str, np.ndarray], reach: float) -> dict[str, np.ndarray]:
+    """`data` with the teacher's goal (`teacher_goal`, clipped to `reach` as the predictor
+    clips at run time) as the goal input, the hindsight goal kept as `hindsight_goal`."""
+    teacher = data["teacher_goal"].astype(np.float64)
+    length = np.linalg.norm(teacher, axis=1, keepdims=True)
+    clipped = teacher * np.minimum(1.0, reach / np.maximum(length, 1e-300))  # as ClipToReach
+    return {**data, "goal": clipped, "hindsight_goal": data["goal"]}
+
+
+def GoalReach(data: dict[str, np.ndarray]) -> float:
+    """The policy's reach (m): the 95th percentile of the hindsight goals' length."""
+    return float(np.percentile(np.linalg.norm(data["goal"].astype(np.float64), axis=1), 95))
 
 
 def _Assign(params: list[torch.nn.Parameter], flat: torch.Tensor) -> None:

@@ -1,0 +1,162 @@
+"""Each learned policy against its own teacher, closed loop: the competence table.
+
+A learned policy alone (`alone_<Policy>`, or `alone_<Policy>@<set>` on a model set) and its
+demonstrator (`demo_<tag>`, the same policy with the privileged map) on the (course, seed)
+pairs both ran, from a suite's trial records (`nauts_drake.evaluation.records`):
+
+- success of each, with a Wilson 95 % interval, and the **competence ratio** = learned
+  successes / demonstrator successes on the shared pairs (the measure issue 35's imitation
+  rounds are judged by; 1 = as good as the teacher);
+- the discordant pairs and the exact McNemar p; the mean score of each;
+- falls off the terrain's edge (`off_terrain`) and the other failures by kind;
+- the median pace (distance / time of every judged trial, m/s);
+- per section type, crossings / attempts of the learned policy against its teacher's.
+
+Pure Python over result dicts (no Drake), deterministic.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import statistics
+from collections import Counter
+
+from nauts_drake.evaluation.paired import ExactMcNemar, Wilson
+from nauts_drake.evaluation.sections import IsTrue
+
+TEACHERS = (("MaxSpeed", "max_speed"), ("ObstacleAvoidance", "obstacle_avoidance"),
+            ("MinSteering", "min_steering"), ("AdaptiveManeuvers", "adaptive_maneuvers"),
+            ("NoBias", "no_bias"))
+"""(learned policy's tag, its demonstrator's tag), in the benchmark's order."""
+OFF_EDGE = "off_terrain"
+"""The failure of a robot that left the terrain (the course's edge rule)."""
+
+
+@dc.dataclass
+class CompetenceRow:
+    policy: str
+    learned: str
+    """The learned row's method name (`alone_<Policy>[@<set>]`)."""
+    teacher: str
+    pairs: int
+    learned_successes: int
+    teacher_successes: int
+    learned_interval: tuple[float, float]
+    teacher_interval: tuple[float, float]
+    only_teacher: int
+    only_learned: int
+    mcnemar_p: float
+    learned_score: float
+    teacher_score: float
+    learned_failures: dict[str, int]
+    teacher_failures: dict[str, int]
+    learned_pace: float
+    teacher_pace: float
+    sections: dict[str, tuple[tuple[int, int], tuple[int, int]]]
+    """Section type -> ((learned crossed, attempts), (teacher crossed, attempts))."""
+
+    @property
+    def ratio(self) -> float:
+        """Learned successes / teacher successes (nan when the teacher never succeeded)."""
+        return self.learned_successes / self.teacher_successes if self.teacher_successes \
+            else float("nan")
+
+    @property
+    def off_edge(self) -> int:
+        return self.learned_failures.get(OFF_EDGE, 0)
+
+
+def CompetenceRows(trials: list[dict], sections: list[dict], model_set: str = ""
+                   ) -> list[CompetenceRow]:
+    """One row per policy whose learned row (on `model_set`, "" for the shipped models) and
+    demonstrator row both have judged trials on shared pairs. `trials` and `sections` are
+    `nauts_drake.evaluation.benchmark.ReadTrials`' rows."""
+    judged = {(t["method"], t["course"], t["seed"]): t for t in trials if not t.get("error")}
+    rows = []
+    for policy, tag in TEACHERS:
+        learned = f"alone_{policy}" + (f"@{model_set}" if model_set else "")
+        teacher = f"demo_{tag}"
+        pairs = sorted((c, s) for m, c, s in judged if m == learned
+                       and (teacher, c, s) in judged)
+        if not pairs:
+            continue
+        mine = [judged[learned, c, s] for c, s in pairs]
+        theirs = [judged[teacher, c, s] for c, s in pairs]
+        wins = sum(IsTrue(t["reached_goal"]) for t in mine)
+        teacher_wins = sum(IsTrue(t["reached_goal"]) for t in theirs)
+        only_teacher = sum(IsTrue(b["reached_goal"]) and not IsTrue(a["reached_goal"])
+                           for a, b in zip(mine, theirs, strict=True))
+        only_learned = sum(IsTrue(a["reached_goal"]) and not IsTrue(b["reached_goal"])
+                           for a, b in zip(mine, theirs, strict=True))
+        keys = set(pairs)
+        rows.append(CompetenceRow(
+            policy, learned, teacher, len(pairs), wins, teacher_wins,
+            Wilson(wins, len(pairs)), Wilson(teacher_wins, len(pairs)), only_teacher,
+            only_learned, ExactMcNemar(only_teacher, only_learned),
+            _Mean(t["score"] for t in mine), _Mean(t["score"] for t in theirs),
+            _Failures(mine), _Failures(theirs), _Pace(mine), _Pace(theirs),
+            _Sections(sections, learned, teacher, keys)))
+    return rows
+
+
+def FormatCompetence(rows: list[CompetenceRow]) -> str:
+    """Markdown: the competence table, then crossings by section type (learned / teacher)."""
+    lines = ["| policy | pairs | learned alone | demonstrator | competence ratio | discordant "
+             "(teacher only / learned only) | McNemar p | score learned / teacher | off the "
+             "edge | other failures (learned) | median pace learned / teacher (m/s) |",
+             "|---|---:|---|---|---:|---:|---:|---|---:|---|---|"]
+    for r in rows:
+        others = ", ".join(f"{k} {v}" for k, v in sorted(r.learned_failures.items())
+                           if k != OFF_EDGE) or "-"
+        lines.append(
+            f"| {r.learned} | {r.pairs} | {_Rate(r.learned_successes, r.pairs, r.learned_interval)}"
+            f" | {_Rate(r.teacher_successes, r.pairs, r.teacher_interval)} | {r.ratio:.2f} | "
+            f"{r.only_teacher} / {r.only_learned} | {r.mcnemar_p:.3g} | {r.learned_score:.3f} / "
+            f"{r.teacher_score:.3f} | {r.off_edge} | {others} | {r.learned_pace:.2f} / "
+            f"{r.teacher_pace:.2f} |")
+    types = sorted({t for r in rows for t in r.sections})
+    if types:
+        lines += ["", "Section crossings / attempts, learned alone | demonstrator:", "",
+                  "| policy | " + " | ".join(types) + " |", "|---|" + "---|" * len(types)]
+        for r in rows:
+            cells = []
+            for t in types:
+                (a, n), (b, m) = r.sections.get(t, ((0, 0), (0, 0)))
+                cells.append(f"{a}/{n} \\| {b}/{m}")
+            lines.append(f"| {r.policy} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _Rate(successes: int, trials: int, interval: tuple[float, float]) -> str:
+    return f"{successes}/{trials} [{interval[0]:.2f}, {interval[1]:.2f}]"
+
+
+def _Mean(values) -> float:
+    values = [float(v) for v in values]
+    return sum(values) / len(values) if values else float("nan")
+
+
+def _Failures(trials: list[dict]) -> dict[str, int]:
+    return dict(Counter(str(t["failure"]) for t in trials
+                        if not IsTrue(t["reached_goal"]) and t["failure"]))
+
+
+def _Pace(trials: list[dict]) -> float:
+    paces = [float(t["distance_m"]) / float(t["time_s"]) for t in trials
+             if t["time_s"] and float(t["time_s"]) > 0]
+    return statistics.median(paces) if paces else float("nan")
+
+
+def _Sections(sections: list[dict], learned: str, teacher: str, keys: set[tuple[int, int]]
+              ) -> dict[str, tuple[tuple[int, int], tuple[int, int]]]:
+    counts: dict[str, list[int]] = {}
+    for row in sections:
+        if (row["course"], row["seed"]) not in keys or not IsTrue(row["entered"]):
+            continue
+        if row["method"] not in (learned, teacher):
+            continue
+        cell = counts.setdefault(row["type"], [0, 0, 0, 0])
+        k = 0 if row["method"] == learned else 2
+        cell[k] += IsTrue(row["crossed"])
+        cell[k + 1] += 1
+    return {t: ((c[0], c[1]), (c[2], c[3])) for t, c in sorted(counts.items())}

@@ -1,0 +1,137 @@
+"""Closed-loop imitation (issue 35): every goal bearing in the data, the teacher's goal as the
+model's input, the competence table (each learned policy against its teacher)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from nauts_drake.data.samples import TeacherGoals
+from nauts_drake.evaluation.competence import CompetenceRows, FormatCompetence
+from nauts_drake.jobs.collect import (
+    CollectionError,
+    PlanEpisode,
+    _CheckResumedSettings,
+)
+from nauts_drake.prediction.train import GoalReach, TeacherGoalInput
+from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
+
+TERRAINS = tuple(TRAINING_SCENARIOS)
+
+
+def _GoalBearing(plan) -> float:
+    """The goal's bearing seen from the planned start pose (rad, in (-pi, pi])."""
+    sx, sy, yaw = plan.start
+    d = math.atan2(plan.goal[1] - sy, plan.goal[0] - sx) - yaw
+    return math.atan2(math.sin(d), math.cos(d))
+
+
+def test_the_full_circle_draw_puts_goals_in_every_bearing_sector():
+    bearings = [_GoalBearing(PlanEpisode("MaxSpeed", TERRAINS, e, 0, "full"))
+                for e in range(48)]
+    counts, _ = np.histogram(bearings, bins=8, range=(-math.pi, math.pi))
+    assert counts.min() >= 1, counts  # every 45-degree sector, the goal behind included
+    assert max(abs(b) for b in bearings) > 2.7
+    narrow = [_GoalBearing(PlanEpisode("MaxSpeed", TERRAINS, e, 0, "narrow"))
+              for e in range(48)]
+    assert max(abs(b) for b in narrow) < 1.0  # today's draw: the goal nearly ahead
+
+
+def test_the_two_draws_share_worlds_and_goals_and_only_the_training_terrains():
+    for e in range(12):
+        full = PlanEpisode("NoBias", TERRAINS, e, 3, "full")
+        narrow = PlanEpisode("NoBias", TERRAINS, e, 3, "narrow")
+        assert (full.world_seed, full.goal, full.terrain) == (
+            narrow.world_seed, narrow.goal, narrow.terrain)
+        assert full.terrain in TRAINING_SCENARIOS
+    assert not {"tall_grass", "leaf_litter", "mud"} & set(TRAINING_SCENARIOS)
+    with pytest.raises(CollectionError, match="--bearing"):
+        PlanEpisode("NoBias", TERRAINS, 0, 3, "sideways")
+
+
+def test_a_collection_made_before_the_setting_resumes_only_as_narrow(tmp_path):
+    settings = {"policies": ["MaxSpeed"], "terrains": ["concrete"], "samples_per_policy": 10,
+                "seed": 0, "dt": 0.2, "horizon": 9, "overrides": []}
+    path = tmp_path / "collection.json"
+    path.write_text(json.dumps(settings))  # no "bearing": written before it existed
+    _CheckResumedSettings(path, {**settings, "bearing": "narrow"})
+    with pytest.raises(CollectionError, match="--bearing narrow there, full here"):
+        _CheckResumedSettings(path, {**settings, "bearing": "full"})
+
+
+def test_the_teacher_goal_is_the_goal_seen_from_the_robot():
+    poses = np.array([[0.0, 0.0, math.pi / 2], [1.0, 1.0, 0.0], [3.0, 0.0, 0.0]])
+    goals = TeacherGoals(poses, np.array([0.0, 5.0]))
+    np.testing.assert_allclose(goals[0], [5.0, 0.0], atol=1e-12)  # ahead
+    np.testing.assert_allclose(goals[1], [-1.0, 4.0], atol=1e-12)  # to the left, behind
+    np.testing.assert_allclose(goals[2], [-3.0, 5.0], atol=1e-12)
+    assert TeacherGoals(np.zeros((0, 3)), np.zeros(2)).shape == (0, 2)
+
+
+def test_the_teacher_goal_input_is_clipped_to_the_reach_and_keeps_the_hindsight_goal():
+    data = {"goal": np.array([[1.0, 0.0], [0.5, 0.5], [2.0, 0.0], [0.0, 0.1]]),
+            "teacher_goal": np.array([[10.0, 0.0], [-6.0, 8.0], [0.3, 0.0], [0.0, -4.0]])}
+    reach = GoalReach(data)
+    assert reach == pytest.approx(np.percentile([1.0, math.sqrt(0.5), 2.0, 0.1], 95))
+    out = TeacherGoalInput(data, reach)
+    np.testing.assert_array_equal(out["hindsight_goal"], data["goal"])
+    np.testing.assert_allclose(np.linalg.norm(out["goal"][[0, 1, 3]], axis=1), reach)
+    np.testing.assert_allclose(out["goal"][1] / reach, [-0.6, 0.8])  # the bearing kept
+    np.testing.assert_allclose(out["goal"][2], [0.3, 0.0])  # shorter than the reach: as is
+
+
+def _Trial(method: str, course: int, success: bool, failure: str | None = None,
+           time_s: float = 20.0, distance: float = 15.0) -> dict:
+    return {"method": method, "course": course, "seed": course, "reached_goal": success,
+            "failure": None if success else failure, "time_s": time_s,
+            "distance_m": distance, "score": 0.5 if success else 0.0, "error": ""}
+
+
+def test_the_competence_ratio_pairs_a_learned_policy_with_its_own_teacher():
+    trials = [_Trial("demo_min_steering", c, c != 4) for c in range(10)]
+    trials += [_Trial("alone_MinSteering", c, c < 4, "off_terrain" if c < 8 else "stuck")
+               for c in range(10)]
+    trials += [_Trial("alone_MinSteering@new", c, c != 3, "stuck") for c in range(10)]
+    trials.append(_Trial("alone_MinSteering", 11, True))  # no teacher trial: not a pair
+    sections = [{"method": m, "course": c, "seed": c, "type": "gravel", "entered": True,
+                 "crossed": ok} for m, c, ok in (("demo_min_steering", 0, True),
+                                                ("alone_MinSteering", 0, False))]
+    (row,) = CompetenceRows(trials, sections)
+    assert (row.pairs, row.learned_successes, row.teacher_successes) == (10, 4, 9)
+    assert row.ratio == pytest.approx(4 / 9)
+    assert (row.only_teacher, row.only_learned, row.off_edge) == (5, 0, 4)
+    assert row.learned_failures == {"off_terrain": 4, "stuck": 2}
+    assert row.sections == {"gravel": ((0, 1), (1, 1))}
+    (retrained,) = CompetenceRows(trials, sections, "new")
+    assert retrained.learned == "alone_MinSteering@new" and retrained.ratio == pytest.approx(1.0)
+    assert (retrained.only_teacher, retrained.only_learned) == (1, 1)
+    table = FormatCompetence([row, retrained])
+    assert "| alone_MinSteering | 10 | 4/10" in table and "0.44" in table
+
+
+def test_the_competence_method_set_expands_to_the_learned_rows_and_their_teachers():
+    from nauts_drake.jobs.bench import COMPETENCE, ExpandMethods
+
+    rows = ExpandMethods(["competence"])
+    assert rows == list(COMPETENCE) and len(rows) == 10
+    on_set = ExpandMethods(["competence@x", "gotogoal"])
+    assert on_set[:5] == [f"{m}@x" for m in COMPETENCE[:5]]
+    assert on_set[5:10] == list(COMPETENCE[5:]) and on_set[-1] == "gotogoal"
+
+
+def test_a_folder_of_the_five_model_files_is_a_model_set(tmp_path):
+    from nauts_drake.jobs.bench import POLICIES, ModelSets, _ModelSetMethods
+
+    for name, count in (("complete", 5), ("partial", 4)):
+        (tmp_path / name).mkdir()
+        for policy in POLICIES[:count]:
+            (tmp_path / name / f"{policy}.npz").write_bytes(b"")
+    assert ModelSets(tmp_path) == ["complete"]
+    methods = {m.name: m for m in _ModelSetMethods("complete")}
+    assert set(methods) == {"nauts@complete", "uniform_blend@complete",
+                            *(f"alone_{p}@complete" for p in POLICIES)}
+    assert methods["alone_NoBias@complete"].overrides == (
+        "controller=!Nauts {policies: [models/policies/complete/NoBias.npz]}",)

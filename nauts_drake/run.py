@@ -2,7 +2,9 @@
 
 `Simulate` advances the simulator until the trial is decided (goal reached, flipped, stuck,
 timeout; see `nauts_drake.evaluation.metrics`) or `duration` runs out. The monitor that stops it
-reads the privileged `TruePose` output -- for judging only; no block sees it.
+reads the privileged `TruePose` output -- for judging only; no block sees it. `pauses` stops
+the run at given times to call a hook on the live simulation (the DAgger collection forks it
+there, nauts_drake.jobs.collect); the hook must leave the run's own context as it was.
 """
 
 from __future__ import annotations
@@ -12,10 +14,11 @@ import dataclasses as dc
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
 from pydrake.systems.framework import Diagram, EventStatus
 
 from nauts_drake.diagram import BuildDiagram, BuiltDiagram
@@ -37,6 +40,16 @@ SUMMARY_KEYS = ("diagram", "seed", "controller", "estimator", "privileged", "rea
                 "failure", "stopped", "time_s", "distance_m", "sim_time_s", "wall_s",
                 "real_time_factor")
 """The keys of `RunResult.Summary()`, in order."""
+
+
+@dc.dataclass
+class Pauses:
+    """Times (s, increasing) at which `Simulate` stops to call `hook(built, spec, context)`
+    (`context` the run's root context at that time, its events at that time not yet handled;
+    the hook must not change it: fork it with `context.Clone()`)."""
+
+    times: list[float]
+    hook: Callable
 
 
 @dc.dataclass
@@ -78,7 +91,7 @@ class RunResult:
 def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Path | None = None,
              logs: str | Path | None = None, graph: str | Path | None = None,
              progress: bool = False, diagram: str | Path | None = None,
-             video: str | Path | None = None) -> RunResult:
+             video: str | Path | None = None, pauses: Pauses | None = None) -> RunResult:
     """Builds and runs `spec`. Stops at the trial's verdict, at `duration` (sim seconds), or at
     the scenario's time limit, whichever comes first. Writes the requested files atomically,
     all at the end, so that one run's files always belong together. `diagram` names the spec's
@@ -93,14 +106,15 @@ def Simulate(spec: DiagramSpec, duration: float | None = None, record: str | Pat
     built = BuildDiagram(spec, recording=spec.recording if record else None,
                          video=Path(video).suffix.lower() if video else None)
     try:
-        return _Run(built, spec, duration, record, logs, graph, progress, diagram, video)
+        return _Run(built, spec, duration, record, logs, graph, progress, diagram, video,
+                    pauses)
     finally:
         if built.video is not None:
             built.video.Discard()
 
 
 def _Run(built: BuiltDiagram, spec: DiagramSpec, duration, record, logs, graph, progress,
-         diagram, video) -> RunResult:
+         diagram, video, pauses: Pauses | None = None) -> RunResult:
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(spec.simulator, simulator)
     context = simulator.get_mutable_context()
@@ -122,7 +136,17 @@ def _Run(built: BuiltDiagram, spec: DiagramSpec, duration, record, logs, graph, 
         monitor.pending = pending
         simulator.Initialize()
         wall_start = time.perf_counter()
-        simulator.AdvanceTo(end_time)
+        decided = False
+        for pause in pauses.times if pauses is not None else []:
+            if pause >= end_time:
+                break
+            status = simulator.AdvanceTo(pause)
+            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                decided = True
+                break
+            pauses.hook(built, spec, context)
+        if not decided:
+            simulator.AdvanceTo(end_time)
         wall = time.perf_counter() - wall_start
     if progress:
         print(file=sys.stderr)

@@ -135,3 +135,85 @@ def test_a_folder_of_the_five_model_files_is_a_model_set(tmp_path):
                             *(f"alone_{p}@complete" for p in POLICIES)}
     assert methods["alone_NoBias@complete"].overrides == (
         "controller=!Nauts {policies: [models/policies/complete/NoBias.npz]}",)
+
+
+def _DaggerTask(tmp_path, name: str, dagger, policy: str = "MaxSpeed"):
+    from nauts_drake.jobs.collect import EpisodeTask
+
+    return EpisodeTask(policy, ("concrete",), 0, 0, 0.2, 9, tmp_path / name,
+                       ("scenario.time_limit=4.6",), "full", dagger)
+
+
+def test_a_dagger_label_is_the_demonstrators_own_sample_on_its_own_states(tmp_path):
+    """With beta = 1 the demonstrator drives the whole episode: each fork must repeat the run,
+    so every label (the next T commands, the states they lead to, the hindsight goal) equals
+    the sample the demonstration's own logs give at that time."""
+    from nauts_drake.data.shards import ReadShard
+    from nauts_drake.jobs.collect import DaggerSettings, RunEpisode
+
+    dagger = _DaggerTask(tmp_path, "dagger.npz", DaggerSettings("models/policies", 1.0, 4))
+    demo = _DaggerTask(tmp_path, "demo.npz", None)
+    RunEpisode(dagger)
+    RunEpisode(demo)
+    labels, own = ReadShard(dagger["path"]).arrays, ReadShard(demo["path"]).arrays
+    np.testing.assert_allclose(labels["time"], [0.2, 1.0, 1.8, 2.6])  # every 4th, full T
+    rows = np.searchsorted(np.round(own["time"], 6), np.round(labels["time"], 6))
+    for key in ("goal", "states", "true_states", "actions", "bumpiness", "observation",
+                "estimated_state", "command"):
+        np.testing.assert_array_equal(labels[key], own[key][rows], err_msg=key)
+    assert not labels["stuck"].any() and not labels["flipped"].any()
+    assert "!Dagger" in ReadShard(dagger["path"]).meta.spec_yaml
+
+
+def test_a_dagger_episode_with_the_learner_driving_is_labelled_by_the_teacher(tmp_path):
+    """beta = 0: the learner drives, so the robot's states are the learner's, and the labels
+    the teacher's from there (they differ from the learner's own commands)."""
+    from nauts_drake.data.shards import ReadShard
+    from nauts_drake.jobs.collect import DaggerSettings, RunEpisode
+
+    task = _DaggerTask(tmp_path, "learner.npz", DaggerSettings("models/policies", 0.0, 3),
+                       "MinSteering")
+    summary = RunEpisode(task)
+    shard = ReadShard(task["path"]).arrays
+    assert summary["samples"] == len(shard["time"]) >= 3
+    assert np.all(np.isfinite(shard["actions"])) and np.all(np.isfinite(shard["states"]))
+    # MinSteering's own law: 0.75 m/s always (the label), whatever the learner drove
+    np.testing.assert_allclose(shard["actions"][:, 1:, 0], 0.75, atol=1e-9)
+
+
+def test_dagger_refuses_unseen_terrains_and_learners_that_do_not_fit(tmp_path):
+    import shutil
+
+    from nauts_drake.jobs.collect import Collect, CollectionError, DaggerSettings
+    from nauts_drake.prediction.model_file import ModelFile, ReadModelFile, WriteModelFile
+
+    kwargs = dict(policies=["max_speed"], samples=10, progress=False, out=tmp_path / "out")
+    good = DaggerSettings("models/policies", 0.5, 2)
+    with pytest.raises(CollectionError, match="tall_grass: DAgger drives only on the training"):
+        Collect(terrains=["tall_grass"], dagger=good, **kwargs)
+    with pytest.raises(CollectionError, match="no MaxSpeed.npz"):
+        Collect(terrains=["concrete"], dagger=DaggerSettings(str(tmp_path), 0.5), **kwargs)
+    shipped = ReadModelFile("models/policies/MaxSpeed.npz")
+    folder = tmp_path / "other_horizon"
+    folder.mkdir()
+    WriteModelFile(folder / "MaxSpeed.npz", ModelFile(
+        {k: v for k, v in shipped.header.items() if k not in ("format", "version")},
+        shipped.arrays))
+    with pytest.raises(CollectionError, match=r"MaxSpeed.npz: a learner of horizon T 9 \(the "
+                       r"collection's: 5\)"):
+        Collect(terrains=["concrete"], dagger=DaggerSettings(str(folder), 0.5), horizon=5,
+                **kwargs)
+    shutil.copy(folder / "MaxSpeed.npz", folder / "NoBias.npz")
+    with pytest.raises(CollectionError, match="NoBias.npz: a learner of policy MaxSpeed"):
+        Collect(terrains=["concrete"], dagger=DaggerSettings(str(folder), 0.5),
+                **{**kwargs, "policies": ["no_bias"]})
+    narrow = {**shipped.arrays,
+              "inducing_observations": shipped.arrays["inducing_observations"][..., :16]}
+    WriteModelFile(folder / "MaxSpeed.npz", ModelFile(
+        {k: v for k, v in shipped.header.items() if k not in ("format", "version")}, narrow))
+    with pytest.raises(CollectionError, match=r"MaxSpeed.npz: a learner of observation "
+                       r"\(4, 24, 16\) \(the collection's: \(4, 24, 32\)\)"):
+        Collect(terrains=["concrete"], dagger=DaggerSettings(str(folder), 0.5), **kwargs)
+    with pytest.raises(CollectionError, match="--beta 1.5"):
+        Collect(terrains=["concrete"], dagger=DaggerSettings("models/policies", 1.5), **kwargs)
+    assert not (tmp_path / "out").exists()  # refused before any episode

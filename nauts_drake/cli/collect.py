@@ -35,6 +35,15 @@ def AddParser(commands, groups: OptionGroups) -> None:
                          help="the goal's bearing from the start: 'full' uniform over the whole "
                          "circle (default), 'narrow' nearly ahead (the draw of the shipped "
                          "behaviour-cloned models' data)")
+    collect.add_argument("--learner", default=None, metavar="DIR",
+                         help="DAgger: a folder of learned models (<Policy>.npz); the learned "
+                         "policy drives, its demonstrator labels every visited state from a "
+                         "forked simulation (docs/prediction.md, 'Closed-loop imitation')")
+    collect.add_argument("--beta", type=float, default=0.0,
+                         help="DAgger: share of 2 s segments the demonstrator drives (default 0)")
+    collect.add_argument("--label-every", type=int, default=1, metavar="K",
+                         help="DAgger: label every K-th sample time (default 1; each label "
+                         "simulates T dt seconds more)")
     collect.add_argument("--set", dest="overrides", action="append", default=[],
                          metavar="FIELD=VALUE",
                          help="override one field of every episode's spec (repeatable), e.g. "
@@ -44,7 +53,7 @@ def AddParser(commands, groups: OptionGroups) -> None:
 
 
 def Run(args: argparse.Namespace) -> int:
-    from nauts_drake.jobs.collect import DEMONSTRATORS, Collect
+    from nauts_drake.jobs.collect import DEMONSTRATORS, Collect, DaggerSettings
     from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
 
     policies = list(DEMONSTRATORS) if args.policy == ["all"] else args.policy
@@ -53,7 +62,9 @@ def Run(args: argparse.Namespace) -> int:
                      address=args.address, resume=args.resume, dt=args.dt,
                      horizon=args.horizon, progress=not args.quiet,
                      command=CommandLine(), overrides=tuple(args.overrides),
-                     bearing=args.bearing)
+                     bearing=args.bearing,
+                     dagger=DaggerSettings(args.learner, args.beta, args.label_every)
+                     if args.learner else None)
     for line in report.failed:
         print(f"nauts-drake: failed episode: {line}", file=sys.stderr)
     print(json.dumps(dc.asdict(report)))

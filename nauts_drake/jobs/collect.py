@@ -19,12 +19,23 @@ samples per episode seen so far; episodes past the prefix are deleted at the end
 run keeps its finished shards, `resume` reuses them, and the result is the same dataset as an
 uninterrupted run with the same seed (the simulation is deterministic).
 
+DAgger (`learner`: a folder of policy model files; issue 35). The episode's driver is
+`!Dagger` (nauts_drake.policies.dagger): the learned policy alone, its demonstrator driving a
+seeded share `beta` of 2 s segments, and in the shadow all the time. Every `label_every`-th
+sample time t the run pauses and forks (`context.Clone()`); in the fork the demonstrator takes
+the wheel and drives T steps, and the fork's logs give the sample's targets exactly as a
+demonstration's logs do (`MakeSamples`: the next T commands, the states they lead to, the
+hindsight goal), from the state the learner reached. The observation is the run's own at t.
+With `beta = 1` the labels are the demonstrator's own samples (tests check it). DAgger samples
+carry no stuck or flipped labels (all false: the event models learn from demonstrations).
+
 Layout: `OUT/<PolicyTag>/<terrain>_e<episode>.npz`, and `OUT/collection.json` (the settings
 and per-policy counts), written when the collection completes.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses as dc
 import gc
 import json
@@ -42,6 +53,7 @@ from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.signals import WrapAngle
+from nauts_drake.spec.demonstrators import DAGGER_TEACHERS
 from nauts_drake.spec.registry import EntryFromTag
 from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
 
@@ -60,6 +72,21 @@ LOG_PERIOD = 0.05
 """Logging period of collection runs (s); dt must be a multiple of it."""
 BEARINGS = ("full", "narrow")
 """How the start yaw is drawn against the goal (see the module docstring)."""
+
+
+@dc.dataclass(frozen=True)
+class DaggerSettings:
+    """A DAgger collection's driver (see the module docstring)."""
+
+    learner: str
+    """Folder holding each policy's learned model, `<PolicyTag>.npz`."""
+    beta: float = 0.0
+    """Share of 2 s segments the demonstrator drives."""
+    label_every: int = 1
+    """Label every k-th sample time (each label costs a fork of T dt simulated seconds)."""
+
+    def LearnerFile(self, policy: str) -> Path:
+        return (Path(self.learner) / f"{policy}.npz").resolve()
 
 
 @dc.dataclass(frozen=True)
@@ -106,15 +133,19 @@ def PlanEpisode(policy: str, terrains: tuple[str, ...], episode: int, seed: int,
                        (round(gx, 3), round(gy, 3)))
 
 
-def EpisodeSpecYaml(plan: EpisodePlan, dt: float, overrides: tuple[str, ...] = ()) -> str:
+def EpisodeSpecYaml(plan: EpisodePlan, dt: float, overrides: tuple[str, ...] = (),
+                    dagger: DaggerSettings | None = None) -> str:
     """The episode's whole diagram spec, as YAML (what a worker receives). `overrides` (dotted
     FIELD=VALUE, as `--set` takes them) come last, on top of the episode's own fields."""
     from pydrake.common.yaml import yaml_dump_typed
 
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
 
+    controller = (f"controller=!{plan.policy} {{}}" if dagger is None else
+                  f"controller=!Dagger {{learner: '{dagger.LearnerFile(plan.policy)}', "
+                  f"teacher: {plan.policy}, beta: {dagger.beta}}}")
     spec = LoadDiagramSpec(DIAGRAMS / f"{plan.terrain}.yaml", [
-        f"controller=!{plan.policy} {{}}", f"scenario.seed={plan.world_seed}",
+        controller, f"scenario.seed={plan.world_seed}",
         f"scenario.start=[{plan.start[0]}, {plan.start[1]}, {plan.start[2]}]",
         f"scenario.goal=[{plan.goal[0]}, {plan.goal[1]}]", f"logging.period={LOG_PERIOD}",
         "logging.observation=true", f"sensors.camera.period={dt}",
@@ -132,8 +163,14 @@ def RunEpisode(task: dict) -> dict:
 
     spec = yaml_load_typed(schema=DiagramSpec, data=task["spec_yaml"])
     start = time.perf_counter()
-    result = Simulate(spec)
-    shard = EpisodeShard(result, spec, task)
+    if task.get("label_every"):
+        labeler = DaggerLabeler(task["dt"], task["horizon"], task["label_every"],
+                                spec.scenario.time_limit)
+        result = Simulate(spec, pauses=labeler.Pauses())
+        shard = DaggerShard(result, spec, task, labeler.labels)
+    else:
+        result = Simulate(spec)
+        shard = EpisodeShard(result, spec, task)
     WriteShard(task["path"], shard)
     summary = {"samples": shard.size, "verdict": shard.meta.verdict,
                "sim_time": result.sim_time_s, "wall": time.perf_counter() - start}
@@ -179,6 +216,109 @@ def EpisodeShard(result, spec, task: dict) -> Shard:
     return Shard(meta, arrays)
 
 
+# --- DAgger's labels --------------------------------------------------------------------------
+
+
+class DaggerLabeler:
+    """The pause hook of a DAgger episode: at each labelled sample time t it forks the run, lets
+    the demonstrator drive the fork T steps, and keeps the fork's sample at t (`labels`: t ->
+    the `MakeSamples` arrays of that one sample)."""
+
+    def __init__(self, dt: float, horizon: int, label_every: int, time_limit: float):
+        self.dt, self.horizon = dt, horizon
+        self.stride = int(round(dt / LOG_PERIOD))
+        count = int(math.floor(time_limit / dt + 1e-9))
+        # Not t = 0: a fork made before the run's first step differed from the run there
+        # (measured: 0.03 m on the hindsight goal); the forks at t > 0 repeat the run bit for
+        # bit, which a test checks.
+        self.times = [k * dt for k in range(1, count, label_every)]
+        self.labels: dict[float, dict[str, np.ndarray]] = {}
+
+    def Pauses(self):
+        from nauts_drake.run import Pauses
+
+        return Pauses(self.times, self)
+
+    def __call__(self, built, spec, context) -> None:
+        from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+        from nauts_drake.policies.dagger import TeachFrom
+
+        t = context.get_time()
+        fork = context.Clone()
+        TeachFrom(built.controller, fork)
+        simulator = Simulator(built.diagram, fork)
+        config = copy.copy(spec.simulator)
+        config.start_time = t  # ApplySimulatorConfig sets the context's time to it
+        ApplySimulatorConfig(config, simulator)
+        simulator.AdvanceTo(t + self.horizon * self.dt + 1e-6)
+        logs = _UniqueTimes(built.Logs(fork))
+        rows = np.flatnonzero(np.abs(logs["t"] - t) < 1e-6)
+        if len(rows) == 0:
+            return
+        first = max(int(rows[0]) - self.stride, 0)  # one step before t: the bumpiness window
+        end = int(rows[0]) + self.horizon * self.stride + 1
+        if end > len(logs["t"]):
+            return
+        window = slice(first, end)
+        arrays = MakeSamples(logs["estimated_state"][window, :3],
+                             PlanarTruth(logs["true_pose"][window]),
+                             logs["twist_command"][window], logs["imu"][window, 5],
+                             self.stride, self.horizon)
+        k = (int(rows[0]) - first) // self.stride
+        self.labels[round(t, 9)] = {key: value[k] for key, value in arrays.items()}
+
+
+def _UniqueTimes(logs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The logs with one row per sample time (the first: a fork's simulator publishes the
+    pause's row again when it starts)."""
+    _, first = np.unique(np.round(logs["t"], 9), return_index=True)
+    return {key: value[first] if len(value) == len(logs["t"]) else value
+            for key, value in logs.items()}
+
+
+def DaggerShard(result, spec, task: dict, labels: dict[float, dict[str, np.ndarray]]
+                ) -> Shard:
+    """The shard of a DAgger episode: one sample per label whose time has a full horizon inside
+    the episode (as a demonstration's samples do), its observation, estimate, command, pose and
+    ground the run's own at that time, its targets the fork's."""
+    from nauts_drake import __version__
+
+    logs, world = _UniqueTimes(result.logs), result.world
+    dt, horizon = task["dt"], task["horizon"]
+    last = logs["t"][-1] - horizon * dt + 1e-6
+    times = sorted(t for t in labels if t <= last)
+    rows = np.asarray([int(np.flatnonzero(np.abs(logs["t"] - t) < 1e-6)[0]) for t in times],
+                      dtype=int)
+    if times:
+        arrays = {key: np.stack([labels[t][key] for t in times])
+                  for key in ("goal", "states", "true_states", "actions", "bumpiness")}
+    else:
+        arrays = {"goal": np.zeros((0, 2)), "states": np.zeros((0, horizon, 3)),
+                  "true_states": np.zeros((0, horizon, 3)),
+                  "actions": np.zeros((0, horizon, 2)), "bumpiness": np.zeros(0)}
+    o = spec.observation
+    observation = logs["observation"][rows].reshape(len(rows), o.channels, o.height, o.width)
+    arrays["observation"] = np.clip(np.round(observation * 255.0), 0, 255).astype(np.uint8)
+    arrays["estimated_state"] = logs["estimated_state"][rows]
+    arrays["command"] = logs["twist_command"][rows]
+    arrays["true_pose"] = logs["true_pose"][rows]
+    arrays["time"] = logs["t"][rows]
+    truth = PlanarTruth(logs["true_pose"][rows]) if len(rows) else np.zeros((0, 3))
+    arrays["terrain_type"] = np.asarray(world.terrain_map.type_index_at(
+        truth[:, 0], truth[:, 1]), np.uint8).reshape(len(rows))
+    arrays["collision"] = FootprintTouches(world.obstacles, truth)
+    arrays["stuck"] = np.zeros(len(rows), bool)
+    arrays["flipped"] = np.zeros(len(rows), bool)
+    verdict = "goal" if result.reached_goal else (result.failure or "stopped")
+    meta = ShardMeta(policy=task["policy"], terrain=task["terrain"], episode=task["episode"],
+                     seed=task["seed"], world_seed=spec.scenario.seed, dt=dt, horizon=horizon,
+                     terrain_types=list(world.terrain_map.type_names), verdict=verdict,
+                     samples=len(rows), sim_time=result.sim_time_s, project_version=__version__,
+                     overrides=task["overrides"], spec_yaml=task["spec_yaml"])
+    return Shard(meta, arrays)
+
+
 # --- The collection --------------------------------------------------------------------------
 
 
@@ -198,11 +338,11 @@ class CollectReport:
 def Collect(policies: list[str], terrains: list[str], samples: int, out: str | Path,
             seed: int = 0, workers: int = 1, executor: str = "local", address: str | None = None,
             resume: bool = False, dt: float = 0.2, horizon: int = 9, progress: bool = True,
-            command: str = "", overrides: tuple[str, ...] = (), bearing: str = "full"
-            ) -> CollectReport:
+            command: str = "", overrides: tuple[str, ...] = (), bearing: str = "full",
+            dagger: DaggerSettings | None = None) -> CollectReport:
     """Collects at least `samples` samples per policy (see the module docstring). `overrides`
     change every episode's spec (e.g. `plant.time_step=0.01`); a resumed collection must
-    use the same ones, and the same `bearing` draw."""
+    use the same ones, and the same `bearing` draw and `dagger` settings."""
     import nauts_drake.spec.diagram  # noqa: F401  (registers the blocks: tags resolve)
 
     tags = [EntryFromTag("controller", p).tag for p in policies]
@@ -219,8 +359,16 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     if abs(dt / LOG_PERIOD - round(dt / LOG_PERIOD)) > 1e-9:
         raise CollectionError(f"--dt {dt}: must be a multiple of {LOG_PERIOD} s")
     overrides = tuple(overrides)
+    if dagger is not None:
+        unseen = [t for t in terrains if t not in TRAINING_SCENARIOS]
+        if unseen:
+            raise CollectionError(f"--terrain {' '.join(unseen)}: DAgger drives only on the "
+                                  f"training terrains ({', '.join(TRAINING_SCENARIOS)}); the "
+                                  "others stay unseen, as in the paper")
+        CheckLearners(dagger, tags, dt, horizon, terrains[0])
     # Bad overrides fail here, before any work (SpecError names the field).
-    EpisodeSpecYaml(PlanEpisode(tags[0], tuple(terrains), 0, seed, bearing), dt, overrides)
+    EpisodeSpecYaml(PlanEpisode(tags[0], tuple(terrains), 0, seed, bearing), dt, overrides,
+                    dagger)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise CollectionError(f"--out {out}: is a file, not a folder")
@@ -230,7 +378,10 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
                               "--resume to continue that collection, or another folder")
     settings = {"policies": tags, "terrains": list(terrains), "samples_per_policy": samples,
                 "seed": seed, "dt": dt, "horizon": horizon, "overrides": list(overrides),
-                "bearing": bearing}
+                "bearing": bearing,
+                **({"dagger": {"learner": str(Path(dagger.learner).resolve()),
+                               "beta": dagger.beta, "label_every": dagger.label_every}}
+                   if dagger is not None else {})}
     if resume:
         _CheckResumedSettings(out / "collection.json", settings)
         RemoveStaleTemps(out)
@@ -273,7 +424,8 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     start, sim_total, failed = time.perf_counter(), 0.0, []
     try:
         while True:
-            tasks = [EpisodeTask(tag, terrain_tuple, k, seed, dt, horizon, out, overrides, bearing)
+            tasks = [EpisodeTask(tag, terrain_tuple, k, seed, dt, horizon, out, overrides, bearing,
+                                 dagger)
                      for tag in tags for k in _NextEpisodes(done[tag], samples, workers,
                                                             len(tags), prefix(tag)[0] >= 0)]
             if not tasks:
@@ -309,6 +461,37 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     return report
 
 
+def CheckLearners(dagger: DaggerSettings, tags: list[str], dt: float, horizon: int,
+                  terrain: str) -> None:
+    """Refuses, before any episode, a DAgger collection whose learner files are missing,
+    unreadable, of another policy, or of another horizon, step or observation size than the
+    collection's (naming the file)."""
+    from nauts_drake.prediction.model_file import ReadModelFile
+    from nauts_drake.spec.diagram import LoadDiagramSpec
+
+    if not (0.0 <= dagger.beta <= 1.0):
+        raise CollectionError(f"--beta {dagger.beta}: must lie in [0, 1]")
+    if dagger.label_every < 1:
+        raise CollectionError(f"--label-every {dagger.label_every}: must be >= 1")
+    o = LoadDiagramSpec(DIAGRAMS / f"{terrain}.yaml").observation
+    for tag in tags:
+        if tag not in DAGGER_TEACHERS:
+            raise CollectionError(f"--policy {tag}: DAgger needs a demonstrator as the teacher "
+                                  f"({', '.join(DAGGER_TEACHERS)})")
+        path = dagger.LearnerFile(tag)
+        if not path.exists():
+            raise CollectionError(f"--learner {dagger.learner}: no {path.name} ({tag}'s model)")
+        model = ReadModelFile(path)  # a corrupt file raises ModelFileError naming it
+        shape = tuple(model.arrays["inducing_observations"].shape[1:])
+        problems = [f"{what} {theirs} (the collection's: {ours})" for what, theirs, ours in (
+            ("policy", model.header["policy"], tag), ("horizon T", model.horizon, horizon),
+            ("dt", float(model.header["dt"]), dt),
+            ("observation", shape, (o.channels, o.height, o.width))) if (
+                not math.isclose(theirs, ours) if what == "dt" else theirs != ours)]
+        if problems:
+            raise CollectionError(f"{path}: a learner of " + ", ".join(problems))
+
+
 def _CheckResumedSettings(path: Path, settings: dict) -> None:
     """Refuses a resume whose settings differ from those the folder's collection recorded
     (its `collection.json`), naming each difference, and one that asks for fewer samples
@@ -324,9 +507,10 @@ def _CheckResumedSettings(path: Path, settings: dict) -> None:
     recorded.setdefault("overrides", [])
     recorded.setdefault("bearing", "narrow")  # the only draw before the setting existed
     names = {"policies": "--policy", "terrains": "--terrain", "seed": "--seed", "dt": "--dt",
-             "horizon": "--horizon", "overrides": "--set", "bearing": "--bearing"}
-    differences = [f"{flag} {recorded.get(key)} there, {settings[key]} here"
-                   for key, flag in names.items() if recorded.get(key) != settings[key]]
+             "horizon": "--horizon", "overrides": "--set", "bearing": "--bearing",
+             "dagger": "--learner/--beta/--label-every"}
+    differences = [f"{flag} {recorded.get(key)} there, {settings.get(key)} here"
+                   for key, flag in names.items() if recorded.get(key) != settings.get(key)]
     if differences:
         raise CollectionError(f"--resume: {path.parent} was collected with other settings ("
                               + "; ".join(differences) + "); pass the same, or another --out")
@@ -358,10 +542,11 @@ def _NextEpisodes(done: dict[int, int], samples: int, workers: int, policies: in
 
 def EpisodeTask(tag: str, terrains: tuple[str, ...], episode: int, seed: int, dt: float,
                 horizon: int, out: Path, overrides: tuple[str, ...] = (),
-                bearing: str = "full") -> dict:
+                bearing: str = "full", dagger: DaggerSettings | None = None) -> dict:
     """The worker's task for one episode (`RunEpisode`): the spec as YAML, where to write."""
     plan = PlanEpisode(tag, terrains, episode, seed, bearing)
     return {"policy": tag, "terrain": plan.terrain, "episode": episode, "seed": seed,
             "dt": dt, "horizon": horizon, "overrides": list(overrides),
-            "spec_yaml": EpisodeSpecYaml(plan, dt, overrides),
+            "label_every": dagger.label_every if dagger is not None else 0,
+            "spec_yaml": EpisodeSpecYaml(plan, dt, overrides, dagger),
             "path": str(out / tag / plan.file_name)}

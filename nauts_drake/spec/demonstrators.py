@@ -247,3 +247,37 @@ class OracleSwitch:
             problems.InList(f"choices[{k}].demonstrator", choice.demonstrator, ORACLE_STYLES)
             problems.InList(f"choices[{k}].type", choice.type, TERRAIN_TYPE_NAMES)
         return problems
+
+
+DAGGER_TEACHERS = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")
+"""The demonstrators a DAgger episode can take as its teacher (by tag)."""
+
+
+@RegisterBlock("controller", "nauts_drake.policies.dagger:AddDagger", privileged=True,
+               reads_camera=True)
+@dc.dataclass
+class Dagger:
+    """DAgger's driver (privileged): a learned policy alone and its demonstrator, the teacher
+    driving a seeded share `beta` of the episode's segments, the learner the rest.
+
+    nauts_drake.policies.dagger builds it; the DAgger collection (`nauts-drake collect
+    --learner`) forks the simulation at each labelled state and lets the teacher drive the
+    fork, for the labels (docs/prediction.md, "Closed-loop imitation")."""
+
+    learner: str = "models/policies/MaxSpeed.npz"
+    """The learned policy's model file (driven as `!Nauts {policies: [learner]}`)."""
+    teacher: str = "MaxSpeed"
+    """The demonstrator's tag (one of `DAGGER_TEACHERS`), with its default settings."""
+    beta: float = 0.0
+    """Share of segments the teacher drives (0: the learner alone, as in DAgger's later
+    rounds; 1: the teacher alone, its own demonstration)."""
+    segment: float = 2.0
+    """Seconds one driver keeps the wheel before the next seeded draw (switching every tick
+    would make a rate-limited teacher and a learner fight)."""
+
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.OneOf(self, "teacher", DAGGER_TEACHERS)
+        problems.Positive(self, "segment")
+        problems.Need(0.0 <= self.beta <= 1.0, "beta", f"must lie in [0, 1], got {self.beta}")
+        return problems

@@ -217,3 +217,48 @@ def test_dagger_refuses_unseen_terrains_and_learners_that_do_not_fit(tmp_path):
     with pytest.raises(CollectionError, match="--beta 1.5"):
         Collect(terrains=["concrete"], dagger=DaggerSettings("models/policies", 1.5), **kwargs)
     assert not (tmp_path / "out").exists()  # refused before any episode
+
+
+@pytest.mark.slow
+def test_a_dagger_round_aggregates_retrains_and_resumes(tmp_path, monkeypatch):
+    """One round on one terrain: DAgger samples collected with the shipped learner, split,
+    trained with the demonstrations into a whole model set with its card; a round stopped after
+    its collection resumes without driving again, and a finished one is kept as it is."""
+    import nauts_drake.jobs.train as train_job
+    from nauts_drake.data.dataset import WriteSplit
+    from nauts_drake.jobs.collect import Collect
+    from nauts_drake.jobs.dagger import DaggerConfig, DaggerRounds
+
+    Collect(["max_speed"], ["concrete"], samples=100, out=tmp_path / "demos", seed=1,
+            progress=False)
+    WriteSplit(tmp_path / "demos", 0.5, 0)
+    config = DaggerConfig(policies=["max_speed"], data=[str(tmp_path / "demos")],
+                          start="models/policies", out=str(tmp_path / "dagger"), rounds=1,
+                          samples=15, beta=0.5, label_every=4, steps=2, inducing=16,
+                          competence=False, models_root=str(tmp_path / "sets"),
+                          terrains=["concrete"])
+    real_train = train_job.TrainPolicies
+
+    def stopped(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(train_job, "TrainPolicies", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        DaggerRounds(config, progress=False)
+    shards = sorted((tmp_path / "dagger" / "round1" / "data" / "MaxSpeed").glob("*.npz"))
+    assert shards and sum(np.load(p)["time"].shape[0] for p in shards) >= 15
+    stamps = {p: p.stat().st_mtime_ns for p in shards}
+    monkeypatch.setattr(train_job, "TrainPolicies", real_train)
+    (card,) = DaggerRounds(config, progress=False)
+    assert {p: p.stat().st_mtime_ns for p in shards} == stamps  # not driven again
+    model_set = tmp_path / "sets" / "dagger_r1"
+    assert sorted(p.name for p in model_set.glob("*.npz")) == sorted(
+        f"{p}.npz" for p in ("AdaptiveManeuvers", "MaxSpeed", "MinSteering", "NoBias",
+                             "ObstacleAvoidance"))
+    policy = card["policies"]["MaxSpeed"]
+    assert card["round"] == 1 and card["beta"] == 0.5 and policy["dagger_samples_this_round"] >= 15
+    assert sum(policy["bearing_histogram"]) == policy["train_samples"]
+    assert json.loads((model_set / "card.json").read_text()) == card
+    before = (model_set / "MaxSpeed.npz").read_bytes()
+    DaggerRounds(config, progress=False)
+    assert (model_set / "MaxSpeed.npz").read_bytes() == before

@@ -4,7 +4,7 @@
                          [--duration S] [--record HTML] [--logs NPZ] [--graph SVG|PNG|DOT]
     nauts-drake diagram DIAGRAM --graph SVG|PNG|DOT [--set FIELD=VALUE]... [--controller TAG]
     nauts-drake blocks [--kind controller|estimator|terrain]
-    nauts-drake collect | data | campaign | compare | bench | train | train-baseline |
+    nauts-drake collect | dagger | data | campaign | compare | bench | train | train-baseline |
                 train-negotiation | plot ...
                 (--help each)
 
@@ -31,6 +31,7 @@ from nauts_drake.cli import (
     campaign,
     collect,
     compare,
+    dagger,
     data,
     diagram,
     plot,
@@ -45,8 +46,8 @@ from nauts_drake.io import UserInputError
 from nauts_drake.spec.registry import KINDS, Entries, UnknownBlockError
 from nauts_drake.spec.yaml_document import SpecError
 
-SUBCOMMANDS = (simulate, diagram, collect, data, campaign, compare, bench, train, train_baseline,
-               train_negotiation, plot, blocks)
+SUBCOMMANDS = (simulate, diagram, collect, dagger, data, campaign, compare, bench, train,
+               train_baseline, train_negotiation, plot, blocks)
 """The subcommands' modules, in the order `nauts-drake --help` lists them."""
 
 DESCRIPTION = """\

@@ -17,7 +17,9 @@ def AddParser(commands, groups: OptionGroups) -> None:
         "dataset's training episodes, evaluate it on the held-out episodes, and write the "
         "model file and its training log (nauts_drake.prediction, docs/prediction.md). The "
         "dataset needs a split: nauts-drake data split DIR.")
-    train.add_argument("--data", required=True, metavar="DIR", help="dataset folder")
+    train.add_argument("--data", required=True, nargs="+", metavar="DIR",
+                       help="dataset folder(s), each split (several: their training parts "
+                       "together, e.g. demonstrations and DAgger rounds)")
     train.add_argument("--policy", nargs="+", required=True, metavar="P",
                        help="policies by tag (max_speed, ...) or 'all'")
     train.add_argument("--optimizer", choices=("adam", "zo"), default="adam",
@@ -48,9 +50,10 @@ def Run(args: argparse.Namespace) -> int:
     if args.recalibrate:
         from nauts_drake.jobs.train import RecalibratePolicies
 
-        print(json.dumps(RecalibratePolicies(Path(args.data), policies, Path(args.out))))
+        print(json.dumps(RecalibratePolicies([Path(d) for d in args.data], policies,
+                                             Path(args.out))))
         return 0
-    report = TrainPolicies(Path(args.data), policies, Path(args.out), args.optimizer,
+    report = TrainPolicies([Path(d) for d in args.data], policies, Path(args.out), args.optimizer,
                            args.steps, args.inducing, args.seed, progress=not args.quiet,
                            command=CommandLine(), goal_input=args.goal_input)
     print(json.dumps(report))

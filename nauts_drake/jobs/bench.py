@@ -179,6 +179,16 @@ def _ModelSetMethods(name: str) -> list[Method]:
 
 METHODS: dict[str, Method] = {**_Methods(), **{m.name: m for name in ModelSets()
                                                for m in _ModelSetMethods(name)}}
+
+
+def RefreshModelSets() -> None:
+    """Adds to `METHODS` the rows of model sets written since this module was imported (a
+    DAgger round's models)."""
+    for name in ModelSets():
+        for method in _ModelSetMethods(name):
+            METHODS.setdefault(method.name, method)
+
+
 COMPETENCE = (*(f"alone_{p}" for p in POLICIES), *(f"demo_{d}" for d in DEMONSTRATORS))
 """The rows of the competence table: each learned policy alone, then each demonstrator."""
 
@@ -449,6 +459,7 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
     from nauts_drake.world.courses import GENERATOR_VERSION
 
+    RefreshModelSets()
     methods = ExpandMethods(list(methods))
     unknown = [m for m in methods if m not in METHODS]
     if unknown:

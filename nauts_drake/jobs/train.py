@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nauts_drake.data.dataset import LoadPolicySamples
+from nauts_drake.data.dataset import DatasetError, LoadPolicySamples
 from nauts_drake.data.samples import TeacherGoals
 from nauts_drake.data.shards import Shard
 from nauts_drake.io import AtomicWriteText, UserInputError
@@ -44,7 +44,8 @@ class TrainError(UserInputError):
     """Training settings that cannot run (the message names the argument)."""
 
 
-def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, steps: int,
+def TrainPolicies(data: Path | list[Path], policies: list[str], out: Path, optimizer: str,
+                  steps: int,
                   inducing: int, seed: int, progress: bool = True, command: str = "",
                   goal_input: str = "hindsight") -> dict:
     if goal_input not in GOAL_INPUTS:
@@ -81,7 +82,8 @@ def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, st
             "command": command, "optimizer": optimizer, "train_config": dc.asdict(config),
             "goal_input": goal_input,
             "training_seconds": seconds,
-            "data": {"dir": str(data), "train_samples": len(train["goal"]),
+            "data": {"dir": ", ".join(map(str, Folders(data))),
+                     "train_samples": len(train["goal"]),
                      "validation_samples": len(held["goal"]),
                      "train_episodes": int(len(np.unique(train["episode"]))),
                      "validation_episodes": int(len(np.unique(held["episode"]))),
@@ -94,17 +96,45 @@ def TrainPolicies(data: Path, policies: list[str], out: Path, optimizer: str, st
     return report
 
 
-def PolicyTrainingData(data: Path, tag: str, goal_input: str = "hindsight"
+def Folders(data: Path | list[Path]) -> list[Path]:
+    return [Path(d) for d in data] if isinstance(data, list | tuple) else [Path(data)]
+
+
+def PolicyTrainingData(data: Path | list[Path], tag: str, goal_input: str = "hindsight"
                        ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """One policy's (training, held-out) arrays, with the goal input `goal_input` asks for (the
-    teacher's goal clipped to the reach of the training part's hindsight goals, for both)."""
+    """One policy's (training, held-out) arrays from one dataset or several (each split by its
+    own `split.json`, concatenated: DAgger's rounds aggregate with the demonstrations), with
+    the goal input `goal_input` asks for (the teacher's goal clipped to the reach of the
+    training part's hindsight goals, for both)."""
+    derived = ShardTeacherGoals if goal_input == "teacher" else None
+    train = _Concatenate([LoadPolicySamples(d, tag, "train", derived) for d in Folders(data)])
+    held_parts = []
+    for folder in Folders(data):
+        try:
+            held_parts.append(LoadPolicySamples(folder, tag, "validation", derived))
+        except DatasetError:
+            if len(Folders(data)) == 1:
+                raise
+    if not held_parts:  # several datasets, none with a held-out episode of this policy
+        raise DatasetError(f"{', '.join(map(str, Folders(data)))}: policy {tag} has no "
+                           "validation samples")
+    held = _Concatenate(held_parts)
     if goal_input == "hindsight":
-        return (LoadPolicySamples(data, tag, "train"),
-                LoadPolicySamples(data, tag, "validation"))
-    train = LoadPolicySamples(data, tag, "train", ShardTeacherGoals)
-    held = LoadPolicySamples(data, tag, "validation", ShardTeacherGoals)
+        return train, held
     reach = GoalReach(train)
     return TeacherGoalInput(train, reach), TeacherGoalInput(held, reach)
+
+
+def _Concatenate(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """The arrays of several datasets end to end; episode numbers kept apart per dataset (the
+    k-th dataset's episode e becomes k * 10^6 + e: each numbers its episodes from 0)."""
+    if len(parts) == 1:
+        return parts[0]
+    keys = set.intersection(*(set(p) for p in parts))
+    joined = {key: np.concatenate([p[key] for p in parts]) for key in keys}
+    joined["episode"] = np.concatenate([p["episode"] + k * 1_000_000
+                                        for k, p in enumerate(parts)])
+    return joined
 
 
 def ShardTeacherGoals(shard: Shard) -> dict[str, np.ndarray]:
@@ -135,7 +165,7 @@ def Calibrated(model_file: ModelFile, train: dict[str, np.ndarray],
     return ModelFile(header, {**arrays, "output_noise": noise.astype(np.float64)})
 
 
-def RecalibratePolicies(data: Path, policies: list[str], out: Path) -> dict:
+def RecalibratePolicies(data: Path | list[Path], policies: list[str], out: Path) -> dict:
     """Adds the per-output noise and fresh held-out metrics to existing model files in `out`
     (the GP itself unchanged; `nauts-drake train --recalibrate`)."""
     report = {}

@@ -262,3 +262,29 @@ def test_a_dagger_round_aggregates_retrains_and_resumes(tmp_path, monkeypatch):
     before = (model_set / "MaxSpeed.npz").read_bytes()
     DaggerRounds(config, progress=False)
     assert (model_set / "MaxSpeed.npz").read_bytes() == before
+
+
+def test_the_goal_bearing_histogram_counts_every_sample_of_every_policy(tmp_path):
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from nauts_drake.data.dataset import FormatGoalBearings, GoalBearings, PlotGoalBearings
+    from nauts_drake.data.shards import ARRAYS, Shard, ShardMeta, WriteShard
+    from nauts_drake.jobs.collect import DIAGRAMS
+    from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
+
+    spec = yaml_dump_typed(LoadDiagramSpec(DIAGRAMS / "concrete.yaml",
+                                           ["scenario.goal=[5.0, 1.0]"]), schema=DiagramSpec)
+    for policy, yaw in (("MaxSpeed", 0.0), ("MinSteering", math.pi)):
+        arrays = {key: np.zeros(tuple(3 if d == "S" else {"T": 9, "C": 4, "H": 24, "W": 32}.get(
+            d, d) for d in shape), dtype) for key, (shape, dtype) in ARRAYS.items()}
+        arrays["estimated_state"][:, 2] = yaw
+        meta = ShardMeta(policy=policy, terrain="concrete", episode=0, seed=0, world_seed=1,
+                         dt=0.2, horizon=9, terrain_types=["concrete"], verdict="goal",
+                         samples=3, sim_time=2.4, project_version="test", spec_yaml=spec)
+        WriteShard(tmp_path / "d" / policy / "concrete_e00000.npz", Shard(meta, arrays))
+    counts = GoalBearings([tmp_path / "d"])
+    assert counts[(str(tmp_path / "d"), "MaxSpeed")] == [0, 0, 0, 0, 3, 0, 0, 0]  # ahead
+    assert counts[(str(tmp_path / "d"), "MinSteering")] == [3, 0, 0, 0, 0, 0, 0, 0]  # behind
+    assert "| MaxSpeed | 3 | 0.0 | 0.0 | 0.0 | 0.0 | 100.0 |" in FormatGoalBearings(counts)
+    PlotGoalBearings(counts, tmp_path / "bearings.png")
+    assert (tmp_path / "bearings.png").read_bytes()[:4] == b"\x89PNG"

@@ -1,4 +1,4 @@
-"""`nauts-drake data summary|merge|split|export`: dataset tools over shard folders."""
+"""`nauts-drake data summary|merge|split|bearings|export`: dataset tools over shard folders."""
 
 from __future__ import annotations
 
@@ -30,6 +30,12 @@ def AddParser(commands, groups: OptionGroups) -> None:
                        help="share of each policy x terrain's episodes held out (default 0.2)")
     split.add_argument("--seed", type=int, default=0, help="seed of the split (default 0)")
 
+    bearings = data_commands.add_parser("bearings", help="histogram of the goal's bearing "
+                                        "from the robot over every sample")
+    bearings.add_argument("dirs", nargs="+", metavar="DIR", help="dataset folders")
+    bearings.add_argument("--figure", default=None, metavar="PNG",
+                          help="also a polar chart per dataset")
+
     export = data_commands.add_parser("export", help="write a dataset in another tool's "
                                       "layout (LeRobot's, v2.1)")
     export.add_argument("--format", choices=("lerobot",), required=True)
@@ -47,6 +53,11 @@ def Run(args: argparse.Namespace) -> int:
     elif args.data_command == "merge":
         count = dataset.Merge([Path(d) for d in args.dirs], Path(args.out))
         print(f"merged {count} shards into {args.out}", file=sys.stderr)
+    elif args.data_command == "bearings":
+        counts = dataset.GoalBearings([Path(d) for d in args.dirs])
+        print(dataset.FormatGoalBearings(counts))
+        if args.figure:
+            dataset.PlotGoalBearings(counts, Path(args.figure))
     elif args.data_command == "export":
         from nauts_drake.data.lerobot_export import ExportLeRobot
 

@@ -201,5 +201,78 @@ def LoadPolicySamples(directory: Path, policy: str, part: str = "all",
     return {key: np.concatenate(arrays) for key, arrays in parts.items()}
 
 
-__all__ = ["CheckShards", "DatasetError", "FormatSummary", "LoadPolicySamples", "Merge",
-           "ShardError", "ShardPaths", "SplitEpisodes", "Summarize", "WriteSplit"]
+BEARING_SECTORS = 8
+"""`GoalBearings`' histogram: sectors of 45 degrees from -180 (behind, turning left) on."""
+
+
+def GoalBearings(directories: list[Path]) -> dict[tuple[str, str], list[int]]:
+    """(dataset folder, policy) -> the histogram of the goal's bearing seen from the robot at
+    every sample (its episode's goal from the shard's spec, the estimated pose), counts per
+    `BEARING_SECTORS` sector from -pi: what goal directions a dataset teaches."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    from nauts_drake.data.samples import TeacherGoals
+    from nauts_drake.spec.diagram import DiagramSpec
+
+    counts: dict[tuple[str, str], np.ndarray] = {}
+    for directory in directories:
+        for path in ShardPaths(directory):
+            shard = ReadShard(path)
+            goal = yaml_load_typed(schema=DiagramSpec, data=shard.meta.spec_yaml).scenario.goal
+            relative = TeacherGoals(shard.arrays["estimated_state"][:, :3], goal)
+            histogram, _ = np.histogram(np.arctan2(relative[:, 1], relative[:, 0]),
+                                        bins=BEARING_SECTORS, range=(-np.pi, np.pi))
+            key = (str(directory), shard.meta.policy)
+            counts[key] = counts.get(key, np.zeros(BEARING_SECTORS, int)) + histogram
+    return {key: [int(c) for c in value] for key, value in sorted(counts.items())}
+
+
+def FormatGoalBearings(counts: dict[tuple[str, str], list[int]]) -> str:
+    """Markdown: per dataset and policy, the share of samples in each bearing sector (%)."""
+    edges = np.linspace(-180, 180, BEARING_SECTORS + 1).astype(int)
+    lines = ["| dataset | policy | samples | " + " | ".join(
+        f"{a}..{b}" for a, b in zip(edges[:-1], edges[1:], strict=True)) + " |",
+        "|---|---|---:|" + "---:|" * BEARING_SECTORS]
+    for (directory, policy), row in counts.items():
+        total = max(sum(row), 1)
+        lines.append(f"| {directory} | {policy} | {sum(row)} | " + " | ".join(
+            f"{100 * c / total:.1f}" for c in row) + " |")
+    return "\n".join(lines) + "\n\n(columns: the goal's bearing from the robot, degrees, 0 = " \
+        "straight ahead, +-180 = behind; cells: % of the samples)"
+
+
+def PlotGoalBearings(counts: dict[tuple[str, str], list[int]], path: Path) -> None:
+    """A polar bar chart per dataset (all its policies' samples), written atomically."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from nauts_drake.io import AtomicWriteBytes
+
+    datasets = list(dict.fromkeys(d for d, _ in counts))
+    figure, axes = plt.subplots(1, len(datasets), subplot_kw={"projection": "polar"},
+                                figsize=(3.2 * len(datasets), 3.4), squeeze=False)
+    width = 2 * np.pi / BEARING_SECTORS
+    centres = -np.pi + width * (np.arange(BEARING_SECTORS) + 0.5)
+    for axis, dataset in zip(axes[0], datasets, strict=True):
+        total = np.sum([row for (d, _), row in counts.items() if d == dataset], axis=0)
+        # radius: the square root of the share, so that a sector of 1 % still shows
+        axis.bar(centres, np.sqrt(total / max(total.sum(), 1)), width=width * 0.95,
+                 color="tab:blue")
+        axis.set_theta_zero_location("N")  # straight ahead up, left (+y) to the left
+        axis.set_title(f"{Path(dataset).name}: {int(total.sum())} samples\n(radius: "
+                       "sqrt of the share)", fontsize=8)
+        axis.set_yticklabels([])
+    figure.tight_layout()
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110)
+    plt.close(figure)
+    AtomicWriteBytes(path, buffer.getvalue())
+
+
+__all__ = ["CheckShards", "DatasetError", "FormatGoalBearings", "FormatSummary", "GoalBearings",
+           "LoadPolicySamples", "Merge", "PlotGoalBearings", "ShardError", "ShardPaths",
+           "SplitEpisodes", "Summarize", "WriteSplit"]

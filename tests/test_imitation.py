@@ -120,6 +120,9 @@ def test_the_competence_method_set_expands_to_the_learned_rows_and_their_teacher
     on_set = ExpandMethods(["competence@x", "gotogoal"])
     assert on_set[:5] == [f"{m}@x" for m in COMPETENCE[:5]]
     assert on_set[5:10] == list(COMPETENCE[5:]) and on_set[-1] == "gotogoal"
+    both = ExpandMethods(["competence", "competence@x"])  # the demonstrators once
+    assert len(both) == 15 and both[10:] == [f"{m}@x" for m in COMPETENCE[:5]]
+    assert ExpandMethods(["nauts", "nauts"]) == ["nauts", "nauts"]  # refused by RunBench
 
 
 def test_a_folder_of_the_five_model_files_is_a_model_set(tmp_path):

@@ -195,13 +195,14 @@ COMPETENCE = (*(f"alone_{p}" for p in POLICIES), *(f"demo_{d}" for d in DEMONSTR
 
 def ExpandMethods(names: list[str]) -> list[str]:
     """`names` with each method set replaced by its rows (`competence`, `competence@<set>`),
-    in order."""
+    in order; a set's row already listed is not listed again (`competence competence@a`
+    runs the demonstrators once), a row named twice by hand stays twice (and is refused)."""
     rows: list[str] = []
     for name in names:
         base, _, model_set = name.partition("@")
         if base == "competence":
-            rows += [f"{m}@{model_set}" if model_set and m.startswith("alone_") else m
-                     for m in COMPETENCE]
+            rows += [row for row in (f"{m}@{model_set}" if model_set and m.startswith("alone_")
+                                     else m for m in COMPETENCE) if row not in rows]
         else:
             rows.append(name)
     return rows

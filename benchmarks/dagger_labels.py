@@ -7,8 +7,9 @@ demonstration of the same episode, measured side by side in one process.
 One episode of the collector's own planning (episode 0 of the terrain, seed 0, every bearing)
 runs as a demonstration and as DAgger episodes with the learner driving (beta = 0), labelling
 every K-th sample time; `repeats` times, interleaved. Prints per variant the median wall time,
-the samples, the wall time per sample and its ratio to the demonstration's. A label costs a fork of T dt simulated seconds from a cloned context; so the ratio,
-not the absolute time, is what carries to another machine.
+the samples, the wall time per sample and its ratio to the demonstration's. A label costs a
+fork of T dt simulated seconds from a cloned context; the ratio, not the absolute time, is what
+carries to another machine.
 """
 
 from __future__ import annotations

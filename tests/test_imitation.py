@@ -291,3 +291,16 @@ def test_the_goal_bearing_histogram_counts_every_sample_of_every_policy(tmp_path
     assert "| MaxSpeed | 3 | 0.0 | 0.0 | 0.0 | 0.0 | 100.0 |" in FormatGoalBearings(counts)
     PlotGoalBearings(counts, tmp_path / "bearings.png")
     assert (tmp_path / "bearings.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_bench_competence_reads_the_committed_records(capsys, tmp_path):
+    """The competence table from the records run 5 left on `test` (docs/benchmark.md): NoBias
+    alone 32/40 against its demonstrator's 35/40; a folder without records is refused."""
+    from nauts_drake.cli import main
+    from nauts_drake.jobs.collect import REPO
+
+    assert main(["bench", "competence", str(REPO / "results" / "bench" / "test-v4")]) == 0
+    out = capsys.readouterr().out
+    assert "| alone_NoBias | 40 | 32/40 [0.65, 0.90] | 35/40 [0.74, 0.95] | 0.91 |" in out
+    assert main(["bench", "competence", str(tmp_path)]) == 2
+    assert "not a records folder" in capsys.readouterr().err

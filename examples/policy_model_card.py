@@ -31,7 +31,8 @@ def Card(folder: Path) -> str:
         "One ConvNet-GP shallow GP per demonstrator (docs/prediction.md): f(o, g) -> the next "
         f"T = {first['horizon']} commands [v, ω] and states [dx, dy, dyaw] at dt = "
         f"{first['dt']} s, with a predictive variance. Written by "
-        "`python examples/policy_model_card.py models/policies` from the files' headers.", "",
+        f"`python examples/policy_model_card.py {_Shown(folder)}` from the files' headers.",
+        "",
         "## Data and training", "",
         "| policy | train samples (episodes) | held-out samples (episodes) | optimizer | steps | "
         "m | training (s) | file (KB) |", "|---|---:|---:|---|---:|---:|---:|---:|"]
@@ -42,15 +43,22 @@ def Card(folder: Path) -> str:
                      f"{d['validation_samples']} ({d['validation_episodes']}) | {h['optimizer']} | "
                      f"{c['steps']} | {c['inducing']} | {h['training_seconds']:.0f} | "
                      f"{(folder / f'{name}.npz').stat().st_size // 1024} |")
-    lines += ["", f"Terrains: {', '.join(first['data']['terrains'])}. Command: "
-              f"`{first['command']}` (MaxSpeed's; the others differ in `--policy`; on the "
-              "dataset of `nauts-drake collect --policy all "
-              "--samples 10000 --workers 2 --seed 0`, split by `nauts-drake data split`); then "
-              "`nauts-drake train --data /work/data/demos --policy all --out models/policies "
-              "--recalibrate` added the per-output noise."]
+    shipped = folder.resolve() == (REPO / "models" / "policies").resolve()
+    if shipped:
+        lines += ["", f"Terrains: {', '.join(first['data']['terrains'])}. Command: "
+                  f"`{first['command']}` (MaxSpeed's; the others differ in `--policy`; on the "
+                  "dataset of `nauts-drake collect --policy all "
+                  "--samples 10000 --workers 2 --seed 0`, split by `nauts-drake data split`); then "
+                  "`nauts-drake train --data /work/data/demos --policy all --out models/policies "
+                  "--recalibrate` added the per-output noise."]
+    else:
+        lines += ["", f"Terrains: {', '.join(first['data']['terrains'])}. Goal input: "
+                  f"{first.get('goal_input', 'hindsight')} (docs/prediction.md, 'Closed-loop "
+                  f"imitation'). Data: `{first['data']['dir']}`. Command: `{first['command']}` "
+                  "(MaxSpeed's; the others differ in `--policy`)."]
     for name in names:  # models trained on another dataset than the first's
         h = models[name].header
-        if h["data"]["dir"] != first["data"]["dir"]:
+        if shipped and h["data"]["dir"] != first["data"]["dir"]:
             lines += ["", f"{name}: trained on another dataset, `{h['data']['dir']}` "
                       f"({', '.join(h['data']['terrains'])}), by `{h['command']}` (its "
                       "collection and the learning curve that chose its size: "
@@ -87,8 +95,12 @@ def Card(folder: Path) -> str:
                      f"{p['readout_weight_variance']:.3f} | {p['readout_bias_variance']:.4f} | "
                      f"{h['goal_length']:.3f} | {h['noise_variance']:.3f} | "
                      f"{h['goal_reach']:.2f} |")
-    lines += ["", "dx_T and dy_T are small by construction: the goal input is the hindsight "
-              "displacement at T (DESIGN.md), so the final displacement is largely given; at "
+    hindsight = first.get("goal_input", "hindsight") == "hindsight"
+    lines += ["", ("dx_T and dy_T are small by construction: the goal input is the hindsight "
+              "displacement at T (DESIGN.md), so the final displacement is largely given; "
+              if hindsight else "The goal input is the teacher's goal clipped to the reach, "
+              "so dx_T and dy_T are forecast, not given (larger RMSE than the hindsight "
+              "models'); ") + "at "
               "control time the goal is clipped to the policy's goal reach. Limits: trained on "
               "the six training terrains only (no tall grass, no forest test textures); "
               "MinSteering's speed is constant by design (RMSE v = 0).", ""]
@@ -96,6 +108,14 @@ def Card(folder: Path) -> str:
     if negotiation.exists():
         lines += NegotiationCard(negotiation)
     return "\n".join(lines)
+
+
+def _Shown(folder: Path) -> str:
+    """The folder as the command line would name it (relative to the repository if inside)."""
+    try:
+        return str(folder.resolve().relative_to(REPO))
+    except ValueError:
+        return str(folder)
 
 
 def NegotiationCard(path: Path) -> list[str]:

@@ -185,8 +185,9 @@ def test_collector_resumes_to_the_same_dataset(tmp_path, monkeypatch):
     with the same seed; its shards hold real driving."""
     import nauts_drake.jobs.collect as collect
 
+    # narrow: the goal ahead from the start, so that every command is a fast one (below)
     kwargs = dict(policies=["max_speed"], terrains=["concrete"], samples=100, seed=4,
-                  progress=False)
+                  progress=False, bearing="narrow")
     collect.Collect(out=tmp_path / "whole", **kwargs)
 
     real_run = collect.RunEpisode

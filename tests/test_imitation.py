@@ -304,3 +304,15 @@ def test_bench_competence_reads_the_committed_records(capsys, tmp_path):
     assert "| alone_NoBias | 40 | 32/40 [0.65, 0.90] | 35/40 [0.74, 0.95] | 0.91 |" in out
     assert main(["bench", "competence", str(tmp_path)]) == 2
     assert "not a records folder" in capsys.readouterr().err
+
+
+def test_two_model_sets_are_compared_on_the_pairs_both_ran():
+    from nauts_drake.evaluation.competence import CompareSets, FormatSetComparison
+
+    trials = [_Trial("alone_MinSteering", c, c < 3, "off_terrain") for c in range(8)]
+    trials += [_Trial("alone_MinSteering@new", c, c != 0) for c in range(6)]
+    (row,) = CompareSets(trials, "", "new")
+    assert (row.pairs, row.first_successes, row.second_successes) == (6, 3, 5)
+    assert (row.only_first, row.only_second) == (1, 3)
+    assert row.score_difference[0] == pytest.approx((5 - 3) * 0.5 / 6)
+    assert "| MinSteering (shipped -> new) | 6 | 3 / 5 | 1 / 3 |" in FormatSetComparison([row])

@@ -78,6 +78,10 @@ def AddParser(commands, groups: OptionGroups) -> None:
     competence.add_argument("--models", nargs="+", default=[""], metavar="SET",
                             help="model sets (models/policies/<SET>/) whose alone rows to "
                             "judge; '' or 'shipped' for the shipped models (default)")
+    competence.add_argument("--against", default=None, metavar="SET",
+                            help="also pair each --models set's learned rows with this set's "
+                            "('shipped' for the shipped models): discordant pairs, McNemar p, "
+                            "score difference")
     competence.set_defaults(run=RunCompetence)
 
     diff = actions.add_parser(
@@ -153,7 +157,12 @@ def RunCompetence(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from nauts_drake.evaluation.benchmark import ReadTrials
-    from nauts_drake.evaluation.competence import CompetenceRows, FormatCompetence
+    from nauts_drake.evaluation.competence import (
+        CompareSets,
+        CompetenceRows,
+        FormatCompetence,
+        FormatSetComparison,
+    )
     from nauts_drake.evaluation.records import HasRecords
     from nauts_drake.jobs.bench import BenchError
 
@@ -170,6 +179,11 @@ def RunCompetence(args: argparse.Namespace) -> int:
                              f"demonstrator (run `bench run --methods competence{suffix}` first)")
         print(f"## {model_set or 'shipped'} models, {folder}\n")
         print(FormatCompetence(rows) + "\n")
+        if args.against is not None:
+            against = "" if args.against == "shipped" else args.against
+            if against != model_set:
+                print(f"### {model_set or 'shipped'} against {args.against}, paired\n")
+                print(FormatSetComparison(CompareSets(trials, against, model_set)) + "\n")
     return 0
 
 

@@ -12,7 +12,9 @@ pairs both ran, from a suite's trial records (`nauts_drake.evaluation.records`):
 - the median pace (distance / time of every judged trial, m/s);
 - per section type, crossings / attempts of the learned policy against its teacher's.
 
-Pure Python over result dicts (no Drake), deterministic.
+`CompareSets` pairs one model set's learned rows with another's (e.g. the shipped
+behaviour-cloned models against retrained ones). Pure Python over result dicts (no Drake),
+deterministic.
 """
 
 from __future__ import annotations
@@ -21,7 +23,9 @@ import dataclasses as dc
 import statistics
 from collections import Counter
 
-from nauts_drake.evaluation.paired import ExactMcNemar, Wilson
+import numpy as np
+
+from nauts_drake.evaluation.paired import BootstrapMean, ExactMcNemar, Wilson
 from nauts_drake.evaluation.sections import IsTrue
 
 TEACHERS = (("MaxSpeed", "max_speed"), ("ObstacleAvoidance", "obstacle_avoidance"),
@@ -124,6 +128,58 @@ def FormatCompetence(rows: list[CompetenceRow]) -> str:
                 (a, n), (b, m) = r.sections.get(t, ((0, 0), (0, 0)))
                 cells.append(f"{a}/{n} \\| {b}/{m}")
             lines.append(f"| {r.policy} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+@dc.dataclass
+class SetComparison:
+    policy: str
+    first: str
+    second: str
+    pairs: int
+    first_successes: int
+    second_successes: int
+    only_first: int
+    only_second: int
+    mcnemar_p: float
+    score_difference: tuple[float, float, float]
+    """Mean of score(second) - score(first) over the pairs, bootstrap 95 % interval."""
+
+
+def CompareSets(trials: list[dict], first: str, second: str) -> list[SetComparison]:
+    """Per policy, its learned row alone on model set `second` against `first` ("" for the
+    shipped models) on the pairs both ran: successes, discordant pairs, exact McNemar p, the
+    paired bootstrap interval of the score difference (draws from default_rng(0))."""
+    rng = np.random.default_rng(0)
+    judged = {(t["method"], t["course"], t["seed"]): t for t in trials if not t.get("error")}
+    rows = []
+    for policy, _ in TEACHERS:
+        a, b = (f"alone_{policy}" + (f"@{name}" if name else "") for name in (first, second))
+        pairs = sorted((c, s) for m, c, s in judged if m == a and (b, c, s) in judged)
+        if not pairs:
+            continue
+        wins_a = [IsTrue(judged[a, c, s]["reached_goal"]) for c, s in pairs]
+        wins_b = [IsTrue(judged[b, c, s]["reached_goal"]) for c, s in pairs]
+        only_a = sum(x and not y for x, y in zip(wins_a, wins_b, strict=True))
+        only_b = sum(y and not x for x, y in zip(wins_a, wins_b, strict=True))
+        rows.append(SetComparison(
+            policy, first or "shipped", second or "shipped", len(pairs), sum(wins_a),
+            sum(wins_b), only_a, only_b, ExactMcNemar(only_a, only_b),
+            BootstrapMean([float(judged[b, c, s]["score"]) - float(judged[a, c, s]["score"])
+                           for c, s in pairs], rng)))
+    return rows
+
+
+def FormatSetComparison(rows: list[SetComparison]) -> str:
+    lines = ["| policy | pairs | successes first / second | discordant (first only / second "
+             "only) | McNemar p | score second - first [95 % CI] |",
+             "|---|---:|---|---|---:|---|"]
+    for r in rows:
+        mean, low, high = r.score_difference
+        lines.append(f"| {r.policy} ({r.first} -> {r.second}) | {r.pairs} | "
+                     f"{r.first_successes} / {r.second_successes} | {r.only_first} / "
+                     f"{r.only_second} | {r.mcnemar_p:.3g} | {mean:+.3f} [{low:+.3f}, "
+                     f"{high:+.3f}] |")
     return "\n".join(lines)
 
 

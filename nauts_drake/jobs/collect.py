@@ -181,39 +181,52 @@ def RunEpisode(task: dict) -> dict:
 
 def EpisodeShard(result, spec, task: dict) -> Shard:
     """The shard of a finished episode: samples every dt from its logs, with their labels."""
-    from nauts_drake import __version__
-
-    logs, world = result.logs, result.world
+    logs = result.logs
     dt, horizon = task["dt"], task["horizon"]
     stride = int(round(dt / spec.logging.period))
-    truth = PlanarTruth(logs["true_pose"])
-    arrays = MakeSamples(logs["estimated_state"][:, :3], truth, logs["twist_command"],
-                         logs["imu"][:, 5], stride, horizon)
+    arrays = MakeSamples(logs["estimated_state"][:, :3], PlanarTruth(logs["true_pose"]),
+                         logs["twist_command"], logs["imu"][:, 5], stride, horizon)
     rows = SampleRows(len(logs["t"]), stride, horizon)
-    o = spec.observation
-    observation = logs["observation"][rows].reshape(len(rows), o.channels, o.height, o.width)
-    arrays["observation"] = np.clip(np.round(observation * 255.0), 0, 255).astype(np.uint8)
-    arrays["estimated_state"] = logs["estimated_state"][rows]
-    arrays["command"] = logs["twist_command"][rows]
-    arrays["true_pose"] = logs["true_pose"][rows]
-    arrays["time"] = logs["t"][rows]
-    names = world.terrain_map.type_names
-    arrays["terrain_type"] = np.asarray(world.terrain_map.type_index_at(
-        truth[rows, 0], truth[rows, 1]), np.uint8).reshape(len(rows))
-    arrays["collision"] = FootprintTouches(world.obstacles, truth[rows])
-    verdict = "goal" if result.reached_goal else (result.failure or "stopped")
+    arrays.update(_RowArrays(logs, rows, spec, result.world))
+    verdict = _Verdict(result)
     t_end, times = result.time_s, arrays["time"]
     arrays["stuck"] = np.full(len(rows), verdict == "stuck") & (
         times >= t_end - spec.failure.stuck_window - horizon * dt)
     arrays["flipped"] = np.full(len(rows), verdict == "flipped") & (
         times >= t_end - horizon * dt - 1.0)
-    meta = ShardMeta(policy=task["policy"], terrain=task["terrain"], episode=task["episode"],
-                     seed=task["seed"], world_seed=spec.scenario.seed, dt=dt, horizon=horizon,
-                     terrain_types=list(names), verdict=verdict, samples=len(rows),
-                     sim_time=result.sim_time_s, project_version=__version__,
-                     overrides=task["overrides"],
-                     spec_yaml=task["spec_yaml"])
-    return Shard(meta, arrays)
+    return Shard(_EpisodeMeta(result, spec, task, verdict, len(rows)), arrays)
+
+
+def _RowArrays(logs: dict[str, np.ndarray], rows: np.ndarray, spec, world
+               ) -> dict[str, np.ndarray]:
+    """A shard's arrays read at the sample rows of the run's own logs: the observation (uint8),
+    the estimate, the command, the true pose, the time, the ground under the robot and the
+    collision label."""
+    o = spec.observation
+    observation = logs["observation"][rows].reshape(len(rows), o.channels, o.height, o.width)
+    truth = PlanarTruth(logs["true_pose"][rows])
+    return {"observation": np.clip(np.round(observation * 255.0), 0, 255).astype(np.uint8),
+            "estimated_state": logs["estimated_state"][rows],
+            "command": logs["twist_command"][rows], "true_pose": logs["true_pose"][rows],
+            "time": logs["t"][rows],
+            "terrain_type": np.asarray(world.terrain_map.type_index_at(
+                truth[:, 0], truth[:, 1]), np.uint8).reshape(len(rows)),
+            "collision": FootprintTouches(world.obstacles, truth)}
+
+
+def _Verdict(result) -> str:
+    return "goal" if result.reached_goal else (result.failure or "stopped")
+
+
+def _EpisodeMeta(result, spec, task: dict, verdict: str, samples: int) -> ShardMeta:
+    from nauts_drake import __version__
+
+    return ShardMeta(policy=task["policy"], terrain=task["terrain"], episode=task["episode"],
+                     seed=task["seed"], world_seed=spec.scenario.seed, dt=task["dt"],
+                     horizon=task["horizon"],
+                     terrain_types=list(result.world.terrain_map.type_names), verdict=verdict,
+                     samples=samples, sim_time=result.sim_time_s, project_version=__version__,
+                     overrides=task["overrides"], spec_yaml=task["spec_yaml"])
 
 
 # --- DAgger's labels --------------------------------------------------------------------------
@@ -252,7 +265,7 @@ class DaggerLabeler:
         config.start_time = t  # ApplySimulatorConfig sets the context's time to it
         ApplySimulatorConfig(config, simulator)
         simulator.AdvanceTo(t + self.horizon * self.dt + 1e-6)
-        logs = _UniqueTimes(built.Logs(fork))
+        logs = _UniqueTimes(_ForkLogs(built, fork, t - self.dt - 1e-6))
         rows = np.flatnonzero(np.abs(logs["t"] - t) < 1e-6)
         if len(rows) == 0:
             return
@@ -269,6 +282,25 @@ class DaggerLabeler:
         self.labels[round(t, 9)] = {key: value[k] for key, value in arrays.items()}
 
 
+FORK_SIGNALS = ("estimated_state", "true_pose", "twist_command", "imu")
+"""The logged signals a fork's targets are made of (`MakeSamples`' inputs)."""
+
+
+def _ForkLogs(built, fork, since: float) -> dict[str, np.ndarray]:
+    """`built.Logs(fork)` for `FORK_SIGNALS` only, from time `since` on: a fork's log holds the
+    whole run before it, and copying all of it (the camera frames above all) at every label
+    would cost in proportion to the episode's length."""
+    logs: dict[str, np.ndarray] = {}
+    for name in FORK_SIGNALS:
+        log = built.loggers[name].FindLog(fork)
+        times = log.sample_times()
+        start = int(np.searchsorted(times, since))
+        logs.setdefault("t", times[start:].copy())
+        logs[name] = log.data()[:, start:].T.copy()
+    size = min(len(v) for v in logs.values())
+    return {key: value[:size] for key, value in logs.items()}
+
+
 def _UniqueTimes(logs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The logs with one row per sample time (the first: a fork's simulator publishes the
     pause's row again when it starts)."""
@@ -282,41 +314,20 @@ def DaggerShard(result, spec, task: dict, labels: dict[float, dict[str, np.ndarr
     """The shard of a DAgger episode: one sample per label whose time has a full horizon inside
     the episode (as a demonstration's samples do), its observation, estimate, command, pose and
     ground the run's own at that time, its targets the fork's."""
-    from nauts_drake import __version__
-
-    logs, world = _UniqueTimes(result.logs), result.world
+    logs = _UniqueTimes(result.logs)
     dt, horizon = task["dt"], task["horizon"]
     last = logs["t"][-1] - horizon * dt + 1e-6
     times = sorted(t for t in labels if t <= last)
     rows = np.asarray([int(np.flatnonzero(np.abs(logs["t"] - t) < 1e-6)[0]) for t in times],
                       dtype=int)
-    if times:
-        arrays = {key: np.stack([labels[t][key] for t in times])
-                  for key in ("goal", "states", "true_states", "actions", "bumpiness")}
-    else:
-        arrays = {"goal": np.zeros((0, 2)), "states": np.zeros((0, horizon, 3)),
-                  "true_states": np.zeros((0, horizon, 3)),
-                  "actions": np.zeros((0, horizon, 2)), "bumpiness": np.zeros(0)}
-    o = spec.observation
-    observation = logs["observation"][rows].reshape(len(rows), o.channels, o.height, o.width)
-    arrays["observation"] = np.clip(np.round(observation * 255.0), 0, 255).astype(np.uint8)
-    arrays["estimated_state"] = logs["estimated_state"][rows]
-    arrays["command"] = logs["twist_command"][rows]
-    arrays["true_pose"] = logs["true_pose"][rows]
-    arrays["time"] = logs["t"][rows]
-    truth = PlanarTruth(logs["true_pose"][rows]) if len(rows) else np.zeros((0, 3))
-    arrays["terrain_type"] = np.asarray(world.terrain_map.type_index_at(
-        truth[:, 0], truth[:, 1]), np.uint8).reshape(len(rows))
-    arrays["collision"] = FootprintTouches(world.obstacles, truth)
+    # No labels: MakeSamples of no rows gives the targets' empty arrays in their shapes.
+    arrays = ({key: np.stack([labels[t][key] for t in times]) for key in labels[times[0]]}
+              if times else MakeSamples(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2)),
+                                        np.zeros(0), 1, horizon))
+    arrays.update(_RowArrays(logs, rows, spec, result.world))
     arrays["stuck"] = np.zeros(len(rows), bool)
     arrays["flipped"] = np.zeros(len(rows), bool)
-    verdict = "goal" if result.reached_goal else (result.failure or "stopped")
-    meta = ShardMeta(policy=task["policy"], terrain=task["terrain"], episode=task["episode"],
-                     seed=task["seed"], world_seed=spec.scenario.seed, dt=dt, horizon=horizon,
-                     terrain_types=list(world.terrain_map.type_names), verdict=verdict,
-                     samples=len(rows), sim_time=result.sim_time_s, project_version=__version__,
-                     overrides=task["overrides"], spec_yaml=task["spec_yaml"])
-    return Shard(meta, arrays)
+    return Shard(_EpisodeMeta(result, spec, task, _Verdict(result), len(rows)), arrays)
 
 
 # --- The collection --------------------------------------------------------------------------

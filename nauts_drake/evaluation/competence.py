@@ -25,6 +25,7 @@ from collections import Counter
 
 import numpy as np
 
+from nauts_drake.evaluation.benchmark import SectionRates
 from nauts_drake.evaluation.paired import BootstrapMean, ExactMcNemar, Wilson
 from nauts_drake.evaluation.sections import IsTrue
 
@@ -205,14 +206,8 @@ def _Pace(trials: list[dict]) -> float:
 
 def _Sections(sections: list[dict], learned: str, teacher: str, keys: set[tuple[int, int]]
               ) -> dict[str, tuple[tuple[int, int], tuple[int, int]]]:
-    counts: dict[str, list[int]] = {}
-    for row in sections:
-        if (row["course"], row["seed"]) not in keys or not IsTrue(row["entered"]):
-            continue
-        if row["method"] not in (learned, teacher):
-            continue
-        cell = counts.setdefault(row["type"], [0, 0, 0, 0])
-        k = 0 if row["method"] == learned else 2
-        cell[k] += IsTrue(row["crossed"])
-        cell[k + 1] += 1
-    return {t: ((c[0], c[1]), (c[2], c[3])) for t, c in sorted(counts.items())}
+    """Section type -> ((learned crossed, attempts), (teacher crossed, attempts)) on `keys`."""
+    rates = SectionRates([row for row in sections if (row["course"], row["seed"]) in keys])
+    mine, theirs = rates.get(learned, {}), rates.get(teacher, {})
+    return {t: (mine.get(t, (0, 0)), theirs.get(t, (0, 0)))
+            for t in sorted(set(mine) | set(theirs))}

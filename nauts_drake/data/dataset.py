@@ -219,12 +219,18 @@ def GoalBearings(directories: list[Path]) -> dict[tuple[str, str], list[int]]:
         for path in ShardPaths(directory):
             shard = ReadShard(path)
             goal = yaml_load_typed(schema=DiagramSpec, data=shard.meta.spec_yaml).scenario.goal
-            relative = TeacherGoals(shard.arrays["estimated_state"][:, :3], goal)
-            histogram, _ = np.histogram(np.arctan2(relative[:, 1], relative[:, 0]),
-                                        bins=BEARING_SECTORS, range=(-np.pi, np.pi))
+            histogram = BearingCounts(TeacherGoals(shard.arrays["estimated_state"][:, :3], goal))
             key = (str(directory), shard.meta.policy)
             counts[key] = counts.get(key, np.zeros(BEARING_SECTORS, int)) + histogram
     return {key: [int(c) for c in value] for key, value in sorted(counts.items())}
+
+
+def BearingCounts(relative_goals: np.ndarray) -> np.ndarray:
+    """Counts of the bearings of relative goals (N, 2) [dx, dy] (robot frame) in the
+    `BEARING_SECTORS` equal sectors from -pi."""
+    counts, _ = np.histogram(np.arctan2(relative_goals[:, 1], relative_goals[:, 0]),
+                             bins=BEARING_SECTORS, range=(-np.pi, np.pi))
+    return counts
 
 
 def FormatGoalBearings(counts: dict[tuple[str, str], list[int]]) -> str:
@@ -273,6 +279,6 @@ def PlotGoalBearings(counts: dict[tuple[str, str], list[int]], path: Path) -> No
     AtomicWriteBytes(path, buffer.getvalue())
 
 
-__all__ = ["CheckShards", "DatasetError", "FormatGoalBearings", "FormatSummary", "GoalBearings",
-           "LoadPolicySamples", "Merge", "PlotGoalBearings", "ShardError", "ShardPaths",
-           "SplitEpisodes", "Summarize", "WriteSplit"]
+__all__ = ["BearingCounts", "CheckShards", "DatasetError", "FormatGoalBearings", "FormatSummary",
+           "GoalBearings", "LoadPolicySamples", "Merge", "PlotGoalBearings", "ShardError",
+           "ShardPaths", "SplitEpisodes", "Summarize", "WriteSplit"]

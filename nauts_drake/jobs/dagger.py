@@ -37,9 +37,6 @@ from nauts_drake.jobs.collect import Collect, DaggerSettings
 from nauts_drake.spec.registry import EntryFromTag
 from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
 
-BEARING_SECTORS = 8
-"""The model card's goal-bearing histogram: sectors of 45 degrees from -180."""
-
 
 class DaggerError(UserInputError):
     """DAgger settings that cannot run (the message names the argument)."""
@@ -133,7 +130,7 @@ def DaggerRounds(config: DaggerConfig, progress: bool = True, command: str = "")
 def ModelCard(config: DaggerConfig, k: int, learner: Path, aggregate: list[Path],
               tags: list[str], round_dir: Path, progress: bool, command: str) -> dict:
     """Round k's card (see the module docstring), with the competence run when asked."""
-    from nauts_drake.data.dataset import CheckShards, ShardPaths
+    from nauts_drake.data.dataset import BearingCounts, CheckShards, ShardPaths
     from nauts_drake.jobs.train import PolicyTrainingData
     from nauts_drake.prediction.model_file import ReadModelFile
 
@@ -149,7 +146,7 @@ def ModelCard(config: DaggerConfig, k: int, learner: Path, aggregate: list[Path]
         card["policies"][tag] = {
             "train_samples": int(header["data"]["train_samples"]),
             "dagger_samples_this_round": int(dagger_samples),
-            "bearing_histogram": BearingHistogram(train["teacher_goal"]),
+            "bearing_histogram": [int(c) for c in BearingCounts(train["teacher_goal"])],
             "held_out_nll": header["held_out"].get("nll"),
         }
     if config.competence:
@@ -189,10 +186,3 @@ def _Recorded(config: DaggerConfig) -> bool:
 
     return config.records is not None and HasRecords(
         BenchRecordsFolder(config.records, "dev", GENERATOR_VERSION))
-
-
-def BearingHistogram(goals: np.ndarray) -> list[int]:
-    """Counts of the goals' bearings (robot frame) in `BEARING_SECTORS` equal sectors from -pi."""
-    bearings = np.arctan2(goals[:, 1], goals[:, 0])
-    counts, _ = np.histogram(bearings, bins=BEARING_SECTORS, range=(-math.pi, math.pi))
-    return [int(c) for c in counts]

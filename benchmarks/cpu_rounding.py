@@ -94,9 +94,9 @@ def KernelCost(repeats: int) -> None:
 
     import numba
 
-    from nauts_drake.io import ResolveModelPath
     from nauts_drake.prediction import batched
     from nauts_drake.prediction.model_file import ReadModelFile
+    from nauts_drake.shipped import ResolveModelPath
 
     numba.set_num_threads(1)
     names = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")

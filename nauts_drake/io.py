@@ -215,17 +215,3 @@ def CheckDistinctPaths(outputs: dict[str, Path], inputs: dict[str, Path]) -> Non
             raise OutputPathError(f"{argument} {path}: would overwrite {seen[resolved]} "
                                   f"({resolved}); give another file name")
         seen[resolved] = argument
-
-
-PROJECT_ROOT = Path(__file__).resolve().parents[1]
-"""The project folder (where `models/` is shipped)."""
-
-
-def ResolveModelPath(path: str | Path) -> Path:
-    """A model path as written in a YAML: absolute, relative to the working directory, or
-    relative to the project (where `models/` is shipped), tried in that order."""
-    candidate = Path(path).expanduser()
-    if candidate.is_absolute() or candidate.exists():
-        return candidate
-    shipped = PROJECT_ROOT / candidate
-    return shipped if shipped.exists() else candidate

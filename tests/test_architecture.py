@@ -13,6 +13,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "nauts_drake"
 
 FLOORS = [
     ["signals", "io"],
+    ["shipped"],
     ["negotiation"],
     ["spec"],
     ["world", "prediction"],

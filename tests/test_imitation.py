@@ -297,7 +297,7 @@ def test_bench_competence_reads_the_committed_records(capsys, tmp_path):
     """The competence table from the records run 5 left on `test` (docs/benchmark.md): NoBias
     alone 32/40 against its demonstrator's 35/40; a folder without records is refused."""
     from nauts_drake.cli import main
-    from nauts_drake.jobs.collect import REPO
+    from tests.conftest import REPO
 
     assert main(["bench", "competence", str(REPO / "results" / "bench" / "test-v4")]) == 0
     out = capsys.readouterr().out

@@ -34,6 +34,7 @@ from nauts_drake.cli import (
     dagger,
     data,
     diagram,
+    diagrams,
     plot,
     simulate,
     train,
@@ -43,11 +44,12 @@ from nauts_drake.cli import (
 from nauts_drake.cli.common import MakeOptionGroups
 from nauts_drake.control.contract import PortContractError
 from nauts_drake.io import UserInputError
+from nauts_drake.shipped import ResolveDiagram
 from nauts_drake.spec.registry import KINDS, Entries, UnknownBlockError
 from nauts_drake.spec.yaml_document import SpecError
 
-SUBCOMMANDS = (simulate, diagram, collect, dagger, data, campaign, compare, bench, train,
-               train_baseline, train_negotiation, plot, blocks)
+SUBCOMMANDS = (simulate, diagram, diagrams, collect, dagger, data, campaign, compare, bench,
+               train, train_baseline, train_negotiation, plot, blocks)
 """The subcommands' modules, in the order `nauts-drake --help` lists them."""
 
 DESCRIPTION = """\
@@ -58,8 +60,9 @@ camera observation."""
 
 EPILOG = """\
 examples:
-  nauts-drake simulate diagrams/rough_goto.yaml --record out/rough_goto.html \\
+  nauts-drake simulate rough_goto --record out/rough_goto.html \\
       --logs out/rough_goto.npz --graph out/rough_goto.dot
+  nauts-drake diagrams   (the shipped diagrams, by name)
   nauts-drake simulate diagrams/tall_grass.yaml --seed 3 --set controller.cruise_speed=0.5
   nauts-drake blocks
   nauts-drake SUBCOMMAND --help   (the options of one subcommand)"""
@@ -73,6 +76,8 @@ def BuildParser() -> argparse.ArgumentParser:
         epilog=f"swappable blocks by YAML tag (details: nauts-drake blocks):\n{blocks_line}\n\n"
         + EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action=_PrintVersion, nargs=0,
+                        help="the package's, Drake's and the code's version, and exit")
     commands = parser.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
     groups = MakeOptionGroups()
     for subcommand in SUBCOMMANDS:
@@ -94,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         logging.getLogger("drake").setLevel(logging.WARNING)
     previous = signal.signal(signal.SIGTERM, _RaiseTerminated)
     try:
+        _FindDiagrams(args)
         return args.run(args)
     except (SpecError, PortContractError, UserInputError, UnknownBlockError) as e:
         print(f"nauts-drake: error: {e}", file=sys.stderr)
@@ -107,6 +113,40 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         with contextlib.suppress(ValueError):  # not the main thread (e.g. under a test runner)
             signal.signal(signal.SIGTERM, previous)
+
+
+def VersionLine() -> str:
+    """nauts-drake's version, Drake's, and the code version the provenance records carry (the
+    checkout's commit, or "unknown" for an installed wheel)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    from nauts_drake import __version__
+    from nauts_drake.jobs.provenance import CodeVersion
+
+    try:
+        drake = version("drake")
+    except PackageNotFoundError:
+        drake = "not installed"
+    return f"nauts-drake {__version__} (drake {drake}, code {CodeVersion()})"
+
+
+class _PrintVersion(argparse.Action):
+    """`--version`, computed only when asked (the code version runs git)."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(VersionLine())
+        parser.exit()
+
+
+def _FindDiagrams(args: argparse.Namespace) -> None:
+    """Every diagram argument (`simulate DIAGRAM`, `campaign --diagram D...`, `plot --diagram`)
+    as a path: a file where the user stands, else a shipped diagram by name or by its path in
+    the repository (nauts_drake.shipped.ResolveDiagram)."""
+    diagram = getattr(args, "diagram", None)
+    if isinstance(diagram, list):
+        args.diagram = [str(ResolveDiagram(d)) for d in diagram]
+    elif diagram:
+        args.diagram = str(ResolveDiagram(diagram))
 
 
 def _RaiseTerminated(signum, frame) -> None:

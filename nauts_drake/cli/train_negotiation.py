@@ -34,8 +34,8 @@ def AddParser(commands, groups: OptionGroups) -> None:
 
 
 def Run(args: argparse.Namespace) -> int:
-    from nauts_drake.io import ResolveModelPath
     from nauts_drake.jobs.train_negotiation import TrainNegotiation
+    from nauts_drake.shipped import ResolveModelPath
     from nauts_drake.spec.controllers import SHIPPED_POLICY_MODELS
 
     out = CheckOutputPath(args.out, (".npz",), "--out")

@@ -38,13 +38,14 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder, Discrete
 
 from nauts_drake.control.contract import ClipTwist, ControllerSetup
 from nauts_drake.control.negotiator import Negotiator
-from nauts_drake.io import ResolveModelPath, UserInputError
+from nauts_drake.io import UserInputError
 from nauts_drake.negotiation.objectives import ObjectiveConfig
 from nauts_drake.negotiation.outcome import OutcomeConfig
 from nauts_drake.negotiation.regret import RegretConfig
 from nauts_drake.prediction.batched import PRECISIONS, BatchedGpPredictor
 from nauts_drake.prediction.model_file import ReadModelFile
 from nauts_drake.prediction.predictor import GpPredictor
+from nauts_drake.shipped import ResolveModelPath
 from nauts_drake.signals import (
     ESTIMATED_STATE,
     ESTIMATED_STATE_SIZE,

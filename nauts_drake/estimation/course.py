@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import dataclasses as dc
 import math
-from pathlib import Path
 
+from nauts_drake.shipped import ShippedPath
 from nauts_drake.spec.controllers import ScriptedTwist, TwistSegment
 from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
 from nauts_drake.spec.sensors import GpsDropout, GpsOutlier
 
-ROUGH_GOTO = Path(__file__).resolve().parents[2] / "diagrams" / "rough_goto.yaml"
+ROUGH_GOTO = ShippedPath("diagrams/rough_goto.yaml")
 LAP_SPEED = 1.0
 """Forward speed on the lap, m/s."""
 TURN_RADIUS = 3.0

@@ -53,10 +53,10 @@ from nauts_drake.io import AtomicWriteBytes, AtomicWriteText, RemoveStaleTemps, 
 from nauts_drake.jobs.collect import DEMONSTRATORS
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
+from nauts_drake.shipped import ShippedPath
 
-REPO = Path(__file__).resolve().parents[2]
-SUITES_FILE = REPO / "diagrams" / "bench" / "suites.yaml"
-BASE_DIAGRAM = REPO / "diagrams" / "bench" / "base.yaml"
+SUITES_FILE = ShippedPath("diagrams/bench/suites.yaml")
+BASE_DIAGRAM = ShippedPath("diagrams/bench/base.yaml")
 SUITE_NAMES = ("dev", "test")
 REPEAT_STRIDE = 100_000
 """Scenario seed of repeat r on course c: c + r * REPEAT_STRIDE."""
@@ -153,7 +153,7 @@ def _Methods() -> dict[str, Method]:
     return {m.name: m for m in methods}
 
 
-MODELS = REPO / "models" / "policies"
+MODELS = ShippedPath("models/policies")
 
 
 def ModelSets(root: Path = MODELS) -> list[str]:

@@ -52,13 +52,13 @@ from nauts_drake.data.shards import ReadShardMeta, Shard, ShardError, ShardMeta,
 from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.progress import ProgressBar
+from nauts_drake.shipped import ShippedPath
 from nauts_drake.signals import WrapAngle
 from nauts_drake.spec.demonstrators import DAGGER_TEACHERS
 from nauts_drake.spec.registry import EntryFromTag
 from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
 
-REPO = Path(__file__).resolve().parents[2]
-DIAGRAMS = REPO / "diagrams"
+DIAGRAMS = ShippedPath("diagrams")
 DEMONSTRATORS = ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_maneuvers",
                  "no_bias")
 EXPLORERS = ("RandomExplorer",)

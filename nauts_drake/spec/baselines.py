@@ -113,7 +113,7 @@ class Tral:
     `nauts-drake train-baseline tral`."""
 
     model: str = "models/baselines/tral.npz"
-    """The TRAL model file (absolute, or relative to the working directory or the project)."""
+    """The TRAL model file (absolute, or relative: see nauts_drake.shipped.ModelPathResolver)."""
     period: float = 0.1
     """Control update period, seconds."""
     min_speed: float = 0.2
@@ -127,6 +127,9 @@ class Tral:
     stop_radius: float = 0.3
     """Within this distance of the goal the block commands zero twist, m."""
 
+    def ModelFields(self) -> list[str]:
+        return ["model"]
+
 
 @dc.dataclass
 class LearnedPlanner:
@@ -134,7 +137,7 @@ class LearnedPlanner:
     sampled at a fixed speed (nauts_drake.baselines.events). Not a block itself."""
 
     model: str = ""
-    """The model file (absolute, or relative to the working directory or the project)."""
+    """The model file (absolute, or relative: see nauts_drake.shipped.ModelPathResolver)."""
     period: float = 0.2
     """Control update period, seconds (one step of the predictor: the nominal shifts by one)."""
     speed: float = 0.8
@@ -161,6 +164,9 @@ class LearnedPlanner:
     stop_radius: float = 0.3
     """Within this distance of the goal the block commands zero twist, m."""
 
+    def ModelFields(self) -> list[str]:
+        return ["model"] if self.model else []
+
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.Need(self.goal_from in ("kinematics", "model"), "goal_from",
@@ -181,7 +187,7 @@ class Badgr(LearnedPlanner):
     train-baseline badgr`."""
 
     model: str = "models/baselines/badgr.npz"
-    """The BADGR model file (absolute, or relative to the working directory or the project)."""
+    """The BADGR model file (absolute, or relative: see nauts_drake.shipped.ModelPathResolver)."""
     bump_weight: float = 0.2
     """Weight of the summed predicted bumpiness (standardized)."""
     goal_weight: float = 10.0
@@ -201,7 +207,7 @@ class Land(LearnedPlanner):
     train-baseline land`."""
 
     model: str = "models/baselines/land.npz"
-    """The LaND model file (absolute, or relative to the working directory or the project)."""
+    """The LaND model file (absolute, or relative: see nauts_drake.shipped.ModelPathResolver)."""
     goal_weight: float = 3.0
     """Weight of the final position's angle to the goal (/ pi). 3, not the shared 2: at 2 LaND
     wandered to the time limit on 6 of `rough_goto`'s seeds 1-10; at 3 it reaches all ten and,

@@ -16,6 +16,7 @@ its dotted path, and adds one rule that holds for every block: a field named `pe
 from __future__ import annotations
 
 import dataclasses as dc
+from collections.abc import Callable
 from typing import Any
 
 Problem = tuple[str, str]
@@ -72,6 +73,42 @@ def SpecProblems(spec: Any) -> list[Problem]:
         elif isinstance(value, list):
             for k, item in enumerate(value):
                 walk(item, f"{path}[{k}]")
+
+    walk(spec, "")
+    return found
+
+
+def ResolveModelFiles(spec: Any, resolve: Callable[[str], tuple[str, str | None]]
+                      ) -> list[Problem]:
+    """Resolves, in place, every model file the spec's blocks will read, and returns
+    `(dotted field, message)` for each that cannot be found.
+
+    A config names its model-file fields with a method `def ModelFields(self) -> list[str]`
+    (a `str` field or a `list[str]` field); `resolve(path)` gives the path to keep and what is
+    wrong with it, or None (`nauts_drake.shipped.ModelPathResolver`)."""
+    found: list[Problem] = []
+
+    def walk(value: Any, path: str) -> None:
+        if dc.is_dataclass(value) and not isinstance(value, type):
+            for f in dc.fields(value):
+                walk(getattr(value, f.name), _Join(path, f.name))
+            own = getattr(value, "ModelFields", None)
+            for name in own() if callable(own) else ():
+                field = getattr(value, name)
+                if isinstance(field, list):
+                    for k, item in enumerate(field):
+                        field[k] = keep(item, _Join(path, f"{name}[{k}]"))
+                else:
+                    setattr(value, name, keep(field, _Join(path, name)))
+        elif isinstance(value, list):
+            for k, item in enumerate(value):
+                walk(item, f"{path}[{k}]")
+
+    def keep(model: str, field: str) -> str:
+        kept, problem = resolve(model)
+        if problem is not None:
+            found.append((field, problem))
+        return kept
 
     walk(spec, "")
     return found

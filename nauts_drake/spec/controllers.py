@@ -64,7 +64,7 @@ class Nauts:
     plan follower. Paper defaults where the paper gives them."""
 
     policies: list[str] = dc.field(default_factory=lambda: list(SHIPPED_POLICY_MODELS))
-    """Policy model files (absolute, or relative to the working directory or the project)."""
+    """Policy model files (absolute, or relative: see nauts_drake.shipped.ModelPathResolver)."""
     objective: str = "paper"
     """A name of `nauts_drake.negotiation.objectives.OBJECTIVES` (paper, paper_normalize,
     hedge, uniform (w = 1/N: negotiation off), simplex_qp, terrain_softmax). The default is
@@ -140,6 +140,9 @@ class Nauts:
     """Batched forecasts: compile the kernel with numba's fastmath, as before issue 33 (about 8 %
     faster forecasts; the trajectory then depends on the CPU: docs/benchmark.md, "The same
     trajectory on any CPU"). Off: the same bits on any x86-64 CPU."""
+
+    def ModelFields(self) -> list[str]:
+        return ["policies", *(["v_file"] if self.v_start == "trained" else [])]
 
     def Problems(self) -> list[Problem]:
         problems = Problems()

@@ -275,6 +275,9 @@ class Dagger:
     """Seconds one driver keeps the wheel before the next seeded draw (switching every tick
     would make a rate-limited teacher and a learner fight)."""
 
+    def ModelFields(self) -> list[str]:
+        return ["learner"]
+
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.OneOf(self, "teacher", DAGGER_TEACHERS)

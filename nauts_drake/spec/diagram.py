@@ -25,7 +25,8 @@ from pydrake.systems.analysis import SimulatorConfig
 # `nauts-drake blocks` lists them): the project's own blocks, the baselines, the demonstrators.
 from nauts_drake.spec import controllers, baselines, demonstrators  # noqa: F401
 # isort: on
-from nauts_drake.spec.checks import Problem, Problems, SpecProblems
+from nauts_drake.shipped import ModelPathResolver
+from nauts_drake.spec.checks import Problem, Problems, ResolveModelFiles, SpecProblems
 from nauts_drake.spec.controllers import GoToGoal
 from nauts_drake.spec.estimation import Ekf
 from nauts_drake.spec.faults import FaultsConfig
@@ -140,7 +141,7 @@ def LoadDiagramSpec(path: str | Path,
         spec = yaml_load_typed(schema=DiagramSpec, data=DumpDocument(root))
     except Exception as e:  # the checks above should have caught it; still name the file
         raise SpecError(f"{path}: {e}") from e
-    problems = SpecProblems(spec)
+    problems = SpecProblems(spec) or ResolveModelFiles(spec, ModelPathResolver(path))
     if problems:
         field, message = problems[0]
         where = FieldLocations(root, filename).get(field, f"{filename} (default value)")

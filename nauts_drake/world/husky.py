@@ -7,14 +7,14 @@ every port that carries per-wheel values: front_left, front_right, rear_left, re
 from __future__ import annotations
 
 import dataclasses as dc
-from pathlib import Path
 
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
-HUSKY_SDF = MODELS_DIR / "husky" / "husky.sdf"
+from nauts_drake.shipped import ShippedPath
+
+HUSKY_SDF = ShippedPath("models/husky/husky.sdf")
 
 WHEEL_NAMES = ("front_left", "front_right", "rear_left", "rear_right")
 WHEEL_EFFORT_LIMIT = 60.0

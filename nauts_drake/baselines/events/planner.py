@@ -25,7 +25,7 @@ from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues
 from nauts_drake.baselines.events.model import EventNet, ReadEventModel
 from nauts_drake.baselines.mppi.sampler import MppiCore
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
-from nauts_drake.io import ResolveModelPath
+from nauts_drake.shipped import ResolveModelPath
 from nauts_drake.spec.baselines import LearnedPlanner, Mppi
 
 

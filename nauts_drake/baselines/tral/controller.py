@@ -24,9 +24,7 @@ from pydrake.systems.framework import Context, DiagramBuilder
 
 from nauts_drake.baselines.tral.model import PredictBehaviour, ReadTralModel
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
-from nauts_drake.io import (
-    ResolveModelPath,
-)
+from nauts_drake.shipped import ResolveModelPath
 from nauts_drake.signals import WrapAngle
 from nauts_drake.spec.baselines import Tral
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import logging
+import os
 import signal
 import sys
 
@@ -104,6 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     except (SpecError, PortContractError, UserInputError, UnknownBlockError) as e:
         print(f"nauts-drake: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # stdout closed early (`nauts-drake diagrams | head`): no traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt:
         print(f"\nnauts-drake: interrupted (Ctrl-C); {_KEPT}", file=sys.stderr)
         return 130

@@ -18,7 +18,8 @@ def AddParser(commands, groups: OptionGroups) -> None:
         "per trial (resumable), and write results.csv and results.md with FR, TT, DT and AT "
         "per (scenario, controller) (nauts_drake.jobs.campaign, docs/campaigns.md).")
     campaign.add_argument("--diagram", nargs="+", required=True, metavar="D",
-                          help="diagram specs, e.g. diagrams/tall_grass.yaml diagrams/forest.yaml")
+                          help="diagram specs or shipped diagrams' names, e.g. tall_grass "
+                          "forest (nauts-drake diagrams)")
     campaign.add_argument("--controller", nargs="+", default=None, metavar="TAG",
                           help="controller blocks by tag (default: each diagram's own)")
     campaign.add_argument("--set", dest="overrides", action="append", default=[],

@@ -32,8 +32,9 @@ def MakeOptionGroups() -> OptionGroups:
                         help="show Drake's informational log lines (e.g. the Meshcat URL)")
 
     spec_args = argparse.ArgumentParser(add_help=False)
-    spec_args.add_argument("diagram", help="diagram spec YAML, e.g. diagrams/rough_goto.yaml "
-                           "(diagrams/ ships the scenarios)")
+    spec_args.add_argument("diagram", help="diagram spec YAML, or a shipped diagram's name "
+                           "(e.g. rough_goto; `nauts-drake diagrams` lists them); a file where "
+                           "you stand wins over a name")
     spec_args.add_argument("--set", dest="overrides", action="append", default=[],
                            metavar="FIELD=VALUE",
                            help="override one field of the spec, dotted, with a YAML value, "

@@ -30,7 +30,8 @@ def AddParser(commands, groups: OptionGroups) -> None:
     plot.add_argument("logs", nargs="+",
                       help="the run's logs (.npz from simulate --logs); paths: several")
     plot.add_argument("--out", required=True, help="the PNG to write")
-    plot.add_argument("--diagram", help="path: the diagram YAML the run used (draws its map)")
+    plot.add_argument("--diagram", help="the diagram YAML the run used, or a shipped "
+                      "diagram's name (draws its map)")
     plot.add_argument("--set", dest="overrides", action="append", default=[],
                       metavar="FIELD=VALUE", help="path: overrides the run used, as simulate")
 

@@ -84,6 +84,59 @@ def NpzBytes(arrays: dict) -> bytes:
     return buffer.getvalue()
 
 
+def ModelArchiveProblem(path: str | Path) -> str | None:
+    """What makes `path` unreadable as a model file of any kind (not an .npz, truncated, no or
+    a corrupt header, an array that fails its CRC), or None. Each file is read once per process
+    and content (by size and modification time): a campaign loads its spec once per trial."""
+    import os
+
+    try:
+        stat = os.stat(path)
+    except OSError as e:
+        return f"{path}: cannot read the model file ({e.strerror})"
+    key = (str(Path(path).resolve()), stat.st_size, stat.st_mtime_ns)
+    if key not in _ARCHIVE_PROBLEMS:
+        _ARCHIVE_PROBLEMS[key] = _ArchiveProblem(path)
+    return _ARCHIVE_PROBLEMS[key]
+
+
+_ARCHIVE_PROBLEMS: dict[tuple[str, int, int], str | None] = {}
+
+
+def _LooksLikeZip(path: str | Path) -> bool:
+    """Whether the file starts as a zip archive (an .npz) does; numpy takes any other bytes for
+    a pickle and says so, which misleads about a text file given as a model."""
+    try:
+        with open(path, "rb") as f:
+            return f.read(4) == b"PK\x03\x04"
+    except OSError:
+        return True  # let the reader say what is wrong with it
+
+
+def _ArchiveProblem(path: str | Path) -> str | None:
+    import json
+    import zipfile
+
+    import numpy as np
+
+    if not _LooksLikeZip(path):
+        return f"{path}: not a model file (not an .npz archive: no zip signature)"
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            if not isinstance(archive, np.lib.npyio.NpzFile):
+                return f"{path}: not a model file (not an .npz archive)"
+            if "header" not in archive.files:
+                return f"{path}: not a model file (no header)"
+            json.loads(str(archive["header"]))
+            for key in archive.files:
+                archive[key]  # reads the whole array: a flipped byte fails the CRC
+    except AttributeError:  # a bare .npy array has no context manager
+        return f"{path}: not a model file (not an .npz archive)"
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
+        return f"{path}: not a model file (truncated or not an .npz archive: {e})"
+    return None
+
+
 def ReadModelNpz(path: str | Path, file_format: str, version: int,
                  required: tuple[str, ...] = (), error: type[ValueError] | None = None
                  ) -> tuple[dict, dict]:
@@ -100,6 +153,8 @@ def ReadModelNpz(path: str | Path, file_format: str, version: int,
     error = error or UserInputError
     name = str(path)
     unreadable = (zipfile.BadZipFile, ValueError, OSError, EOFError)
+    if Path(path).is_file() and not _LooksLikeZip(path):
+        raise error(f"{name}: not a model file (not an .npz archive: no zip signature)")
     try:
         archive = np.load(path, allow_pickle=False)
     except FileNotFoundError as e:

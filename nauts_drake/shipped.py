@@ -21,7 +21,7 @@ from collections.abc import Callable
 from importlib.resources import files
 from pathlib import Path
 
-from nauts_drake.io import UserInputError
+from nauts_drake.io import ModelArchiveProblem, UserInputError
 
 SHIPPED_PACKAGE = "nauts_drake"
 SHIPPED_FOLDER = "_shipped"
@@ -112,23 +112,26 @@ def ResolveModelPath(path: str | Path) -> Path:
 
 def ModelPathResolver(diagram: str | Path) -> Callable[[str], tuple[str, str | None]]:
     """For a diagram being loaded: a function from a model path written in it to (the path to
-    keep, what is wrong or None). A shipped diagram's relative paths are kept as written (they
-    resolve against the shipped files); a user's diagram looks beside itself first, and a path
-    found there is kept absolute, so the run finds it from any working folder."""
+    keep, what is wrong or None: missing, or unreadable as a model file). A shipped diagram's
+    relative paths are kept as written (they resolve against the shipped files); a user's
+    diagram looks beside itself first, and a path found there is kept absolute, so the run
+    finds it from any working folder."""
     folder = Path(diagram).resolve().parent
     shipped_diagram = IsShipped(diagram)
 
     def resolve(path: str) -> tuple[str, str | None]:
         candidate = Path(path).expanduser()
         if candidate.is_absolute():
-            return path, None if candidate.exists() else f"{path}: no such model file"
+            return path, (ModelArchiveProblem(candidate) if candidate.exists() else
+                          f"{path}: no such model file")
         places = []
         if not shipped_diagram:
             if (folder / candidate).exists():
-                return str(folder / candidate), None
+                return str(folder / candidate), ModelArchiveProblem(folder / candidate)
             places.append(f"beside the diagram in {folder}")
-        if candidate.exists() or (ShippedRoot() / candidate).exists():
-            return path, None
+        for found in (candidate, ShippedRoot() / candidate):
+            if found.exists():
+                return path, ModelArchiveProblem(found)
         places += [f"in the working folder {Path.cwd()}", f"in the shipped files "
                    f"{ShippedRoot()}"]
         return path, f"{path}: no such model file (looked {', '.join(places)})"

@@ -155,6 +155,7 @@ def test_collector_resume_refuses_other_settings_and_never_shrinks_a_dataset(tmp
     seed or --set are refused with the difference named, fewer --samples than recorded is
     refused (the prefix rule would delete episodes), and nothing in the folder changes."""
     from nauts_drake.jobs.collect import Collect, CollectionError
+    from nauts_drake.jobs.folders import FolderError
 
     out = tmp_path / "d"
     WriteShard(out / "MaxSpeed" / "concrete_e00000.npz", _Shard(episode=0))
@@ -174,7 +175,7 @@ def test_collector_resume_refuses_other_settings_and_never_shrinks_a_dataset(tmp
         Collect(terrains=["concrete"], samples=30, **kwargs)
     assert {p: p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()} == before
     (tmp_path / "file").write_text("")
-    with pytest.raises(CollectionError, match="is a file"):
+    with pytest.raises(FolderError, match="is a file"):  # the jobs' shared folder check
         Collect(terrains=["concrete"], samples=10, policies=["max_speed"], progress=False,
                 out=tmp_path / "file")
 

@@ -59,8 +59,9 @@ def AddParser(commands, groups: OptionGroups) -> None:
                                 "records folder such as results/bench/test-v4 (every record in "
                                 "it; the report goes to --out).")
     report.add_argument("folder", metavar="DIR")
-    report.add_argument("--reference", default="nauts",
-                        help="the method every other is paired against (default nauts)")
+    report.add_argument("--reference", default=None, metavar="METHOD",
+                        help="the method every other is paired against (default nauts); one "
+                        "of the folder's methods")
     report.add_argument("--out", default=None, metavar="DIR",
                         help="where a records folder's report goes (default "
                         "out/bench/report-<records folder's name>)")
@@ -135,22 +136,49 @@ def RunReport(args: argparse.Namespace) -> int:
 
     from nauts_drake.evaluation.benchmark import Report, ReportRecords
     from nauts_drake.evaluation.records import HasRecords
+    from nauts_drake.evaluation.report import ReadTrialResult
     from nauts_drake.jobs.bench import BenchError
+    from nauts_drake.jobs.folders import CheckFolderKind, OutputFolder
 
     folder = Path(args.folder)
+    CheckFolderKind(folder, "bench", "bench report")
     if (folder / "trials").is_dir() or (folder / "bench.json").is_file():
         if args.out is not None:
             raise BenchError(f"--out {args.out}: a run folder's report is rebuilt in the run "
                              "folder; --out is for a records folder")
-        print(Report(folder, reference=args.reference).read_text())
+        unreadable = [p for p in sorted((folder / "trials").glob("*/*/*/result.json"))
+                      if ReadTrialResult(p) is None]
+        if unreadable:
+            raise BenchError(f"bench report {folder}: {len(unreadable)} trial results cannot be "
+                             f"read ({', '.join(str(p) for p in unreadable[:3])}"
+                             f"{', ...' if len(unreadable) > 3 else ''}); the report was not "
+                             "rewritten (`bench run --resume` runs those trials again)")
+        methods = {p.name for p in (folder / "trials").glob("*") if p.is_dir()}
+        reference = _Reference(args.reference, methods, folder)
+        with OutputFolder(folder, "bench", CommandLine(), "bench report"):
+            print(Report(folder, reference=reference).read_text())
         return 0
     if HasRecords(folder):
         out = Path(args.out) if args.out else Path("out/bench") / f"report-{folder.name}"
-        print(ReportRecords(folder, out, reference=args.reference).read_text())
+        methods = {p.name for p in folder.glob("*") if p.is_dir()}
+        print(ReportRecords(folder, out, reference=_Reference(args.reference, methods, folder)
+                            ).read_text())
         print(f"wrote the report of {folder} under {out}", file=sys.stderr)
         return 0
     raise BenchError(f"{args.folder}: neither a `bench run --out` folder (no trials folder, "
                      "no bench.json) nor a records folder (no <method>/c<course>_s<seed>.json)")
+
+
+def _Reference(reference: str | None, methods: set[str], folder) -> str:
+    """The method to pair against: the one named (it must be among the folder's), else nauts."""
+    from nauts_drake.jobs.bench import BenchError
+
+    if reference is None:
+        return "nauts"
+    if reference not in methods:
+        raise BenchError(f"--reference {reference}: {folder} has no such method (it has "
+                         f"{', '.join(sorted(methods)) or 'none'})")
+    return reference
 
 
 def RunCompetence(args: argparse.Namespace) -> int:

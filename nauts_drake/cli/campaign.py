@@ -46,4 +46,8 @@ def Run(args: argparse.Namespace) -> int:
     print(FormatCampaignTable(rows))
     print(f"wrote {Path(args.out) / 'results.csv'} and {Path(args.out) / 'results.md'}",
           file=sys.stderr)
+    if rows and all(row.errors == row.trials for row in rows):
+        print(f"nauts-drake: error: every trial ended in an error (the tracebacks: "
+              f"{Path(args.out) / 'trials'}/*/*/*/error.txt)", file=sys.stderr)
+        return 1
     return 0

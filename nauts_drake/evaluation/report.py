@@ -72,14 +72,16 @@ def SummarizeTrials(records: list[dict]) -> list[CampaignRow]:
     return list(rows.values())
 
 
-def ReadTrialResult(path: Path) -> dict | None:
-    """A finished trial's result, or None when the file is empty or corrupt (the trial is run
-    again)."""
+def ReadTrialResult(path: Path, seed: int | None = None) -> dict | None:
+    """A finished trial's result, or None when the file is empty or corrupt, or (with `seed`)
+    holds another seed's trial (the trial is run again)."""
     try:
         result = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    return result if isinstance(result, dict) and "reached_goal" in result else None
+    if not isinstance(result, dict) or "reached_goal" not in result:
+        return None
+    return None if seed is not None and result.get("seed") != seed else result
 
 
 def _IsFixedSpeed(tag: str) -> bool:

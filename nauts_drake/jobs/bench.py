@@ -52,6 +52,7 @@ from nauts_drake.evaluation.report import ReadTrialResult
 from nauts_drake.io import AtomicWriteBytes, AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.collect import DEMONSTRATORS
 from nauts_drake.jobs.executors import Executor
+from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.shipped import ShippedPath
 
@@ -242,6 +243,10 @@ def SuiteTrials(suite_name: str, suites: SuitesFile | None = None,
     if suite_name not in SUITE_NAMES:
         raise BenchError(f"--suite {suite_name}: expected one of {SUITE_NAMES}")
     suite: Suite = getattr(suites or LoadSuites(), suite_name)
+    if courses is not None and not 1 <= courses <= len(suite.courses):
+        raise BenchError(f"--courses {courses}: the {suite_name} suite has "
+                         f"{len(suite.courses)} courses; give 1 to {len(suite.courses)} (or "
+                         "leave it out for all)")
     chosen = suite.courses[:courses] if courses else suite.courses
     return [(c, TrialSeed(c, r)) for c in chosen for r in range(suite.repeats)]
 
@@ -453,6 +458,16 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
              records: str | Path | None = None) -> Path:
     """Runs the suite for every method (see the module docstring); returns results.md's path.
     `records`: the root of the tracked records (the CLI's `results/bench`), or None for none."""
+    with OutputFolder(out, "bench", command):
+        return _RunBench(suite_name, methods, out, workers, executor, address, resume, courses,
+                         progress, command, records)
+
+
+def _RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int = 1,
+              executor: str = "local", address: str | None = None, resume: bool = False,
+              courses: int | None = None, progress: bool = True, command: str = "",
+              records: str | Path | None = None) -> Path:
+    """`RunBench` inside its folder's lock."""
     from pydrake.common.yaml import yaml_dump_typed
 
     from nauts_drake.evaluation.benchmark import Report
@@ -496,7 +511,7 @@ def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int 
             if (method, course, seed) in recorded_trials:
                 done += 1
                 continue
-            finished = ReadTrialResult(folder / "result.json")
+            finished = ReadTrialResult(folder / "result.json", seed)
             if finished is not None:
                 if folder_of_records is not None:  # a trial of a run made before its records
                     WriteRecord(RecordPath(folder_of_records, method, course, seed), MakeRecord(

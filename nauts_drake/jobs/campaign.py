@@ -52,6 +52,7 @@ from nauts_drake.evaluation.report import (
 )
 from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.executors import Executor
+from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar
 
 if TYPE_CHECKING:
@@ -67,6 +68,11 @@ def CsvFields() -> tuple[str, ...]:
 
 class CampaignError(UserInputError):
     """Campaign settings that cannot run (the message says why)."""
+
+
+MAX_TRIALS = 100_000
+"""The most trials per (diagram, controller) a campaign plans (planning loads one spec per
+pair and keeps a small task per trial: 10,000 trials plan in a second or two)."""
 
 
 @dc.dataclass(frozen=True)
@@ -91,6 +97,11 @@ def PlanTrials(diagrams: list[str], controllers: list[str | None], trials: int,
         for controller in controllers:
             probe = TrialPlan(diagram, controller, 0, tuple(overrides))
             base = LoadDiagramSpec(diagram, TrialOverrides(probe)[:-1]).scenario.seed
+            from nauts_drake.spec.world import SEED_MAX
+
+            if base + trials - 1 > SEED_MAX:
+                raise CampaignError(f"--trials {trials}: {diagram}'s seed {base} + {trials - 1} "
+                                    f"passes the largest seed, {SEED_MAX}")
             plans += [dc.replace(probe, seed=base + k) for k in range(trials)]
     return plans
 
@@ -120,6 +131,8 @@ def RunTrial(task: dict, measure: Callable[[RunResult, dict], dict] | None = Non
 
     folder = Path(task["folder"])
     spec = yaml_load_typed(schema=DiagramSpec, data=task["spec_yaml"])
+    if "seed" in task:  # one spec per (diagram, controller), the trial's seed beside it
+        spec = dc.replace(spec, scenario=dc.replace(spec.scenario, seed=task["seed"]))
     result = Simulate(spec, logs=folder / "logs.npz", diagram=task["diagram"])
     summary = result.Summary()
     run = TrialRun(summary, result.logs, result.world.terrain_type_at)
@@ -142,16 +155,25 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
     """Runs the campaign (see the module docstring); returns the metrics table's rows. With
     `records`, each finished trial leaves its record there and a resume skips the recorded
     trials (in a fresh clone with no OUT too)."""
+    with OutputFolder(out, 'campaign', command):
+        return _Campaign(diagrams, controllers, trials, out, overrides, workers, executor, address,
+                         resume, progress, command, records)
+
+
+def _Campaign(diagrams: list[str], controllers: list[str | None], trials: int, out: str | Path,
+              overrides: list[str] | None = None, workers: int = 1, executor: str = "local",
+              address: str | None = None, resume: bool = False, progress: bool = True,
+              command: str = "", records: str | Path | None = None) -> list[CampaignRow]:
+    """`Campaign` inside its folder's lock."""
     from pydrake.common.yaml import yaml_dump_typed
 
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
     from nauts_drake.spec.registry import EntryFor
 
-    if trials < 1:
-        raise CampaignError(f"--trials {trials}: must be >= 1")
+    if not 1 <= trials <= MAX_TRIALS:
+        raise CampaignError(f"--trials {trials}: must lie in [1, {MAX_TRIALS:,}] (trials per "
+                            "diagram and controller)")
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise CampaignError(f"--out {out}: is a file, not a folder")
     if (out / "trials").exists() and not resume and any((out / "trials").rglob("result.json")):
         raise CampaignError(f"--out {out}: already holds trial results; pass --resume to "
                             "continue that campaign, or another folder")
@@ -169,8 +191,13 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
 
     code_version = CodeVersion()
     tasks, records, recorded = [], [], []
+    bases: dict[tuple, tuple[DiagramSpec, str]] = {}  # one load and dump per spec, not per trial
     for plan in plans:
-        spec = LoadDiagramSpec(plan.diagram, TrialOverrides(plan))
+        group = (plan.diagram, plan.controller, plan.overrides)
+        if group not in bases:
+            base = LoadDiagramSpec(plan.diagram, TrialOverrides(plan)[:-1])
+            bases[group] = base, yaml_dump_typed(base, schema=DiagramSpec)
+        spec, spec_yaml = bases[group]
         tag = EntryFor(spec.controller).tag
         folder = plan.Folder(out, tag)
         record = {"diagram": Path(plan.diagram).stem, "controller": tag, "seed": plan.seed,
@@ -183,14 +210,14 @@ def Campaign(diagrams: list[str], controllers: list[str | None], trials: int, ou
                 record["result"] = TrialResult(kept)
                 continue
         if resume and (folder / "result.json").exists():
-            finished = ReadTrialResult(folder / "result.json")
+            finished = ReadTrialResult(folder / "result.json", plan.seed)
             if finished is not None:
                 record["result"] = finished
                 continue
         (folder / "error.txt").unlink(missing_ok=True)
         tasks.append({"diagram": plan.diagram, "folder": str(folder), "record": len(records) - 1,
                       "code_version": code_version,
-                      "spec_yaml": yaml_dump_typed(spec, schema=DiagramSpec)})
+                      "spec_yaml": spec_yaml, "seed": plan.seed})
     if recorded and not resume:
         raise CampaignError(f"--records {records_folder}: holds the records of "
                             f"{len(recorded)} of this campaign's trials; pass --resume to "

@@ -51,6 +51,7 @@ from nauts_drake.data.samples import MakeSamples, PlanarTruth, SampleRows
 from nauts_drake.data.shards import ReadShardMeta, Shard, ShardError, ShardMeta, WriteShard
 from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.executors import Executor
+from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.shipped import ShippedPath
 from nauts_drake.signals import WrapAngle
@@ -354,6 +355,17 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     """Collects at least `samples` samples per policy (see the module docstring). `overrides`
     change every episode's spec (e.g. `plant.time_step=0.01`); a resumed collection must
     use the same ones, and the same `bearing` draw and `dagger` settings."""
+    with OutputFolder(out, "collection", command):
+        return _Collect(policies, terrains, samples, out, seed, workers, executor, address, resume,
+                        dt, horizon, progress, command, overrides, bearing, dagger)
+
+
+def _Collect(policies: list[str], terrains: list[str], samples: int, out: str | Path,
+             seed: int = 0, workers: int = 1, executor: str = "local", address: str | None = None,
+             resume: bool = False, dt: float = 0.2, horizon: int = 9, progress: bool = True,
+             command: str = "", overrides: tuple[str, ...] = (), bearing: str = "full",
+             dagger: DaggerSettings | None = None) -> CollectReport:
+    """`Collect` inside its folder's lock."""
     import nauts_drake.spec.diagram  # noqa: F401  (registers the blocks: tags resolve)
 
     tags = [EntryFromTag("controller", p).tag for p in policies]
@@ -365,8 +377,11 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
         if not (DIAGRAMS / f"{terrain}.yaml").exists():
             raise CollectionError(f"--terrain {terrain}: no diagrams/{terrain}.yaml (training "
                                   f"terrains: {', '.join(TRAINING_SCENARIOS)})")
-    if samples < 1 or horizon < 1 or not dt > 0:
-        raise CollectionError("samples and horizon must be >= 1 and dt > 0")
+    for argument, ok, rule in ((f"--samples {samples}", samples >= 1, ">= 1"),
+                               (f"--horizon {horizon}", horizon >= 1, ">= 1"),
+                               (f"--dt {dt}", dt > 0, "positive")):
+        if not ok:
+            raise CollectionError(f"{argument}: must be {rule}")
     if abs(dt / LOG_PERIOD - round(dt / LOG_PERIOD)) > 1e-9:
         raise CollectionError(f"--dt {dt}: must be a multiple of {LOG_PERIOD} s")
     overrides = tuple(overrides)
@@ -381,8 +396,6 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
     EpisodeSpecYaml(PlanEpisode(tags[0], tuple(terrains), 0, seed, bearing), dt, overrides,
                     dagger)
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise CollectionError(f"--out {out}: is a file, not a folder")
     existing = sorted(out.glob("*/*.npz")) if out.exists() else []
     if existing and not resume:
         raise CollectionError(f"--out {out}: already holds {len(existing)} shards; pass "

@@ -34,6 +34,7 @@ import numpy as np
 from nauts_drake.io import AtomicWriteText, UserInputError
 from nauts_drake.jobs.bench import MODELS, POLICIES, RunBench
 from nauts_drake.jobs.collect import Collect, DaggerSettings
+from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.spec.registry import EntryFromTag
 from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
 
@@ -84,8 +85,6 @@ class DaggerConfig:
 
 def DaggerRounds(config: DaggerConfig, progress: bool = True, command: str = "") -> list[dict]:
     """Runs the rounds (see the module docstring); returns each round's model card."""
-    from nauts_drake.data.dataset import WriteSplit
-    from nauts_drake.jobs.train import TrainPolicies
 
     tags = [EntryFromTag("controller", p).tag for p in config.policies]
     if config.rounds < 1 or config.samples < 1:
@@ -96,6 +95,15 @@ def DaggerRounds(config: DaggerConfig, progress: bool = True, command: str = "")
         if not (Path(folder) / "split.json").exists():
             raise DaggerError(f"--data {folder}: no split.json (nauts-drake data split "
                               f"{folder})")
+    with OutputFolder(config.out, None, command):
+        return _Rounds(config, tags, progress, command)
+
+
+def _Rounds(config: DaggerConfig, tags: list[str], progress: bool, command: str) -> list[dict]:
+    """`DaggerRounds` once its settings are checked and its folder locked."""
+    from nauts_drake.data.dataset import WriteSplit
+    from nauts_drake.jobs.train import TrainPolicies
+
     cards: list[dict] = []
     for k in range(1, config.rounds + 1):
         learner = Path(config.start) if k == 1 else config.SetFolder(k - 1)

@@ -75,6 +75,8 @@ class Executor:
         if worker_threads is not None and worker_threads < 1:
             raise ExecutorError(f"worker_threads {worker_threads}: must be >= 1 (or None: the "
                                 "libraries' defaults)")
+        if kind == "ray" and address:
+            _CheckRayAddress(address)  # before any work: Ray itself would retry without end
         self.kind, self.workers, self.address = kind, workers, address
         self.tasks_per_worker = tasks_per_worker
         self.worker_environment = ({} if worker_threads is None else
@@ -119,7 +121,8 @@ class Executor:
     def _Round(function, tasks, indices, workers, context, environment):
         """(index, result) for each task of one pool; result None when the pool broke."""
         with (_Environment(environment),  # spawned workers inherit it; this process is set up
-              cf.ProcessPoolExecutor(workers, mp_context=context) as pool):
+              cf.ProcessPoolExecutor(workers, mp_context=context, initializer=_DieWithParent,
+                                     initargs=(os.getpid(),)) as pool):
             futures = {pool.submit(_Guarded, function, tasks[k]): k for k in indices}
             try:
                 for future in cf.as_completed(futures):
@@ -143,8 +146,14 @@ class Executor:
         except ImportError as e:
             raise ExecutorError("--executor ray needs Ray: pip install -e \".[ray]\"") from e
         if not ray.is_initialized():
-            ray.init(address=self.address, num_cpus=None if self.address else self.workers,
-                     include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+            try:
+                ray.init(address=self.address, num_cpus=None if self.address else self.workers,
+                         include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+            except (ConnectionError, RuntimeError, ValueError) as e:  # auth, version, address
+                first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+                raise ExecutorError(f"--address {self.address}: Ray refused the connection "
+                                    f"({first}); check the address and the cluster's "
+                                    "authentication (RAY_AUTH_TOKEN)") from e
         # max_calls retires a Ray worker after tasks_per_worker tasks, as the local pools do:
         # a Drake diagram with Python systems is never freed (docs/reliability.md#the-soak).
         remote = ray.remote(num_cpus=1, max_calls=self.tasks_per_worker,
@@ -159,6 +168,44 @@ class Executor:
             for ref in pending:
                 ray.cancel(ref, force=True)
             raise
+
+
+def _DieWithParent(parent: int) -> None:
+    """A local worker's first act: ask the kernel to kill it when the job's main process dies
+    (Linux's parent-death signal), so that a `kill -9` of the job leaves no worker behind and
+    no queued task starts after it; and exit at once if the parent is already gone."""
+    import ctypes
+    import signal
+
+    with contextlib.suppress(OSError, AttributeError):  # not Linux: the pool's own checks stay
+        pr_set_pdeathsig = 1
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+RAY_CONNECT_TIMEOUT_S = 10.0
+"""How long a Ray cluster address may take to answer before the job is refused."""
+
+
+def _CheckRayAddress(address: str) -> None:
+    """Refuses, in one line and within `RAY_CONNECT_TIMEOUT_S`, a cluster address where
+    nothing answers (Ray itself retries such an address without end)."""
+    import socket
+
+    if address == "auto":
+        return  # Ray finds the local cluster itself, or says it found none
+    target = address.split("://", 1)[-1]
+    host, _, port = target.rpartition(":")
+    if not host or not port.isdigit():
+        raise ExecutorError(f"--address {address}: expected HOST:PORT (or ray://HOST:PORT, or "
+                            "auto)")
+    try:
+        socket.create_connection((host, int(port)), timeout=RAY_CONNECT_TIMEOUT_S).close()
+    except OSError as e:
+        reason = "timed out" if isinstance(e, TimeoutError) else e.strerror or str(e)
+        raise ExecutorError(f"--address {address}: nothing answers there ({reason}); is the "
+                            "Ray cluster running?") from e
 
 
 @contextlib.contextmanager

@@ -21,6 +21,7 @@ from nauts_drake.data.dataset import DatasetError, LoadPolicySamples
 from nauts_drake.data.samples import TeacherGoals
 from nauts_drake.data.shards import Shard
 from nauts_drake.io import AtomicWriteText, UserInputError
+from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.prediction.evaluate import HeldOutMetrics, OutputNoise
 from nauts_drake.prediction.model_file import ModelFile, ReadModelFile, WriteModelFile
@@ -63,6 +64,14 @@ def TrainPolicies(data: Path | list[Path], policies: list[str], out: Path, optim
         if inducing > len(samples[tag][0]["goal"]):
             raise TrainError(f"--inducing {inducing}: more than the {len(samples[tag][0]['goal'])}"
                              f" training samples of {tag} in {data}")
+    with OutputFolder(out, None, command):
+        return _TrainEach(samples, data, Path(out), optimizer, steps, inducing, seed, progress,
+                          command, goal_input)
+
+
+def _TrainEach(samples: dict, data: Path | list[Path], out: Path, optimizer: str, steps: int,
+               inducing: int, seed: int, progress: bool, command: str, goal_input: str) -> dict:
+    """`TrainPolicies` once its data is read and its folder locked: each policy in turn."""
     report = {}
     for tag, (train, held) in samples.items():
         config = TrainConfig(optimizer=optimizer, steps=steps, inducing=inducing, seed=seed)

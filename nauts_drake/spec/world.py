@@ -57,6 +57,10 @@ class _GroundExtent:
             return problems
         if len(self.center) != 2:
             return [("center", f"must be [x, y], got {len(self.center)} values")]
+        if resolution is not None and round(min(self.size_x, self.size_y) / resolution) < 1:
+            return [("resolution", f"{resolution} m is coarser than the terrain "
+                     f"({self.size_x} m x {self.size_y} m): the height grid needs at least 2 x 2 "
+                     f"points; give at most {min(self.size_x, self.size_y) / 2:g} m")]
         if resolution is not None:
             triangles = (2 * math.ceil(self.size_x / resolution)
                          * math.ceil(self.size_y / resolution))

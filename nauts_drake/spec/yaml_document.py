@@ -154,8 +154,10 @@ def ApplyOverrides(root: yaml.Node, overrides: Overrides) -> yaml.Node:
             raise SpecError(f"{label}: the value is not valid YAML: {_OneLine(e)}") from e
         if value is None:
             value = yaml.ScalarNode("tag:yaml.org,2002:null", "")
+        # Aliases first: marking walks every node, which an alias bomb makes exponential and a
+        # recursive alias endless.
+        _CheckDuplicateKeys(value, field, label, set())
         _Mark(value, label)
-        _CheckDuplicateKeys(value, field, "", set())
         _Put(root, _SplitField(field, label), value, label)
     return root
 

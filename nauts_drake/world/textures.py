@@ -67,9 +67,13 @@ def MakeTexture(look: str, size: int = TEXTURE_SIZE) -> np.ndarray:
 
 def TiledTexture(look: str, size: int, repeats: int = 1) -> np.ndarray:
     """`look`'s pattern repeated `repeats` x `repeats` times in a `size` px square image
-    (block-averaged or enlarged from TEXTURE_SIZE px per repeat; sizes must divide)."""
+    (block-averaged or enlarged from TEXTURE_SIZE px per repeat where the sizes divide, the
+    nearest pixel where they do not: a coarse ground grid makes odd repeat counts)."""
     tiled = np.tile(MakeTexture(look), (repeats, repeats, 1))
     n = tiled.shape[0]
+    if n % size and size % n:
+        nearest = np.arange(size) * n // size
+        return np.ascontiguousarray(tiled[nearest][:, nearest])
     if size < n:
         f = n // size
         tiled = tiled.reshape(size, f, size, f, 3).mean(axis=(1, 3)).round().astype(np.uint8)

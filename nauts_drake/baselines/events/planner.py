@@ -25,6 +25,7 @@ from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues
 from nauts_drake.baselines.events.model import EventNet, ReadEventModel
 from nauts_drake.baselines.mppi.sampler import MppiCore
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
+from nauts_drake.io import UserInputError
 from nauts_drake.shipped import ResolveModelPath
 from nauts_drake.spec.baselines import LearnedPlanner, Mppi
 
@@ -91,6 +92,12 @@ class LearnedPlannerController(ControllerBlock):
 def AddLearnedPlanner(builder: DiagramBuilder, config: LearnedPlanner, setup: ControllerSetup,
                       kind: str) -> LearnedPlannerController:
     """The planner with the `kind` ("badgr" or "land") model of `config.model`, named `kind`."""
-    header, net = ReadEventModel(ResolveModelPath(config.model), kind)
+    path = ResolveModelPath(config.model)
+    header, net = ReadEventModel(path, kind)
+    if header.get("horizon") not in (None, config.horizon):
+        raise UserInputError(f"{path}: a {kind} model of horizon {header['horizon']}; the "
+                             f"controller plans {config.horizon} steps (set controller.horizon: "
+                             f"{header['horizon']}, or train a model of horizon "
+                             f"{config.horizon})")
     return builder.AddNamedSystem(kind, LearnedPlannerController(config, setup, net,
                                                                  header["stats"]))

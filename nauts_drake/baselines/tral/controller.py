@@ -22,8 +22,9 @@ import math
 import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder
 
-from nauts_drake.baselines.tral.model import PredictBehaviour, ReadTralModel
+from nauts_drake.baselines.tral.model import FEATURES_PER_CHANNEL, PredictBehaviour, ReadTralModel
 from nauts_drake.control.contract import ControllerBlock, ControllerSetup
+from nauts_drake.io import UserInputError
 from nauts_drake.shipped import ResolveModelPath
 from nauts_drake.signals import WrapAngle
 from nauts_drake.spec.baselines import Tral
@@ -66,5 +67,12 @@ class TralController(ControllerBlock):
 
 def AddTralController(builder: DiagramBuilder, config: Tral, setup: ControllerSetup
                       ) -> TralController:
-    _, arrays = ReadTralModel(ResolveModelPath(config.model))
+    path = ResolveModelPath(config.model)
+    _, arrays = ReadTralModel(path)
+    channels = setup.observation.channels if setup.observation is not None else None
+    features = FEATURES_PER_CHANNEL * channels if channels else None
+    if features is not None and arrays["w_speed"].shape != (features,):
+        raise UserInputError(f"{path}: a TRAL model of {arrays['w_speed'].shape[0]} terrain "
+                             f"features; this diagram's {channels}-channel observation gives "
+                             f"{features} (train one on data of this observation)")
     return builder.AddNamedSystem("tral", TralController(config, setup, arrays))

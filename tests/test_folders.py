@@ -248,3 +248,14 @@ def test_models_and_grids_that_cannot_run_are_refused_before_the_run(tmp_path, c
         assert main(["simulate", *argv, "--duration", "1", "--quiet"]) == 2, argv
         line = OneLineError(capsys)
         assert all(f in line for f in fragments), (argv, line)
+
+
+def test_a_campaign_whose_diagram_cannot_build_is_refused_before_its_trials(tmp_path, capsys):
+    out = tmp_path / "campaign"
+    assert main(["campaign", "--diagram", "rough_goto", "--controller", "nauts", "--trials", "3",
+                 "--set", "controller.policies=[models/baselines/tral.npz]", "--out", str(out),
+                 "--quiet"]) == 2
+    line = OneLineError(capsys)
+    assert "rough_goto.yaml with Nauts (seed" in line and "cannot be built" in line
+    assert "not a nauts-drake-policy-model file" in line
+    assert not out.exists()  # no trial queued, nothing written

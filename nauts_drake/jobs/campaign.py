@@ -222,6 +222,7 @@ def _Campaign(diagrams: list[str], controllers: list[str | None], trials: int, o
         raise CampaignError(f"--records {records_folder}: holds the records of "
                             f"{len(recorded)} of this campaign's trials; pass --resume to "
                             "continue from them, or another --records folder")
+    _ProbeBuilds(executor_, tasks, records)
     out.mkdir(parents=True, exist_ok=True)
     AtomicWriteText(out / "campaign.json", json.dumps({**settings, "command": command},
                                                       indent=2) + "\n")
@@ -251,6 +252,33 @@ def _Campaign(diagrams: list[str], controllers: list[str | None], trials: int, o
     rows = SummarizeTrials(records)
     _WriteResults(out, records, rows, command, time.perf_counter() - started)
     return rows
+
+
+def BuildProbe(task: dict) -> dict:
+    """Worker: builds one trial's diagram and runs nothing."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    from nauts_drake.diagram import BuildDiagram
+    from nauts_drake.spec.diagram import DiagramSpec
+
+    spec = yaml_load_typed(schema=DiagramSpec, data=task["spec_yaml"])
+    BuildDiagram(dc.replace(spec, scenario=dc.replace(spec.scenario, seed=task["seed"])))
+    return {}
+
+
+def _ProbeBuilds(executor: Executor, tasks: list[dict], records: list[dict]) -> None:
+    """Builds the first pending trial of each (diagram, controller) before the queue: a diagram
+    that cannot build is refused, naming it, instead of becoming one error per trial."""
+    first: dict[tuple[str, str], dict] = {}
+    for task in tasks:
+        record = records[task["record"]]
+        first.setdefault((record["diagram"], record["controller"]), task)
+    probes = list(first.items())
+    for k, result in executor.Map(BuildProbe, [task for _, task in probes]):
+        if "error" in result:
+            (diagram, controller), task = probes[k]
+            raise CampaignError(f"{task['diagram']} with {controller} (seed {task['seed']}): "
+                                f"the diagram cannot be built: {result['error']}")
 
 
 def _Identity(plan: TrialPlan, controller_tag: str, settings: dict) -> dict:

@@ -316,3 +316,23 @@ def test_two_model_sets_are_compared_on_the_pairs_both_ran():
     assert (row.only_first, row.only_second) == (1, 3)
     assert row.score_difference[0] == pytest.approx((5 - 3) * 0.5 / 6)
     assert "| MinSteering (shipped -> new) | 6 | 3 / 5 | 1 / 3 |" in FormatSetComparison([row])
+
+
+def test_the_rounds_stop_when_the_competence_stops_rising_round_0_included():
+    """Round 0 is the start set's competence on `dev` (from the committed records): DAgger's
+    round 1 on `dev-v4` gave 0.754 against the start's 0.760, so the rounds stop after it."""
+    from nauts_drake.jobs.dagger import DaggerConfig, StartRatio, StoppedRising
+    from tests.conftest import REPO
+
+    def Config(start: str) -> DaggerConfig:
+        return DaggerConfig(policies=["max_speed"], data=["unused"], start=start,
+                            out="unused", records=str(REPO / "results" / "bench"),
+                            models_root=str(REPO / "models" / "policies"))
+
+    start = StartRatio(Config(str(REPO / "models" / "policies" / "full_teacher")))
+    first = StartRatio(Config(str(REPO / "models" / "policies" / "dagger_r1")))
+    assert start == pytest.approx(0.760, abs=5e-4) and first == pytest.approx(0.754, abs=5e-4)
+    assert StoppedRising([start, first])
+    assert not StoppedRising([start]) and not StoppedRising([None, first])
+    assert not StoppedRising([0.70, 0.75])
+    assert StartRatio(Config("/somewhere/else")) is None  # not a model set: no round 0

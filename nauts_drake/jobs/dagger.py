@@ -105,6 +105,7 @@ def _Rounds(config: DaggerConfig, tags: list[str], progress: bool, command: str)
     from nauts_drake.jobs.train import TrainPolicies
 
     cards: list[dict] = []
+    start_ratio = StartRatio(config)  # round 0: the learners the rounds start from
     for k in range(1, config.rounds + 1):
         learner = Path(config.start) if k == 1 else config.SetFolder(k - 1)
         round_dir = Path(config.out) / f"round{k}"
@@ -129,9 +130,8 @@ def _Rounds(config: DaggerConfig, tags: list[str], progress: bool, command: str)
         card = ModelCard(config, k, learner, aggregate, tags, round_dir, progress, command)
         AtomicWriteText(models / "card.json", json.dumps(card, indent=2) + "\n")
         cards.append(card)
-        ratios = [c.get("mean_competence_ratio") for c in cards]
-        if len(ratios) >= 2 and None not in ratios[-2:] and ratios[-1] <= ratios[-2]:
-            break  # the competence on dev stopped rising
+        if StoppedRising([start_ratio, *(c.get("mean_competence_ratio") for c in cards)]):
+            break
     return cards
 
 
@@ -185,6 +185,38 @@ def ModelCard(config: DaggerConfig, k: int, learner: Path, aggregate: list[Path]
         ratios = [row.ratio for row in rows if math.isfinite(row.ratio)]
         card["mean_competence_ratio"] = float(np.mean(ratios)) if ratios else None
     return card
+
+
+def StoppedRising(ratios: list[float | None]) -> bool:
+    """Whether the mean competence ratio of the newest round (last) is no higher than the one
+    before it (None: not measured, then the rounds go on). `ratios[0]` is round 0's."""
+    return len(ratios) >= 2 and None not in ratios[-2:] and ratios[-1] <= ratios[-2]
+
+
+def StartRatio(config: DaggerConfig) -> float | None:
+    """Round 0's mean competence ratio on `dev`: the start set's, from the records, when the
+    start is a model set (the shipped one or a folder under the models root) whose learned rows
+    share pairs with their demonstrators there; else None."""
+    if not config.competence or config.records is None:
+        return None
+    from nauts_drake.evaluation.benchmark import ReadTrials
+    from nauts_drake.evaluation.competence import CompetenceRows
+    from nauts_drake.evaluation.records import BenchRecordsFolder, HasRecords
+    from nauts_drake.world.courses import GENERATOR_VERSION
+
+    start, root = Path(config.start).resolve(), Path(config.models_root).resolve()
+    if start == root:
+        name = ""  # the shipped models' rows have no @set
+    elif start.parent == root:
+        name = start.name
+    else:
+        return None
+    folder = BenchRecordsFolder(config.records, "dev", GENERATOR_VERSION)
+    if not HasRecords(folder):
+        return None
+    ratios = [row.ratio for row in CompetenceRows(*ReadTrials(None, folder), name)
+              if math.isfinite(row.ratio)]
+    return float(np.mean(ratios)) if ratios else None
 
 
 def _Recorded(config: DaggerConfig) -> bool:

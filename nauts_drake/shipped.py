@@ -101,11 +101,9 @@ def ResolveModelPath(path: str | Path) -> Path:
         if candidate.exists():
             return candidate
         raise UserInputError(f"{path}: no such model file")
-    if candidate.exists():
-        return candidate
-    shipped = ShippedRoot() / candidate
-    if shipped.exists():
-        return shipped
+    found = _FindRelative(candidate)
+    if found is not None:
+        return found
     raise UserInputError(f"{path}: no such model file (looked in the working folder "
                          f"{Path.cwd()} and in the shipped files {ShippedRoot()})")
 
@@ -129,9 +127,9 @@ def ModelPathResolver(diagram: str | Path) -> Callable[[str], tuple[str, str | N
             if (folder / candidate).exists():
                 return str(folder / candidate), ModelArchiveProblem(folder / candidate)
             places.append(f"beside the diagram in {folder}")
-        for found in (candidate, ShippedRoot() / candidate):
-            if found.exists():
-                return path, ModelArchiveProblem(found)
+        found = _FindRelative(candidate)
+        if found is not None:
+            return path, ModelArchiveProblem(found)
         places += [f"in the working folder {Path.cwd()}", f"in the shipped files "
                    f"{ShippedRoot()}"]
         return path, f"{path}: no such model file (looked {', '.join(places)})"
@@ -153,6 +151,14 @@ def CheckoutRoot() -> Path | None:
         return None
     root = Path(top.stdout.strip()).resolve()
     return root if root / SHIPPED_PACKAGE == package else None
+
+
+def _FindRelative(candidate: Path) -> Path | None:
+    """A relative model path in the working folder, else in the shipped files, else None."""
+    for found in (candidate, ShippedRoot() / candidate):
+        if found.exists():
+            return found
+    return None
 
 
 def _Root() -> Path:

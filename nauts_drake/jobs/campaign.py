@@ -57,6 +57,7 @@ from nauts_drake.jobs.progress import ProgressBar
 
 if TYPE_CHECKING:
     from nauts_drake.run import RunResult
+    from nauts_drake.spec.diagram import DiagramSpec
 
 
 def CsvFields() -> tuple[str, ...]:
@@ -91,14 +92,13 @@ class TrialPlan:
 def PlanTrials(diagrams: list[str], controllers: list[str | None], trials: int,
                overrides: list[str]) -> list[TrialPlan]:
     from nauts_drake.spec.diagram import LoadDiagramSpec
+    from nauts_drake.spec.world import SEED_MAX
 
     plans = []
     for diagram in diagrams:
         for controller in controllers:
             probe = TrialPlan(diagram, controller, 0, tuple(overrides))
             base = LoadDiagramSpec(diagram, TrialOverrides(probe)[:-1]).scenario.seed
-            from nauts_drake.spec.world import SEED_MAX
-
             if base + trials - 1 > SEED_MAX:
                 raise CampaignError(f"--trials {trials}: {diagram}'s seed {base} + {trials - 1} "
                                     f"passes the largest seed, {SEED_MAX}")
@@ -122,17 +122,13 @@ def RunTrial(task: dict, measure: Callable[[RunResult, dict], dict] | None = Non
     where it ran (`machine`, `code_version`: task["code_version"]) and its `trajectory` digest
     (`nauts_drake.evaluation.records`). `measure(run, summary)` adds a job's own fields to the
     result (the benchmark's score and section crossings) before it is written."""
-    from pydrake.common.yaml import yaml_load_typed
 
     from nauts_drake.evaluation.records import MachineInfo, TrajectoryDigest
     from nauts_drake.run import Simulate
-    from nauts_drake.spec.diagram import DiagramSpec
     from nauts_drake.spec.registry import EntryFor
 
     folder = Path(task["folder"])
-    spec = yaml_load_typed(schema=DiagramSpec, data=task["spec_yaml"])
-    if "seed" in task:  # one spec per (diagram, controller), the trial's seed beside it
-        spec = dc.replace(spec, scenario=dc.replace(spec.scenario, seed=task["seed"]))
+    spec = TrialSpec(task)
     result = Simulate(spec, logs=folder / "logs.npz", diagram=task["diagram"])
     summary = result.Summary()
     run = TrialRun(summary, result.logs, result.world.terrain_type_at)
@@ -254,15 +250,24 @@ def _Campaign(diagrams: list[str], controllers: list[str | None], trials: int, o
     return rows
 
 
-def BuildProbe(task: dict) -> dict:
-    """Worker: builds one trial's diagram and runs nothing."""
+def TrialSpec(task: dict) -> DiagramSpec:
+    """A task's `DiagramSpec`: its spec YAML, with the trial's seed when the task carries one
+    (a campaign dumps one spec per (diagram, controller) and puts each trial's seed beside it)."""
     from pydrake.common.yaml import yaml_load_typed
 
-    from nauts_drake.diagram import BuildDiagram
     from nauts_drake.spec.diagram import DiagramSpec
 
     spec = yaml_load_typed(schema=DiagramSpec, data=task["spec_yaml"])
-    BuildDiagram(dc.replace(spec, scenario=dc.replace(spec.scenario, seed=task["seed"])))
+    if "seed" in task:
+        spec = dc.replace(spec, scenario=dc.replace(spec.scenario, seed=task["seed"]))
+    return spec
+
+
+def BuildProbe(task: dict) -> dict:
+    """Worker: builds one trial's diagram and runs nothing."""
+    from nauts_drake.diagram import BuildDiagram
+
+    BuildDiagram(TrialSpec(task))
     return {}
 
 
@@ -276,7 +281,7 @@ def _ProbeBuilds(executor: Executor, tasks: list[dict], records: list[dict]) -> 
     probes = list(first.items())
     for k, result in executor.Map(BuildProbe, [task for _, task in probes]):
         if "error" in result:
-            (diagram, controller), task = probes[k]
+            (_, controller), task = probes[k]
             raise CampaignError(f"{task['diagram']} with {controller} (seed {task['seed']}): "
                                 f"the diagram cannot be built: {result['error']}")
 

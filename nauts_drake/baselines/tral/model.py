@@ -38,11 +38,6 @@ FEATURES_PER_CHANNEL = 2 + 2 * BANDS + 4 + 1  # whole mean/std, band means/stds,
 
 GROUP_NAMES = ("red", "green", "blue", "depth")
 
-FEATURES_PER_CHANNEL = 2 + 2 * BANDS + 4 + 1
-"""`TerrainFeatures` per observation channel: mean and std, each band's mean and std, four
-edge means, the saturated share."""
-
-
 def TerrainFeatures(observations: np.ndarray) -> np.ndarray:
     """(N, C, H, W) observations in [0, 1] -> (N, 15 C) features, grouped by channel."""
     x = np.asarray(observations, np.float64)

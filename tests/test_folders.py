@@ -179,7 +179,10 @@ def test_a_second_job_is_refused_and_a_kill_9_leaves_no_worker_and_a_lock_taken_
     out = tmp_path / "campaign"
     first = _Campaign(out, "--workers", "2")
     try:
-        _WaitFor(lambda: (out / LOCK_NAME).exists() and len(_Children(first.pid)) >= 2)
+        # campaign.json is written after the build probe: until then the folder holds no
+        # campaign a later resume could be checked against (slow machines kill before it).
+        _WaitFor(lambda: (out / LOCK_NAME).exists() and (out / "campaign.json").exists()
+                 and len(_Children(first.pid)) >= 2)
         started = time.perf_counter()
         second = subprocess.run(
             [sys.executable, "-m", "nauts_drake.cli", "campaign", "--diagram", FLAT,

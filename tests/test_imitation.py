@@ -222,6 +222,21 @@ def test_dagger_refuses_unseen_terrains_and_learners_that_do_not_fit(tmp_path):
     assert not (tmp_path / "out").exists()  # refused before any episode
 
 
+def test_a_dagger_round_on_chosen_terrains_keeps_to_the_training_ones(tmp_path, capsys):
+    from nauts_drake.cli import main
+
+    data = tmp_path / "demos"
+    data.mkdir()
+    (data / "split.json").write_text('{"validation": {}}')  # refused before it is read
+    code = main(["dagger", "--policy", "max_speed", "--data", str(data), "--start",
+                 "models/policies", "--terrain", "large_rocks", "tall_grass", "--rounds", "1",
+                 "--out", str(tmp_path / "out"), "--quiet"])
+    error = capsys.readouterr().err.strip()
+    assert code == 2 and len(error.splitlines()) == 1
+    assert "--terrain tall_grass: DAgger drives only on the training terrains" in error
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.slow
 def test_a_dagger_round_aggregates_retrains_and_resumes(tmp_path, monkeypatch):
     """One round on one terrain: DAgger samples collected with the shipped learner, split,

@@ -24,6 +24,9 @@ def AddParser(commands, groups: OptionGroups) -> None:
                         help="the demonstration dataset(s), split")
     dagger.add_argument("--start", required=True, metavar="DIR",
                         help="the round-0 learners: a folder of <Policy>.npz")
+    dagger.add_argument("--terrain", nargs="+", metavar="T",
+                        help="the training terrains the learners drive on (default all six; "
+                        "e.g. large_rocks forest_train for a round on the obstacles)")
     dagger.add_argument("--rounds", type=int, default=3)
     dagger.add_argument("--samples", type=int, default=2000,
                         help="DAgger samples per policy and round (default 2000)")
@@ -49,12 +52,13 @@ def Run(args: argparse.Namespace) -> int:
     from nauts_drake.jobs.dagger import DaggerConfig, DaggerRounds
 
     policies = list(DEMONSTRATORS) if args.policy == ["all"] else args.policy
+    terrains = {"terrains": args.terrain} if args.terrain else {}
     config = DaggerConfig(
         policies=policies, data=args.data, start=args.start, out=args.out, rounds=args.rounds,
         samples=args.samples, beta=args.beta, decay=args.decay, label_every=args.label_every,
         seed=args.seed, goal_input=args.goal_input, steps=args.steps, inducing=args.inducing,
         name=args.name, competence=args.competence, workers=args.workers,
-        executor=args.executor, address=args.address)
+        executor=args.executor, address=args.address, **terrains)
     cards = DaggerRounds(config, progress=not args.quiet, command=CommandLine())
     print(json.dumps(cards))
     return 0

@@ -373,10 +373,7 @@ def _Collect(policies: list[str], terrains: list[str], samples: int, out: str | 
         if not (EntryFromTag("controller", tag).privileged or tag in EXPLORERS):
             raise CollectionError(f"--policy {name}: {tag} is not a demonstrator (nor an "
                                   f"explorer: {', '.join(EXPLORERS)})")
-    for terrain in terrains:
-        if not (DIAGRAMS / f"{terrain}.yaml").exists():
-            raise CollectionError(f"--terrain {terrain}: no diagrams/{terrain}.yaml (training "
-                                  f"terrains: {', '.join(TRAINING_SCENARIOS)})")
+    CheckTerrains(terrains, dagger is not None)
     for argument, ok, rule in ((f"--samples {samples}", samples >= 1, ">= 1"),
                                (f"--horizon {horizon}", horizon >= 1, ">= 1"),
                                (f"--dt {dt}", dt > 0, "positive")):
@@ -386,11 +383,6 @@ def _Collect(policies: list[str], terrains: list[str], samples: int, out: str | 
         raise CollectionError(f"--dt {dt}: must be a multiple of {LOG_PERIOD} s")
     overrides = tuple(overrides)
     if dagger is not None:
-        unseen = [t for t in terrains if t not in TRAINING_SCENARIOS]
-        if unseen:
-            raise CollectionError(f"--terrain {' '.join(unseen)}: DAgger drives only on the "
-                                  f"training terrains ({', '.join(TRAINING_SCENARIOS)}); the "
-                                  "others stay unseen, as in the paper")
         CheckLearners(dagger, tags, dt, horizon, terrains[0])
     # Bad overrides fail here, before any work (SpecError names the field).
     EpisodeSpecYaml(PlanEpisode(tags[0], tuple(terrains), 0, seed, bearing), dt, overrides,
@@ -483,6 +475,20 @@ def _Collect(policies: list[str], terrains: list[str], samples: int, out: str | 
         **settings, "command": command, "complete": True,
         "samples": report.samples, "episodes": report.episodes}, indent=2) + "\n")
     return report
+
+
+def CheckTerrains(terrains: list[str], dagger: bool) -> None:
+    """Each terrain a scenario in diagrams/; for DAgger, a training one (the others stay unseen,
+    as in the paper). CollectionError naming the terrain otherwise."""
+    for terrain in terrains:
+        if not (DIAGRAMS / f"{terrain}.yaml").exists():
+            raise CollectionError(f"--terrain {terrain}: no diagrams/{terrain}.yaml (training "
+                                  f"terrains: {', '.join(TRAINING_SCENARIOS)})")
+    unseen = [t for t in terrains if t not in TRAINING_SCENARIOS] if dagger else []
+    if unseen:
+        raise CollectionError(f"--terrain {' '.join(unseen)}: DAgger drives only on the "
+                              f"training terrains ({', '.join(TRAINING_SCENARIOS)}); the "
+                              "others stay unseen, as in the paper")
 
 
 def CheckLearners(dagger: DaggerSettings, tags: list[str], dt: float, horizon: int,

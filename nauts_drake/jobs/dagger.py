@@ -33,7 +33,7 @@ import numpy as np
 
 from nauts_drake.io import AtomicWriteText, UserInputError
 from nauts_drake.jobs.bench import MODELS, POLICIES, RunBench
-from nauts_drake.jobs.collect import Collect, DaggerSettings
+from nauts_drake.jobs.collect import CheckTerrains, Collect, DaggerSettings
 from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.spec.registry import EntryFromTag
 from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
@@ -91,6 +91,7 @@ def DaggerRounds(config: DaggerConfig, progress: bool = True, command: str = "")
         raise DaggerError("--rounds and --samples must be >= 1")
     if not 0.0 <= config.beta <= 1.0 or not 0.0 <= config.decay <= 1.0:
         raise DaggerError(f"--beta {config.beta}, --decay {config.decay}: must lie in [0, 1]")
+    CheckTerrains(list(config.terrains), dagger=True)
     for folder in config.data:
         if not (Path(folder) / "split.json").exists():
             raise DaggerError(f"--data {folder}: no split.json (nauts-drake data split "

@@ -86,7 +86,7 @@ class ConvNetGpKernel(torch.nn.Module):
                 torch.tensor(math.log(value), dtype=torch.float64)))
 
     def Params(self) -> ConvNetGpParams:
-        return ConvNetGpParams(**{f.name: float(getattr(self, f"log_{f.name}").exp())
+        return ConvNetGpParams(**{f.name: float(getattr(self, f"log_{f.name}").detach().exp())
                                   for f in dc.fields(ConvNetGpParams)})
 
     def Prepare(self, x: torch.Tensor) -> torch.Tensor:

@@ -207,8 +207,9 @@ def ToModelFile(model: PolicyModel, posterior: SgprPosterior, policy: str, dt: f
     """The model file of a trained model (`extra`: training command, data summary, metrics)."""
     header = {"policy": policy, "horizon": model.horizon, "dt": dt,
               "kernel": dc.asdict(model.kernel.config), "params": dc.asdict(model.kernel.Params()),
-              "goal_length": float(model.log_goal_length.exp()), "goal_reach": model.goal_reach,
-              "noise_variance": float(model.log_noise_variance.exp()),
+              "goal_length": float(model.log_goal_length.detach().exp()),
+              "goal_reach": model.goal_reach,
+              "noise_variance": float(model.log_noise_variance.detach().exp()),
               "jitter": posterior.jitter, **(extra or {})}
     inducing = np.asarray(model.inducing_observations)
     if inducing.dtype != np.uint8:

@@ -131,7 +131,7 @@ def test_per_output_noise_improves_the_held_out_likelihood():
     held = _SyntheticPolicy(120, seed=4)
     held["estimated_state"] = np.zeros((120, 5))
     mean = model.output_scale.mean
-    shared = HeldOutMetrics(core, float(model.log_noise_variance.exp()), held, 0.2, mean)
+    shared = HeldOutMetrics(core, float(model.log_noise_variance.detach().exp()), held, 0.2, mean)
     per_output = HeldOutMetrics(core, noise, held, 0.2, mean)
     assert per_output["nll"] < shared["nll"]
     assert per_output["rmse"] == shared["rmse"]  # the mean is the same

@@ -116,7 +116,7 @@ def _Compare(teacher: np.ndarray, model: np.ndarray) -> tuple[float, float, floa
 
 def _Label(folder: str) -> str:
     path = Path(folder)
-    return f"{path.parent.name}/{path.name}" if path.name == "data" else path.name
+    return f"{path.parent.parent.name}/{path.parent.name}" if path.name == "data" else path.name
 
 
 if __name__ == "__main__":

@@ -275,6 +275,7 @@ def test_a_dagger_round_aggregates_retrains_and_resumes(tmp_path, monkeypatch):
                              "ObstacleAvoidance"))
     policy = card["policies"]["MaxSpeed"]
     assert card["round"] == 1 and card["beta"] == 0.5 and policy["dagger_samples_this_round"] >= 15
+    assert card["terrains"] == ["concrete"]
     assert sum(policy["bearing_histogram"]) == policy["train_samples"]
     assert json.loads((model_set / "card.json").read_text()) == card
     before = (model_set / "MaxSpeed.npz").read_bytes()

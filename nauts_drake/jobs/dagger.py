@@ -6,7 +6,8 @@ Round k = 1, 2, ... (`DaggerRounds`):
 1. collect `samples` DAgger samples per policy into `OUT/round<k>/data` (`nauts_drake.jobs.
    collect` with a learner: the models of round k - 1, the start models for k = 1; the teacher
    drives a share beta_k = beta * decay^(k-1) of the segments; every goal bearing; the six
-   training terrains; collection seed `seed + k`, so each round drives new worlds);
+   training terrains, or those `terrains` names; collection seed `seed + k`, so each round
+   drives new worlds);
 2. split it by episode (20 % held out, seed 0), as the demonstrations are;
 3. train every policy on the demonstrations and rounds 1..k together (`nauts_drake.jobs.
    train`, the shipped hyperparameters) into the model set `models/policies/<name>_r<k>/`
@@ -14,9 +15,9 @@ Round k = 1, 2, ... (`DaggerRounds`):
 4. with `competence`, run the learned rows alone on `dev` (`bench run --methods
    competence@<name>_r<k>`, records under `results/bench`: the demonstrators' rows are
    shared, run once) and write the competence table;
-5. write the set's model card `card.json`: round, beta, learner, samples (demonstrations,
-   DAgger, per policy), the aggregate's goal-bearing histogram, held-out NLL per policy, the
-   competence on `dev`.
+5. write the set's model card `card.json`: round, beta, terrains, learner, samples
+   (demonstrations, DAgger, per policy), the aggregate's goal-bearing histogram, held-out NLL
+   per policy, the competence on `dev`.
 The rounds stop after `rounds`, or earlier once the mean competence ratio on `dev` stops
 rising. Every stage resumes: a finished collection, split, model file or card is kept.
 """
@@ -144,6 +145,7 @@ def ModelCard(config: DaggerConfig, k: int, learner: Path, aggregate: list[Path]
     from nauts_drake.prediction.model_file import ReadModelFile
 
     card: dict = {"round": k, "set": config.SetName(k), "beta": config.Beta(k),
+                  "terrains": list(config.terrains),
                   "learner": str(learner), "data": [str(d) for d in aggregate],
                   "goal_input": config.goal_input, "label_every": config.label_every,
                   "command": command, "policies": {}}

@@ -55,24 +55,17 @@ def Main() -> None:
     train, held = PolicyTrainingData([Path(d) for d in args.data], args.policy, "teacher")
     models = {"as recorded": _Model(args, train, held, out / "raw", steep=False),
               "with steepness": _Model(args, train, held, out / "steepness", steep=True)}
-    print("| policy | data | model | group | n | teacher abs(omega) | model abs(omega) | "
-          "RMSE omega | slope |")
-    print("|---|---|---|---|---:|---:|---:|---:|---:|")
+    turn_gap.PrintHeader(["policy", "data", "model"])
     for spec in args.against:
         folder, _, part = spec.partition(":")
-        samples = turn_gap._Draw(LoadPolicySamples(Path(folder), args.policy, part or "all",
-                                                   ShardTeacherGoals), 600)
+        samples = turn_gap.Draw(LoadPolicySamples(Path(folder), args.policy, part or "all",
+                                                  ShardTeacherGoals), 600)
         steep = {**samples, "observation": WithSteepness(samples["observation"])}
         for name, model in models.items():
             chosen_samples = steep if name == "with steepness" else samples
-            turns = turn_gap._Turns(PredictorCore(model), chosen_samples)
-            for group, chosen in turn_gap._Groups(samples):
-                if chosen.sum() < 5:
-                    continue
-                row = turn_gap._Compare(samples["teacher_turn"][chosen], turns[chosen])
-                print(f"| {args.policy} | {turn_gap._Label(folder)}:{part or 'all'} | {name} "
-                      f"| {group} | {chosen.sum()} | {row[0]:.3f} | {row[1]:.3f} | "
-                      f"{row[2]:.3f} | {row[3]:.2f} |")
+            turn_gap.PrintRows([args.policy, f"{turn_gap.Label(folder)}:{part or 'all'}", name],
+                               turn_gap.Groups(samples), samples["teacher_turn"],
+                               turn_gap.Turns(PredictorCore(model), chosen_samples))
 
 
 def _Model(args, train: dict, held: dict, folder: Path, steep: bool) -> ModelFile:

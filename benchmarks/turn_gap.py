@@ -48,33 +48,31 @@ def Main() -> None:
     parser.add_argument("--policy", nargs="+", default=list(POLICIES))
     parser.add_argument("--samples", type=int, default=600)
     args = parser.parse_args()
-    print("| policy | data | model set | group | n | teacher abs(omega) | model abs(omega) | "
-          "RMSE omega | slope |")
-    print("|---|---|---|---|---:|---:|---:|---:|---:|")
+    PrintHeader(["policy", "data", "model set"])
     for policy in args.policy:
         for spec in args.data:
             folder, _, part = spec.partition(":")
-            samples = _Draw(LoadPolicySamples(Path(folder), policy, part or "all",
-                                              ShardTeacherGoals), args.samples)
+            samples = Draw(LoadPolicySamples(Path(folder), policy, part or "all",
+                                             ShardTeacherGoals), args.samples)
             for models in args.models:
                 model = ReadModelFile(Path(models) / f"{policy}.npz")
-                predicted = _Turns(PredictorCore(model), samples)
-                for group, chosen in _Groups(samples):
-                    if chosen.sum() < 5:
-                        continue
-                    row = _Compare(samples["teacher_turn"][chosen], predicted[chosen])
-                    print(f"| {policy} | {_Label(folder)}:{part or 'all'} | {Path(models).name} "
-                          f"| {group} | {chosen.sum()} | {row[0]:.3f} | {row[1]:.3f} | "
-                          f"{row[2]:.3f} | {row[3]:.2f} |")
+                PrintRows([policy, f"{Label(folder)}:{part or 'all'}", Path(models).name],
+                          Groups(samples), samples["teacher_turn"],
+                          Turns(PredictorCore(model), samples))
 
 
-def _Draw(data: dict[str, np.ndarray], count: int) -> dict[str, np.ndarray]:
+def Draw(data: dict[str, np.ndarray], count: int) -> dict[str, np.ndarray]:
     near = _NearCollision(data)
     rows = np.sort(np.random.default_rng(0).permutation(len(data["goal"]))[:count])
     goal = data["teacher_goal"][rows]
     return {"observation": data["observation"][rows], "teacher_goal": goal,
             "bearing": np.degrees(np.abs(np.arctan2(goal[:, 1], goal[:, 0]))),
-            "near": near[rows], "teacher_turn": data["actions"][rows, :STEPS, 1].mean(1)}
+            "near": near[rows], "teacher_turn": TeacherTurns(data["actions"][rows])}
+
+
+def TeacherTurns(actions: np.ndarray) -> np.ndarray:
+    """Per sample, the mean omega of the first STEPS commands (N, T, 2) -> (N,)."""
+    return actions[:, :STEPS, 1].mean(1)
 
 
 def _NearCollision(data: dict[str, np.ndarray]) -> np.ndarray:
@@ -91,7 +89,7 @@ def _NearCollision(data: dict[str, np.ndarray]) -> np.ndarray:
     return near
 
 
-def _Turns(core: PredictorCore, samples: dict[str, np.ndarray]) -> np.ndarray:
+def Turns(core: PredictorCore, samples: dict[str, np.ndarray]) -> np.ndarray:
     turns = np.zeros(len(samples["teacher_goal"]))
     for k, (observation, goal) in enumerate(zip(samples["observation"],
                                                 samples["teacher_goal"], strict=True)):
@@ -100,13 +98,19 @@ def _Turns(core: PredictorCore, samples: dict[str, np.ndarray]) -> np.ndarray:
     return turns
 
 
-def _Groups(samples: dict[str, np.ndarray]):
+def BearingGroups(bearing: np.ndarray):
+    """(name, mask) per bearing group of `BEARINGS`; `bearing` in degrees, 0 to 180."""
     for name, low, high in BEARINGS:
-        yield name, (samples["bearing"] >= low) & (samples["bearing"] < high)
+        yield name, (bearing >= low) & (bearing < high)
+
+
+def Groups(samples: dict[str, np.ndarray]):
+    """The bearing groups, then the samples just before a collision."""
+    yield from BearingGroups(samples["bearing"])
     yield f"{BEFORE_COLLISION:.0f} s before a collision", samples["near"]
 
 
-def _Compare(teacher: np.ndarray, model: np.ndarray) -> tuple[float, float, float, float]:
+def Compare(teacher: np.ndarray, model: np.ndarray) -> tuple[float, float, float, float]:
     spread = float(np.var(teacher))
     slope = float(np.cov(teacher, model, bias=True)[0, 1] / spread) if spread > 1e-12 else \
         float("nan")
@@ -114,9 +118,27 @@ def _Compare(teacher: np.ndarray, model: np.ndarray) -> tuple[float, float, floa
             float(np.sqrt(np.mean((model - teacher) ** 2))), slope)
 
 
-def _Label(folder: str) -> str:
+def Label(folder: str) -> str:
     path = Path(folder)
     return f"{path.parent.parent.name}/{path.parent.name}" if path.name == "data" else path.name
+
+
+def PrintHeader(labels: list[str], predictor: str = "model") -> None:
+    """The markdown table's header: `labels` columns, then the comparison's."""
+    print(f"| {' | '.join(labels)} | group | n | teacher abs(omega) | {predictor} abs(omega) | "
+          "RMSE omega | slope |")
+    print("|" + "---|" * (len(labels) + 1) + "---:|" * 5)
+
+
+def PrintRows(labels: list[str], groups, teacher: np.ndarray, predicted: np.ndarray) -> None:
+    """One row per group of at least 5 samples: `Compare` of the teacher's and the predicted
+    turns there."""
+    for group, chosen in groups:
+        if chosen.sum() < 5:
+            continue
+        row = Compare(teacher[chosen], predicted[chosen])
+        print(f"| {' | '.join(labels)} | {group} | {chosen.sum()} | {row[0]:.3f} | "
+              f"{row[1]:.3f} | {row[2]:.3f} | {row[3]:.2f} |")
 
 
 if __name__ == "__main__":

@@ -42,12 +42,10 @@ def Main() -> None:
     parser.add_argument("--k", type=int, default=10)
     args = parser.parse_args()
     train, held = PolicyTrainingData([Path(d) for d in args.data], args.policy, "teacher")
-    teacher = held["actions"][:, :turn_gap.STEPS, 1].mean(1)
-    neighbour_turns = train["actions"][:, :turn_gap.STEPS, 1].mean(1)
+    teacher = turn_gap.TeacherTurns(held["actions"])
+    neighbour_turns = turn_gap.TeacherTurns(train["actions"])
     bearing = np.degrees(np.abs(np.arctan2(held["goal"][:, 1], held["goal"][:, 0])))
-    print("| policy | inputs | group | n | teacher abs(omega) | neighbours abs(omega) | "
-          "RMSE omega | slope |")
-    print("|---|---|---|---:|---:|---:|---:|---:|")
+    turn_gap.PrintHeader(["policy", "inputs"], predictor="neighbours")
     for name, channels in CHANNELS.items():
         points, queries = _Pooled(train, channels), _Pooled(held, channels)
         scale_mean, scale_std = points.mean(0), points.std(0) + 1e-6
@@ -55,13 +53,8 @@ def Main() -> None:
         predicted = np.array([
             neighbour_turns[_Nearest(points, train["goal"], q, g, args.k)].mean()
             for q, g in zip(queries, held["goal"], strict=True)])
-        for group, low, high in turn_gap.BEARINGS:
-            chosen = (bearing >= low) & (bearing < high)
-            if chosen.sum() < 5:
-                continue
-            row = turn_gap._Compare(teacher[chosen], predicted[chosen])
-            print(f"| {args.policy} | {name} | {group} | {chosen.sum()} | {row[0]:.3f} | "
-                  f"{row[1]:.3f} | {row[2]:.3f} | {row[3]:.2f} |")
+        turn_gap.PrintRows([args.policy, name], turn_gap.BearingGroups(bearing), teacher,
+                           predicted)
 
 
 def _Pooled(data: dict[str, np.ndarray], channels: list[int]) -> np.ndarray:

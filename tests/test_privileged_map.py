@@ -26,15 +26,16 @@ def _World(trees=(), grass_x=None):
                                  terrain_type_at=terrain_type_at)
 
 
-def _Path(plan: PrivilegedMap, start, goal, step=0.5, limit=200):
-    """Follow the carrot in small steps, as the robot would."""
+def _Path(plan: PrivilegedMap, start, goal, step=0.5, limit=200, yaw=0.0):
+    """Follow the carrot in small steps, as the robot would (heading along the last step)."""
     p, path = np.array(start, float), [np.array(start, float)]
     for _ in range(limit):
-        carrot = plan.Carrot(p[0], p[1], np.array(goal), 1.5)
+        carrot = plan.Carrot(p[0], p[1], np.array(goal), 1.5, yaw)
         d = carrot - p
         if np.linalg.norm(np.array(goal) - p) < 0.3:
             break
         p = p + d / max(np.linalg.norm(d), 1e-9) * min(step, np.linalg.norm(d))
+        yaw = float(np.arctan2(d[1], d[0]))
         path.append(p.copy())
     return np.array(path)
 
@@ -52,6 +53,36 @@ def test_the_path_goes_around_a_tree_with_its_margin():
     assert np.linalg.norm(path[-1] - [10.0, 0.0]) < 0.5
     clearance = np.min(np.linalg.norm(path - [5.0, 0.0], axis=1))
     assert clearance >= 0.3 + 0.34 + 0.25 - 0.2  # trunk + half width + margin (grid slack)
+
+
+def test_a_sighted_plan_knows_only_the_obstacles_in_the_camera_sector():
+    """`sight: camera`: a tree beyond the sight range or behind the robot changes nothing (the
+    carrot is the goal, as on open ground); the same tree in the sector ahead bends the path,
+    and following the carrot goes around it with the margin and arrives."""
+    world = _World(trees=[(5.0, 0.0, 0.3)])
+    sighted = PrivilegedMap(world, Avoidance(margin=0.25, sight="camera", sight_range=4.0))
+    goal = np.array([10.0, 0.0])
+    np.testing.assert_allclose(sighted.Carrot(0.0, 0.0, goal, 1.5, 0.0), goal)  # 5 m: too far
+    np.testing.assert_allclose(sighted.Carrot(3.0, 0.0, goal, 1.5, np.pi), goal)  # behind
+    np.testing.assert_allclose(sighted.Carrot(3.0, 0.0, goal, 1.5, 1.2), goal)  # beside
+    full = PrivilegedMap(world, Avoidance(margin=0.25))
+    assert not np.allclose(full.Carrot(0.0, 0.0, goal, 1.5), goal)  # the full map plans now
+    ahead = sighted.Carrot(3.0, 0.0, goal, 1.5, 0.0)  # in sight: the full map's path
+    assert abs(ahead[1]) > 0.5
+    np.testing.assert_allclose(ahead, full.Carrot(3.0, 0.0, goal, 1.5))
+    path = _Path(sighted, (0.0, 0.0), (10.0, 0.0))
+    assert np.linalg.norm(path[-1] - goal) < 0.5
+    # A little less slack than the full plan's: it wobbles as the tree leaves the sector.
+    assert np.min(np.linalg.norm(path - [5.0, 0.0], axis=1)) >= 0.3 + 0.34 + 0.25 - 0.25
+
+
+def test_a_sighted_plan_sees_the_goal_inside_its_window():
+    """The goal 2 m past a tree that is in sight: the path goes round and ends on the goal."""
+    world = _World(trees=[(3.0, 0.0, 0.3)])
+    sighted = PrivilegedMap(world, Avoidance(margin=0.25, sight="camera"))
+    path = _Path(sighted, (0.0, 0.0), (5.0, 0.0))
+    assert np.linalg.norm(path[-1] - [5.0, 0.0]) < 0.5
+    assert np.min(np.linalg.norm(path - [3.0, 0.0], axis=1)) >= 0.3 + 0.34 + 0.25 - 0.2
 
 
 def test_tall_grass_is_an_obstacle_only_when_asked():

@@ -44,6 +44,11 @@ def AddParser(commands, groups: OptionGroups) -> None:
     collect.add_argument("--label-every", type=int, default=1, metavar="K",
                          help="DAgger: label every K-th sample time (default 1; each label "
                          "simulates T dt seconds more)")
+    collect.add_argument("--teacher-sight", choices=("all", "camera"), default="all",
+                         help="what the demonstrators' plans know of the obstacles: 'all' "
+                         "(the whole map, default) or 'camera' (only what the robot's camera "
+                         "could show now; docs/prediction.md, 'A teacher that sees what the "
+                         "learner sees')")
     collect.add_argument("--set", dest="overrides", action="append", default=[],
                          metavar="FIELD=VALUE",
                          help="override one field of every episode's spec (repeatable), e.g. "
@@ -64,7 +69,7 @@ def Run(args: argparse.Namespace) -> int:
                      command=CommandLine(), overrides=tuple(args.overrides),
                      bearing=args.bearing,
                      dagger=DaggerSettings(args.learner, args.beta, args.label_every)
-                     if args.learner else None)
+                     if args.learner else None, teacher_sight=args.teacher_sight)
     for line in report.failed:
         print(f"nauts-drake: failed episode: {line}", file=sys.stderr)
     print(json.dumps(dc.asdict(report)))

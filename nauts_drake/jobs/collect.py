@@ -55,7 +55,7 @@ from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.shipped import ShippedPath
 from nauts_drake.signals import WrapAngle
-from nauts_drake.spec.demonstrators import DAGGER_TEACHERS
+from nauts_drake.spec.demonstrators import DAGGER_TEACHERS, SIGHTS
 from nauts_drake.spec.registry import EntryFromTag
 from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
 
@@ -135,16 +135,19 @@ def PlanEpisode(policy: str, terrains: tuple[str, ...], episode: int, seed: int,
 
 
 def EpisodeSpecYaml(plan: EpisodePlan, dt: float, overrides: tuple[str, ...] = (),
-                    dagger: DaggerSettings | None = None) -> str:
+                    dagger: DaggerSettings | None = None, teacher_sight: str = "all") -> str:
     """The episode's whole diagram spec, as YAML (what a worker receives). `overrides` (dotted
-    FIELD=VALUE, as `--set` takes them) come last, on top of the episode's own fields."""
+    FIELD=VALUE, as `--set` takes them) come last, on top of the episode's own fields.
+    `teacher_sight`: the demonstrator's `Avoidance.sight` (every style's, for NoBias)."""
     from pydrake.common.yaml import yaml_dump_typed
 
+    from nauts_drake.spec.demonstrators import WithSight
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
 
     controller = (f"controller=!{plan.policy} {{}}" if dagger is None else
                   f"controller=!Dagger {{learner: '{dagger.LearnerFile(plan.policy)}', "
-                  f"teacher: {plan.policy}, beta: {dagger.beta}}}")
+                  f"teacher: {plan.policy}, beta: {dagger.beta}, "
+                  f"teacher_sight: {teacher_sight}}}")
     spec = LoadDiagramSpec(DIAGRAMS / f"{plan.terrain}.yaml", [
         controller, f"scenario.seed={plan.world_seed}",
         f"scenario.start=[{plan.start[0]}, {plan.start[1]}, {plan.start[2]}]",
@@ -152,6 +155,8 @@ def EpisodeSpecYaml(plan: EpisodePlan, dt: float, overrides: tuple[str, ...] = (
         "logging.observation=true", f"sensors.camera.period={dt}",
         *([f"failure.stuck_window={EXPLORER_STUCK_WINDOW}"] if plan.policy in EXPLORERS else []),
         *overrides])
+    if dagger is None and teacher_sight != "all":
+        spec.controller = WithSight(spec.controller, teacher_sight)
     return yaml_dump_typed(spec, schema=DiagramSpec)
 
 
@@ -351,20 +356,22 @@ def Collect(policies: list[str], terrains: list[str], samples: int, out: str | P
             seed: int = 0, workers: int = 1, executor: str = "local", address: str | None = None,
             resume: bool = False, dt: float = 0.2, horizon: int = 9, progress: bool = True,
             command: str = "", overrides: tuple[str, ...] = (), bearing: str = "full",
-            dagger: DaggerSettings | None = None) -> CollectReport:
+            dagger: DaggerSettings | None = None, teacher_sight: str = "all") -> CollectReport:
     """Collects at least `samples` samples per policy (see the module docstring). `overrides`
     change every episode's spec (e.g. `plant.time_step=0.01`); a resumed collection must
-    use the same ones, and the same `bearing` draw and `dagger` settings."""
+    use the same ones, and the same `bearing` draw, `dagger` settings and `teacher_sight`
+    (the demonstrators' `Avoidance.sight`)."""
     with OutputFolder(out, "collection", command):
         return _Collect(policies, terrains, samples, out, seed, workers, executor, address, resume,
-                        dt, horizon, progress, command, overrides, bearing, dagger)
+                        dt, horizon, progress, command, overrides, bearing, dagger,
+                        teacher_sight)
 
 
 def _Collect(policies: list[str], terrains: list[str], samples: int, out: str | Path,
              seed: int = 0, workers: int = 1, executor: str = "local", address: str | None = None,
              resume: bool = False, dt: float = 0.2, horizon: int = 9, progress: bool = True,
              command: str = "", overrides: tuple[str, ...] = (), bearing: str = "full",
-             dagger: DaggerSettings | None = None) -> CollectReport:
+             dagger: DaggerSettings | None = None, teacher_sight: str = "all") -> CollectReport:
     """`Collect` inside its folder's lock."""
     import nauts_drake.spec.diagram  # noqa: F401  (registers the blocks: tags resolve)
 
@@ -381,12 +388,14 @@ def _Collect(policies: list[str], terrains: list[str], samples: int, out: str | 
             raise CollectionError(f"{argument}: must be {rule}")
     if abs(dt / LOG_PERIOD - round(dt / LOG_PERIOD)) > 1e-9:
         raise CollectionError(f"--dt {dt}: must be a multiple of {LOG_PERIOD} s")
+    if teacher_sight not in SIGHTS:
+        raise CollectionError(f"--teacher-sight {teacher_sight}: one of {', '.join(SIGHTS)}")
     overrides = tuple(overrides)
     if dagger is not None:
         CheckLearners(dagger, tags, dt, horizon, terrains[0])
     # Bad overrides fail here, before any work (SpecError names the field).
     EpisodeSpecYaml(PlanEpisode(tags[0], tuple(terrains), 0, seed, bearing), dt, overrides,
-                    dagger)
+                    dagger, teacher_sight)
     out = Path(out)
     existing = sorted(out.glob("*/*.npz")) if out.exists() else []
     if existing and not resume:
@@ -395,6 +404,7 @@ def _Collect(policies: list[str], terrains: list[str], samples: int, out: str | 
     settings = {"policies": tags, "terrains": list(terrains), "samples_per_policy": samples,
                 "seed": seed, "dt": dt, "horizon": horizon, "overrides": list(overrides),
                 "bearing": bearing,
+                **({"teacher_sight": teacher_sight} if teacher_sight != "all" else {}),
                 **({"dagger": {"learner": str(Path(dagger.learner).resolve()),
                                "beta": dagger.beta, "label_every": dagger.label_every}}
                    if dagger is not None else {})}
@@ -441,7 +451,7 @@ def _Collect(policies: list[str], terrains: list[str], samples: int, out: str | 
     try:
         while True:
             tasks = [EpisodeTask(tag, terrain_tuple, k, seed, dt, horizon, out, overrides, bearing,
-                                 dagger)
+                                 dagger, teacher_sight)
                      for tag in tags for k in _NextEpisodes(done[tag], samples, workers,
                                                             len(tags), prefix(tag)[0] >= 0)]
             if not tasks:
@@ -538,7 +548,7 @@ def _CheckResumedSettings(path: Path, settings: dict) -> None:
     recorded.setdefault("bearing", "narrow")  # the only draw before the setting existed
     names = {"policies": "--policy", "terrains": "--terrain", "seed": "--seed", "dt": "--dt",
              "horizon": "--horizon", "overrides": "--set", "bearing": "--bearing",
-             "dagger": "--learner/--beta/--label-every"}
+             "dagger": "--learner/--beta/--label-every", "teacher_sight": "--teacher-sight"}
     differences = [f"{flag} {recorded.get(key)} there, {settings.get(key)} here"
                    for key, flag in names.items() if recorded.get(key) != settings.get(key)]
     if differences:
@@ -572,11 +582,12 @@ def _NextEpisodes(done: dict[int, int], samples: int, workers: int, policies: in
 
 def EpisodeTask(tag: str, terrains: tuple[str, ...], episode: int, seed: int, dt: float,
                 horizon: int, out: Path, overrides: tuple[str, ...] = (),
-                bearing: str = "full", dagger: DaggerSettings | None = None) -> dict:
+                bearing: str = "full", dagger: DaggerSettings | None = None,
+                teacher_sight: str = "all") -> dict:
     """The worker's task for one episode (`RunEpisode`): the spec as YAML, where to write."""
     plan = PlanEpisode(tag, terrains, episode, seed, bearing)
     return {"policy": tag, "terrain": plan.terrain, "episode": episode, "seed": seed,
             "dt": dt, "horizon": horizon, "overrides": list(overrides),
             "label_every": dagger.label_every if dagger is not None else 0,
-            "spec_yaml": EpisodeSpecYaml(plan, dt, overrides, dagger),
+            "spec_yaml": EpisodeSpecYaml(plan, dt, overrides, dagger, teacher_sight),
             "path": str(out / tag / plan.file_name)}

@@ -88,7 +88,8 @@ def AddDagger(builder: DiagramBuilder, config: Dagger, setup: ControllerSetup) -
     inner = DiagramBuilder()
     learner = AddNautsController(inner, Nauts(policies=[config.learner]), setup)
     learner.set_name("dagger.learner")
-    teacher = AddDemonstrator(inner, getattr(demonstrator_specs, config.teacher)(), setup)
+    teacher = AddDemonstrator(inner, demonstrator_specs.WithSight(
+        getattr(demonstrator_specs, config.teacher)(), config.teacher_sight), setup)
     teacher.set_name("dagger.teacher")
     switch = inner.AddNamedSystem(SWITCH, DaggerSwitch(config.beta, config.segment, setup.seed))
     for name in (ESTIMATED_STATE, OBSERVATION, GOAL):

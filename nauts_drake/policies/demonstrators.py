@@ -234,5 +234,5 @@ def _HeadingError(plan: PrivilegedMap, state: np.ndarray, goal: np.ndarray,
                   lookahead: float) -> float:
     """Heading error (rad) to the point `lookahead` metres along the planned path."""
     x, y, yaw = state[:3]
-    carrot = plan.Carrot(x, y, goal, lookahead)
+    carrot = plan.Carrot(x, y, goal, lookahead, yaw)
     return WrapAngle(math.atan2(carrot[1] - y, carrot[0] - x) - yaw)

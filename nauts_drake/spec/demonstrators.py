@@ -11,6 +11,9 @@ from nauts_drake.spec.checks import Problem, Problems
 from nauts_drake.spec.registry import RegisterBlock
 from nauts_drake.spec.world import TERRAIN_TYPE_NAMES
 
+SIGHTS = ("all", "camera")
+"""`Avoidance.sight`: what a demonstrator's plan knows of the obstacles."""
+
 
 @dc.dataclass
 class Avoidance:
@@ -34,11 +37,27 @@ class Avoidance:
     """Planning grid cell, metres."""
     lookahead: float = 1.5
     """The robot steers at the point this far along its planned path, metres."""
+    sight: str = "all"
+    """What the plan knows of the obstacles: `all` (every one on the map: the demonstrators of
+    the benchmark) or `camera` (only those the robot's camera could show now: within
+    `sight_range` of the robot and `sight_half_angle` of its heading, the rest of the ground
+    taken as free). `camera` makes a teacher whose turns follow from what a learner sees
+    (issue 35); it plans on a window around the robot at every step."""
+    sight_range: float = 4.0
+    """Metres from `base_link` (`sight: camera`)."""
+    sight_half_angle: float = 0.57
+    """rad either side of the heading (`sight: camera`): half the default camera's horizontal
+    field of view (2 atan(tan(0.45) 64 / 48) = 1.14 rad)."""
+    sight_near: float = 1.5
+    """Metres all around `base_link` that a sighted plan also knows (`sight: camera`): what
+    the robot has just passed. Without it the plan steers back into an obstacle the moment
+    the swerve turns it out of the sector."""
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
-        problems.Positive(self, "cell", "lookahead")
-        problems.NonNegative(self, "margin")
+        problems.Positive(self, "cell", "lookahead", "sight_range", "sight_half_angle")
+        problems.NonNegative(self, "margin", "sight_near")
+        problems.InList("sight", self.sight, SIGHTS)
         for k, name in enumerate(self.terrain_types):
             problems.InList(f"terrain_types[{k}]", name, TERRAIN_TYPE_NAMES)
         return problems
@@ -274,6 +293,9 @@ class Dagger:
     segment: float = 2.0
     """Seconds one driver keeps the wheel before the next seeded draw (switching every tick
     would make a rate-limited teacher and a learner fight)."""
+    teacher_sight: str = "all"
+    """The teacher's `Avoidance.sight` (one of `SIGHTS`; `camera`: a teacher whose turns follow
+    from what the learner's camera shows)."""
 
     def ModelFields(self) -> list[str]:
         return ["learner"]
@@ -281,6 +303,25 @@ class Dagger:
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.OneOf(self, "teacher", DAGGER_TEACHERS)
+        problems.OneOf(self, "teacher_sight", SIGHTS)
         problems.Positive(self, "segment")
         problems.Need(0.0 <= self.beta <= 1.0, "beta", f"must lie in [0, 1], got {self.beta}")
         return problems
+
+
+def WithSight(config, sight: str):
+    """A copy of demonstrator `config` whose plans (its own and, for NoBias and OracleSwitch,
+    every style's) know the obstacles by `sight` (`Avoidance.sight`); other configs as they
+    are."""
+    if sight not in SIGHTS:
+        raise ValueError(f"sight {sight!r}: one of {', '.join(SIGHTS)}")
+    if not dc.is_dataclass(config):
+        return config
+    changes = {}
+    for field in dc.fields(config):
+        value = getattr(config, field.name)
+        if isinstance(value, Avoidance):
+            changes[field.name] = dc.replace(value, sight=sight)
+        elif isinstance(value, (MaxSpeed, ObstacleAvoidance, MinSteering, AdaptiveManeuvers)):
+            changes[field.name] = WithSight(value, sight)
+    return dc.replace(config, **changes)

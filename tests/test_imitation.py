@@ -62,6 +62,46 @@ def test_a_collection_made_before_the_setting_resumes_only_as_narrow(tmp_path):
         _CheckResumedSettings(path, {**settings, "bearing": "full"})
 
 
+def test_a_sighted_teacher_is_asked_of_every_style_and_kept_on_resume(tmp_path):
+    """`--teacher-sight camera` reaches every plan a demonstrator makes (NoBias's four styles
+    too, and DAgger's teacher); a folder collected with one sight does not resume with the
+    other; an unknown sight is refused before any work."""
+    from nauts_drake.jobs.collect import Collect, DaggerSettings, EpisodeSpecYaml
+    from nauts_drake.spec.demonstrators import Dagger, MaxSpeed, NoBias, WithSight
+    from nauts_drake.spec.diagram import DiagramSpec
+
+    sighted = WithSight(NoBias(), "camera")
+    assert [style.avoid.sight for style in (sighted.max_speed, sighted.obstacle_avoidance,
+                                            sighted.min_steering, sighted.adaptive_maneuvers)
+            ] == ["camera"] * 4
+    assert NoBias().max_speed.avoid.sight == "all"  # a copy: the default is untouched
+    assert WithSight(MaxSpeed(), "camera").avoid.sight == "camera"
+    assert WithSight(Dagger(), "camera") == Dagger()  # not a demonstrator: as it is
+    with pytest.raises(ValueError, match="sight 'x'"):
+        WithSight(MaxSpeed(), "x")
+
+    from pydrake.common.yaml import yaml_load_typed
+
+    plan = PlanEpisode("NoBias", TERRAINS, 0, 0, "full")
+    spec = yaml_load_typed(schema=DiagramSpec,
+                           data=EpisodeSpecYaml(plan, 0.2, teacher_sight="camera"))
+    assert spec.controller.min_steering.avoid.sight == "camera"
+    spec = yaml_load_typed(schema=DiagramSpec, data=EpisodeSpecYaml(
+        plan, 0.2, dagger=DaggerSettings("models/policies"), teacher_sight="camera"))
+    assert spec.controller.teacher_sight == "camera"
+
+    settings = {"policies": ["MaxSpeed"], "terrains": ["concrete"], "samples_per_policy": 10,
+                "seed": 0, "dt": 0.2, "horizon": 9, "overrides": [], "bearing": "full"}
+    path = tmp_path / "collection.json"
+    path.write_text(json.dumps(settings))  # written before the setting: the whole map
+    _CheckResumedSettings(path, {**settings, "teacher_sight": "all"})
+    with pytest.raises(CollectionError, match="--teacher-sight all there, camera here"):
+        _CheckResumedSettings(path, {**settings, "teacher_sight": "camera"})
+    with pytest.raises(CollectionError, match="--teacher-sight sideways"):
+        Collect(["max_speed"], ["concrete"], 10, tmp_path / "out", progress=False,
+                teacher_sight="sideways")
+
+
 def test_the_teacher_goal_is_the_goal_seen_from_the_robot():
     poses = np.array([[0.0, 0.0, math.pi / 2], [1.0, 1.0, 0.0], [3.0, 0.0, 0.0]])
     goals = TeacherGoals(poses, np.array([0.0, 5.0]))

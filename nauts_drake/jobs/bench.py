@@ -55,6 +55,7 @@ from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.shipped import ShippedPath
+from nauts_drake.spec.demonstrators import ORACLE_STYLES
 
 SUITES_FILE = ShippedPath("diagrams/bench/suites.yaml")
 BASE_DIAGRAM = ShippedPath("diagrams/bench/base.yaml")
@@ -145,6 +146,10 @@ def _Methods() -> dict[str, Method]:
           for name, block, settings, what in BASELINE_TUNING),
         *(Method(f"demo_{d}", (f"controller=!{p} {{}}",), f"the {p} demonstrator (privileged)")
           for d, p in zip(DEMONSTRATORS, POLICIES, strict=True)),
+        *(Method(f"sighted_{d}", (f"controller=!{p} {_SightedSettings(p)}",),
+                 f"the {p} demonstrator planning only on what the camera could show "
+                 "(privileged; the teacher of the sighted data)")
+          for d, p in zip(DEMONSTRATORS, POLICIES, strict=True)),
         Method("oracle", ("controller=!OracleSwitch {}",),
                "the best demonstrator for the ground under the robot (privileged)"),
         Method("oracle_goalward", ("controller=!OracleSwitch {preview_direction: goal}",),
@@ -152,6 +157,14 @@ def _Methods() -> dict[str, Method]:
                "(privileged)"),
     ]
     return {m.name: m for m in methods}
+
+
+def _SightedSettings(policy: str) -> str:
+    """The YAML settings of demonstrator `policy` with `avoid.sight: camera` in every plan."""
+    sighted = "{avoid: {sight: camera}}"
+    if policy == "NoBias":
+        return "{" + ", ".join(f"{style}: {sighted}" for style in ORACLE_STYLES) + "}"
+    return sighted
 
 
 MODELS = ShippedPath("models/policies")

@@ -404,7 +404,7 @@ def _Collect(policies: list[str], terrains: list[str], samples: int, out: str | 
     settings = {"policies": tags, "terrains": list(terrains), "samples_per_policy": samples,
                 "seed": seed, "dt": dt, "horizon": horizon, "overrides": list(overrides),
                 "bearing": bearing,
-                **({"teacher_sight": teacher_sight} if teacher_sight != "all" else {}),
+                "teacher_sight": teacher_sight,
                 **({"dagger": {"learner": str(Path(dagger.learner).resolve()),
                                "beta": dagger.beta, "label_every": dagger.label_every}}
                    if dagger is not None else {})}
@@ -546,6 +546,8 @@ def _CheckResumedSettings(path: Path, settings: dict) -> None:
                               "collected, so it is not resumed") from None
     recorded.setdefault("overrides", [])
     recorded.setdefault("bearing", "narrow")  # the only draw before the setting existed
+    recorded.setdefault("teacher_sight", "all")
+    settings = {"teacher_sight": "all", **settings}
     names = {"policies": "--policy", "terrains": "--terrain", "seed": "--seed", "dt": "--dt",
              "horizon": "--horizon", "overrides": "--set", "bearing": "--bearing",
              "dagger": "--learner/--beta/--label-every", "teacher_sight": "--teacher-sight"}

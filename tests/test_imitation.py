@@ -100,6 +100,12 @@ def test_a_sighted_teacher_is_asked_of_every_style_and_kept_on_resume(tmp_path):
     with pytest.raises(CollectionError, match="--teacher-sight sideways"):
         Collect(["max_speed"], ["concrete"], 10, tmp_path / "out", progress=False,
                 teacher_sight="sideways")
+    from nauts_drake.jobs.dagger import DaggerConfig, DaggerError, DaggerRounds
+
+    with pytest.raises(DaggerError, match="--teacher-sight sideways"):
+        DaggerRounds(DaggerConfig(policies=["max_speed"], data=[], start="models/policies",
+                                  out=str(tmp_path / "rounds"), teacher_sight="sideways"))
+    assert not (tmp_path / "out").exists() and not (tmp_path / "rounds").exists()
 
 
 def test_the_teacher_goal_is_the_goal_seen_from_the_robot():
@@ -294,7 +300,7 @@ def test_a_dagger_round_aggregates_retrains_and_resumes(tmp_path, monkeypatch):
                           start="models/policies", out=str(tmp_path / "dagger"), rounds=1,
                           samples=15, beta=0.5, label_every=4, steps=2, inducing=16,
                           competence=False, models_root=str(tmp_path / "sets"),
-                          terrains=["concrete"])
+                          terrains=["concrete"], teacher_sight="camera")
     real_train = train_job.TrainPolicies
 
     def stopped(*args, **kwargs):
@@ -315,7 +321,10 @@ def test_a_dagger_round_aggregates_retrains_and_resumes(tmp_path, monkeypatch):
                              "ObstacleAvoidance"))
     policy = card["policies"]["MaxSpeed"]
     assert card["round"] == 1 and card["beta"] == 0.5 and policy["dagger_samples_this_round"] >= 15
-    assert card["terrains"] == ["concrete"]
+    assert card["terrains"] == ["concrete"] and card["teacher_sight"] == "camera"
+    recorded = json.loads((tmp_path / "dagger" / "round1" / "data" / "collection.json")
+                          .read_text())
+    assert recorded["teacher_sight"] == "camera"
     assert sum(policy["bearing_histogram"]) == policy["train_samples"]
     assert json.loads((model_set / "card.json").read_text()) == card
     before = (model_set / "MaxSpeed.npz").read_bytes()

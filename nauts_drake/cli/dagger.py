@@ -27,6 +27,9 @@ def AddParser(commands, groups: OptionGroups) -> None:
     dagger.add_argument("--terrain", nargs="+", metavar="T",
                         help="the training terrains the learners drive on (default all six; "
                         "e.g. large_rocks forest_train for a round on the obstacles)")
+    dagger.add_argument("--teacher-sight", choices=("all", "camera"), default="all",
+                        help="what the labelling demonstrators' plans know of the obstacles "
+                        "(as `collect --teacher-sight`; default all)")
     dagger.add_argument("--rounds", type=int, default=3)
     dagger.add_argument("--samples", type=int, default=2000,
                         help="DAgger samples per policy and round (default 2000)")
@@ -58,7 +61,8 @@ def Run(args: argparse.Namespace) -> int:
         samples=args.samples, beta=args.beta, decay=args.decay, label_every=args.label_every,
         seed=args.seed, goal_input=args.goal_input, steps=args.steps, inducing=args.inducing,
         name=args.name, competence=args.competence, workers=args.workers,
-        executor=args.executor, address=args.address, **terrains)
+        executor=args.executor, address=args.address, teacher_sight=args.teacher_sight,
+        **terrains)
     cards = DaggerRounds(config, progress=not args.quiet, command=CommandLine())
     print(json.dumps(cards))
     return 0

@@ -36,6 +36,7 @@ from nauts_drake.io import AtomicWriteText, UserInputError
 from nauts_drake.jobs.bench import MODELS, POLICIES, RunBench
 from nauts_drake.jobs.collect import CheckTerrains, Collect, DaggerSettings
 from nauts_drake.jobs.folders import OutputFolder
+from nauts_drake.spec.demonstrators import SIGHTS
 from nauts_drake.spec.registry import EntryFromTag
 from nauts_drake.world.terrain_types import TRAINING_SCENARIOS
 
@@ -73,6 +74,9 @@ class DaggerConfig:
     models_root: str = str(MODELS)
     terrains: list[str] = dc.field(default_factory=lambda: list(TRAINING_SCENARIOS))
     """Training terrains only (the collector refuses others for DAgger)."""
+    teacher_sight: str = "all"
+    """The labelling teachers' `Avoidance.sight` (`camera`: they plan only on what the
+    learner's camera could show)."""
 
     def Beta(self, k: int) -> float:
         return self.beta * self.decay ** (k - 1)
@@ -93,6 +97,8 @@ def DaggerRounds(config: DaggerConfig, progress: bool = True, command: str = "")
     if not 0.0 <= config.beta <= 1.0 or not 0.0 <= config.decay <= 1.0:
         raise DaggerError(f"--beta {config.beta}, --decay {config.decay}: must lie in [0, 1]")
     CheckTerrains(list(config.terrains), dagger=True)
+    if config.teacher_sight not in SIGHTS:
+        raise DaggerError(f"--teacher-sight {config.teacher_sight}: one of {', '.join(SIGHTS)}")
     for folder in config.data:
         if not (Path(folder) / "split.json").exists():
             raise DaggerError(f"--data {folder}: no split.json (nauts-drake data split "
@@ -115,7 +121,8 @@ def _Rounds(config: DaggerConfig, tags: list[str], progress: bool, command: str)
         Collect(tags, list(config.terrains), config.samples, data, seed=config.seed + k,
                 workers=config.workers, executor=config.executor, address=config.address,
                 resume=data.exists(), progress=progress, command=command, bearing="full",
-                dagger=DaggerSettings(str(learner), config.Beta(k), config.label_every))
+                dagger=DaggerSettings(str(learner), config.Beta(k), config.label_every),
+                teacher_sight=config.teacher_sight)
         if not (data / "split.json").exists():
             WriteSplit(data, 0.2, 0)
         models = config.SetFolder(k)
@@ -145,7 +152,7 @@ def ModelCard(config: DaggerConfig, k: int, learner: Path, aggregate: list[Path]
     from nauts_drake.prediction.model_file import ReadModelFile
 
     card: dict = {"round": k, "set": config.SetName(k), "beta": config.Beta(k),
-                  "terrains": list(config.terrains),
+                  "terrains": list(config.terrains), "teacher_sight": config.teacher_sight,
                   "learner": str(learner), "data": [str(d) for d in aggregate],
                   "goal_input": config.goal_input, "label_every": config.label_every,
                   "command": command, "policies": {}}

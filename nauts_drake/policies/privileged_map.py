@@ -120,8 +120,8 @@ class PrivilegedMap:
 
     def _SightedCarrot(self, x: float, y: float, yaw: float, goal: np.ndarray,
                        lookahead: float) -> np.ndarray:
-        """`Carrot` on the window of `sight_range` around the robot, knowing only the blocked
-        cells inside the camera's sector."""
+        """`Carrot` on the window of `sight_range` around the robot, knowing only the obstacles
+        in sight (the camera's sector and `sight_near`)."""
         avoid = self.avoid
         reach = int(math.ceil(avoid.sight_range / self.cell)) + 1
         ci, cj = self.Index(x, y)

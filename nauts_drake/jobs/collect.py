@@ -29,6 +29,10 @@ hindsight goal), from the state the learner reached. The observation is the run'
 With `beta = 1` the labels are the demonstrator's own samples (tests check it). DAgger samples
 carry no stuck or flipped labels (all false: the event models learn from demonstrations).
 
+Teacher sight (`teacher_sight`, issue 35): `camera` sets `avoid.sight: camera` in every plan of
+the driving demonstrator (NoBias's styles too) or of DAgger's teacher, so that the teacher plans
+only on what the robot's camera could show (nauts_drake.policies.privileged_map).
+
 Layout: `OUT/<PolicyTag>/<terrain>_e<episode>.npz`, and `OUT/collection.json` (the settings
 and per-policy counts), written when the collection completes.
 """

@@ -30,6 +30,7 @@ import math
 import numpy as np
 from scipy.ndimage import binary_dilation
 
+from nauts_drake.signals import WrapAngle
 from nauts_drake.spec.demonstrators import Avoidance
 from nauts_drake.world.world import World
 
@@ -128,24 +129,15 @@ class PrivilegedMap:
         i0, i1 = max(0, ci - reach), min(self.nx, ci + reach + 1)
         j0, j1 = max(0, cj - reach), min(self.ny, cj + reach + 1)
         X, Y = self._X[i0:i1, j0:j1], self._Y[i0:i1, j0:j1]
-        # An obstacle is known whole once its centre is in the sector or its edge within
+        # An obstacle is known whole once its centre is in sight or its edge within
         # `sight_near`; forbidden ground cell by cell.
-        dx, dy = self._discs[:, 0] - x, self._discs[:, 1] - y
-        distance = np.hypot(dx, dy)
-        seen = (((distance <= avoid.sight_range)
-                 & (np.abs(_Wrap(np.arctan2(dy, dx) - yaw)) <= avoid.sight_half_angle))
-                | (distance - self._discs[:, 2] <= avoid.sight_near))
+        discs = self._discs
+        seen = _InSight(discs[:, 0] - x, discs[:, 1] - y, yaw, avoid, near_slack=discs[:, 2])
         blocked = np.zeros(X.shape, bool)
-        for cx, cy, r in self._discs[seen]:
+        for cx, cy, r in discs[seen]:
             blocked |= np.hypot(X - cx, Y - cy) <= r + self._inflate
         if self._ground.any():
-            ground = self._ground[i0:i1, j0:j1]
-            gx, gy = X - x, Y - y
-            cells = np.hypot(gx, gy)
-            blocked |= ground & (((cells <= avoid.sight_range)
-                                  & (np.abs(_Wrap(np.arctan2(gy, gx) - yaw))
-                                     <= avoid.sight_half_angle))
-                                 | (cells <= avoid.sight_near))
+            blocked |= self._ground[i0:i1, j0:j1] & _InSight(X - x, Y - y, yaw, avoid)
         if not blocked.any():
             return goal
         gi, gj = self.Index(*goal)
@@ -155,8 +147,8 @@ class PrivilegedMap:
         rim = np.zeros(blocked.shape, bool)
         rim[0, :] = rim[-1, :] = rim[:, 0] = rim[:, -1] = True
         rim &= ~blocked
-        distance = np.hypot(X - goal[0], Y - goal[1])
-        sources = [(float(distance[a, b]), int(a), int(b)) for a, b in np.argwhere(rim)]
+        to_goal = np.hypot(X - goal[0], Y - goal[1])
+        sources = [(float(to_goal[a, b]), int(a), int(b)) for a, b in np.argwhere(rim)]
         if goal_cell is not None:
             blocked[goal_cell] = False
             sources.append((0.0, *goal_cell))
@@ -232,8 +224,15 @@ def _Descend(cost: np.ndarray, X: np.ndarray, Y: np.ndarray, i: int, j: int,
     return None if (i, j) == goal_cell else point
 
 
-def _Wrap(angle: np.ndarray) -> np.ndarray:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
+def _InSight(dx: np.ndarray, dy: np.ndarray, yaw: float, avoid: Avoidance,
+             near_slack: np.ndarray | float = 0.0) -> np.ndarray:
+    """Whether the points at (dx, dy) from the robot (world frame, metres) are in sight: in
+    the sector of `sight_range` and `sight_half_angle` about the heading `yaw`, or within
+    `sight_near` (+ `near_slack`, e.g. an obstacle's radius) all around."""
+    distance = np.hypot(dx, dy)
+    return (((distance <= avoid.sight_range)
+             & (np.abs(WrapAngle(np.arctan2(dy, dx) - yaw)) <= avoid.sight_half_angle))
+            | (distance - near_slack <= avoid.sight_near))
 
 
 def _Dilate(mask: np.ndarray, cells: int) -> np.ndarray:

@@ -132,6 +132,36 @@ def test_records_of_another_trial_are_refused_naming_the_field(tmp_path, fake):
     assert fake == [(METHOD, course, seed)]
 
 
+def test_a_record_made_with_other_models_of_the_same_name_is_refused(tmp_path, fake,
+                                                                     monkeypatch):
+    """The identity names the model files by content: after a model file is replaced (a model
+    set retrained into the same folder, new shipped models), its old records are another
+    trial's, not this one's."""
+    from nauts_drake.shipped import ShippedPath
+
+    model = tmp_path / "models" / "MaxSpeed.npz"
+    model.parent.mkdir()
+    model.write_bytes(ShippedPath("models/policies/MaxSpeed.npz").read_bytes())
+    method = bench.Method("alone_here", (f"controller=!Nauts {{policies: [{model}]}}",),
+                          "a learned policy from a folder of the test's")
+    monkeypatch.setitem(bench.METHODS, method.name, method)
+    records = tmp_path / "results"
+    RunBench("dev", [method.name], tmp_path / "run", courses=1, progress=False,
+             records=records)
+    course, seed = SuiteTrials("dev")[0]
+    path = RecordPath(BenchRecordsFolder(records, "dev", GENERATOR_VERSION), method.name, course,
+                      seed)
+    assert list(ReadRecord(path)["models"]) == ["controller.policies[0]"]
+    RunBench("dev", [method.name], tmp_path / "same", courses=1, progress=False, resume=True,
+             records=records)
+    assert len(fake) == 1  # the same bytes: the record stands
+    model.write_bytes(ShippedPath("models/policies/NoBias.npz").read_bytes())
+    with pytest.raises(BenchError, match=f"{path}: models is"):
+        RunBench("dev", [method.name], tmp_path / "other", courses=1, progress=False,
+                 resume=True, records=records)
+    assert len(fake) == 1
+
+
 def test_the_report_from_records_equals_the_report_from_the_run_folder(tmp_path, fake):
     records = tmp_path / "results"
     kept = tmp_path / "kept"
@@ -165,7 +195,8 @@ def test_a_record_is_small_and_says_where_it_ran():
     result = {"reached_goal": True, "time_s": 10.0, "sections": [], "code_version": "abc1234",
               "machine": MachineInfo(), "trajectory": "0" * 16}
     identity = {"suite": "test", "generator_version": 4, "method": "nauts",
-                "overrides": ["controller=!Nauts {}"], "course": 2000, "seed": 2000}
+                "overrides": ["controller=!Nauts {}"],
+                "models": {"controller.policies[0]": "0" * 16}, "course": 2000, "seed": 2000}
     record = MakeRecord(identity, result, "nauts-drake bench run ...")
     assert record["code_version"] == "abc1234" and record["machine"]["isa"].startswith("x86")
     with pytest.raises(ValueError, match="course"):
@@ -187,7 +218,7 @@ def test_the_trajectory_digest_sees_the_last_bit():
 
 def test_a_record_file_is_one_field_per_line(tmp_path):
     identity = {"suite": "dev", "generator_version": 4, "method": "m", "overrides": [],
-                "course": 1, "seed": 1}
+                "models": {}, "course": 1, "seed": 1}
     path = WriteRecord(RecordPath(tmp_path, "m", 1, 1),
                        MakeRecord(identity, {"reached_goal": False}))
     assert path == tmp_path / "m" / "c1_s1.json"
@@ -253,7 +284,7 @@ def test_a_record_gives_back_the_result_it_was_made_of():
                           "section": ["mud"] * 4 + ["gravel"] * 2},
               "code_version": "abc", "machine": {"cpu": "x"}, "trajectory": "1" * 16}
     identity = {"suite": "dev", "generator_version": 4, "method": "nauts", "overrides": [],
-                "course": 1, "seed": 1}
+                "models": {}, "course": 1, "seed": 1}
     record = MakeRecord(identity, result)
     assert record["result"]["leaders"]["leader"] == [["a", 2], ["tie", 1], ["b", 3]]
     assert "machine" not in record["result"] and record["machine"] == {"cpu": "x"}

@@ -4,8 +4,10 @@ report rebuilds from and a run resumes from, in a fresh clone or on another mach
 
 A record is a JSON object with
 - its identity (`IDENTITY`): the suite, the generator version, the method, the method's
-  overrides (as the run applied them), the course and the scenario seed; a resume refuses a
-  record whose identity is not the trial's, naming the field;
+  overrides (as the run applied them), the model files its blocks read (by content:
+  `ModelDigests`, so that a record made with other models of the same name is not taken for
+  this trial's), the course and the scenario seed; a resume refuses a record whose identity
+  is not the trial's, naming the field;
 - `result`: the trial's `result.json` (the verdict, the metrics, the score, the section
   crossings, NAUTS's leader sequence at 2 Hz, its leaders and sections as runs), less the
   fields kept beside it (`WHERE`); `TrialResult(record)` gives the result as it was;
@@ -30,13 +32,14 @@ from pathlib import Path
 
 from nauts_drake.io import AtomicWriteText, UserInputError
 
-RECORD_VERSION = 2
-IDENTITY = ("suite", "generator_version", "method", "overrides", "course", "seed")
+RECORD_VERSION = 3
+"""2 -> 3: the identity names the model files by content (`models`)."""
+IDENTITY = ("suite", "generator_version", "method", "overrides", "models", "course", "seed")
 """The fields that name the benchmark trial a record is of: all must match for a resume to use
 it."""
-CAMPAIGN_IDENTITY = ("diagram", "diagram_sha256", "controller", "overrides", "seed")
+CAMPAIGN_IDENTITY = ("diagram", "diagram_sha256", "controller", "overrides", "models", "seed")
 """The same for a campaign's trial: the diagram by name and content, the controller's tag, the
-campaign's overrides, the scenario seed."""
+campaign's overrides, the model files by content, the scenario seed."""
 TRAJECTORY_KEYS = ("t", "true_pose", "estimated_state", "twist_command", "policy_weights")
 """The logged arrays `TrajectoryDigest` covers (those a log has)."""
 LIBRARIES = ("numpy", "numba", "scipy", "torch", "drake")
@@ -160,6 +163,27 @@ def ReadRecords(folder: str | Path) -> list[dict]:
 
 def HasRecords(folder: str | Path) -> bool:
     return any(Path(folder).glob("*/c*_s*.json"))
+
+
+def ModelDigests(files: list[tuple[str, str]]) -> dict[str, str]:
+    """{dotted field: sha256 (first 16 hex digits) of the file's bytes} for `(field, path)`
+    pairs (`nauts_drake.spec.checks.ModelFiles`): equal digests, the same models, wherever the
+    files lie and whatever their names."""
+    return {field: FileDigest(path) for field, path in files}
+
+
+_FILE_DIGESTS: dict[tuple[str, int, int], str] = {}
+
+
+def FileDigest(path: str | Path) -> str:
+    """sha256 (first 16 hex digits) of a file's bytes, kept per (path, size, mtime) for this
+    process: a bench run names the same five models in every trial's identity."""
+    path = Path(path)
+    stat = path.stat()
+    key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns)
+    if key not in _FILE_DIGESTS:
+        _FILE_DIGESTS[key] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    return _FILE_DIGESTS[key]
 
 
 def TrajectoryDigest(logs: dict) -> str:

@@ -566,7 +566,27 @@ def _Identity(suite_name: str, method: str, course: int, seed: int) -> dict:
     from nauts_drake.world.courses import GENERATOR_VERSION
 
     return {"suite": suite_name, "generator_version": GENERATOR_VERSION, "method": method,
-            "overrides": list(METHODS[method].overrides), "course": course, "seed": seed}
+            "overrides": list(METHODS[method].overrides), "models": MethodModels(method),
+            "course": course, "seed": seed}
+
+
+_METHOD_MODEL_FILES: dict[tuple[str, tuple[str, ...]], list[tuple[str, str]]] = {}
+
+
+def MethodModels(method: str) -> dict[str, str]:
+    """{dotted field: content digest} of the model files `method`'s blocks read
+    (`nauts_drake.evaluation.records.ModelDigests`). Every course's diagram is the shipped
+    base with its own scenario, and a method swaps the whole controller in, so the files
+    follow from the method alone: they are read off the base diagram with its overrides."""
+    from nauts_drake.evaluation.records import ModelDigests
+    from nauts_drake.spec.checks import ModelFiles
+    from nauts_drake.spec.diagram import LoadDiagramSpec
+
+    key = (method, METHODS[method].overrides)
+    if key not in _METHOD_MODEL_FILES:
+        spec = LoadDiagramSpec(BASE_DIAGRAM, list(METHODS[method].overrides))
+        _METHOD_MODEL_FILES[key] = ModelFiles(spec)
+    return ModelDigests(_METHOD_MODEL_FILES[key])
 
 
 def _RecordedTrials(folder: Path | None, suite_name: str, methods: list[str],

@@ -37,6 +37,7 @@ from nauts_drake.evaluation.records import (
     CAMPAIGN_IDENTITY,
     CampaignRecordPath,
     MakeRecord,
+    ModelDigests,
     ReadRecord,
     RecordError,
     TrialResult,
@@ -163,6 +164,7 @@ def _Campaign(diagrams: list[str], controllers: list[str | None], trials: int, o
     """`Campaign` inside its folder's lock."""
     from pydrake.common.yaml import yaml_dump_typed
 
+    from nauts_drake.spec.checks import ModelFiles
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
     from nauts_drake.spec.registry import EntryFor
 
@@ -187,17 +189,18 @@ def _Campaign(diagrams: list[str], controllers: list[str | None], trials: int, o
 
     code_version = CodeVersion()
     tasks, records, recorded = [], [], []
-    bases: dict[tuple, tuple[DiagramSpec, str]] = {}  # one load and dump per spec, not per trial
-    for plan in plans:
+    bases: dict[tuple, tuple[DiagramSpec, str, dict]] = {}  # one load, dump and model hash
+    for plan in plans:  # per spec, not per trial
         group = (plan.diagram, plan.controller, plan.overrides)
         if group not in bases:
             base = LoadDiagramSpec(plan.diagram, TrialOverrides(plan)[:-1])
-            bases[group] = base, yaml_dump_typed(base, schema=DiagramSpec)
-        spec, spec_yaml = bases[group]
+            bases[group] = (base, yaml_dump_typed(base, schema=DiagramSpec),
+                            ModelDigests(ModelFiles(base)))
+        spec, spec_yaml, models = bases[group]
         tag = EntryFor(spec.controller).tag
         folder = plan.Folder(out, tag)
         record = {"diagram": Path(plan.diagram).stem, "controller": tag, "seed": plan.seed,
-                  "folder": folder, "identity": _Identity(plan, tag, settings)}
+                  "folder": folder, "identity": _Identity(plan, tag, settings, models)}
         records.append(record)
         if records_folder is not None:
             kept = _ReadKeptRecord(records_folder, record["identity"])
@@ -286,11 +289,13 @@ def _ProbeBuilds(executor: Executor, tasks: list[dict], records: list[dict]) -> 
                                 f"the diagram cannot be built: {result['error']}")
 
 
-def _Identity(plan: TrialPlan, controller_tag: str, settings: dict) -> dict:
-    """A campaign trial's record identity (`CAMPAIGN_IDENTITY`)."""
+def _Identity(plan: TrialPlan, controller_tag: str, settings: dict, models: dict) -> dict:
+    """A campaign trial's record identity (`CAMPAIGN_IDENTITY`); `models` the digests of the
+    model files its blocks read (`ModelDigests`)."""
     stem = Path(plan.diagram).stem
     return {"diagram": stem, "diagram_sha256": settings["diagrams"][stem],
-            "controller": controller_tag, "overrides": list(plan.overrides), "seed": plan.seed}
+            "controller": controller_tag, "overrides": list(plan.overrides), "models": models,
+            "seed": plan.seed}
 
 
 def _ReadKeptRecord(folder: Path, identity: dict) -> dict | None:

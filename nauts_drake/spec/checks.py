@@ -88,6 +88,33 @@ def ResolveModelFiles(spec: Any, resolve: Callable[[str], tuple[str, str | None]
     wrong with it, or None (`nauts_drake.shipped.ModelPathResolver`)."""
     found: list[Problem] = []
 
+    def keep(model: str, field: str) -> str:
+        kept, problem = resolve(model)
+        if problem is not None:
+            found.append((field, problem))
+        return kept
+
+    _MapModelFields(spec, keep)
+    return found
+
+
+def ModelFiles(spec: Any) -> list[tuple[str, str]]:
+    """`(dotted field, path)` of every model file the spec's blocks will read, in field order
+    (the paths as the spec holds them: resolved, after `LoadDiagramSpec`)."""
+    files: list[tuple[str, str]] = []
+
+    def note(model: str, field: str) -> str:
+        files.append((field, model))
+        return model
+
+    _MapModelFields(spec, note)
+    return files
+
+
+def _MapModelFields(spec: Any, visit: Callable[[str, str], str]) -> None:
+    """Replaces, in place, each model-file path of the spec's configs (their `ModelFields()`)
+    with `visit(path, dotted field)`."""
+
     def walk(value: Any, path: str) -> None:
         if dc.is_dataclass(value) and not isinstance(value, type):
             for f in dc.fields(value):
@@ -97,21 +124,14 @@ def ResolveModelFiles(spec: Any, resolve: Callable[[str], tuple[str, str | None]
                 field = getattr(value, name)
                 if isinstance(field, list):
                     for k, item in enumerate(field):
-                        field[k] = keep(item, _Join(path, f"{name}[{k}]"))
+                        field[k] = visit(item, _Join(path, f"{name}[{k}]"))
                 else:
-                    setattr(value, name, keep(field, _Join(path, name)))
+                    setattr(value, name, visit(field, _Join(path, name)))
         elif isinstance(value, list):
             for k, item in enumerate(value):
                 walk(item, f"{path}[{k}]")
 
-    def keep(model: str, field: str) -> str:
-        kept, problem = resolve(model)
-        if problem is not None:
-            found.append((field, problem))
-        return kept
-
     walk(spec, "")
-    return found
 
 
 def _IsPeriod(name: str) -> bool:

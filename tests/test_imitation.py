@@ -360,13 +360,15 @@ def test_the_goal_bearing_histogram_counts_every_sample_of_every_policy(tmp_path
 
 def test_bench_competence_reads_the_committed_records(capsys, tmp_path):
     """The competence table from the records run 5 left on `test` (docs/benchmark.md): NoBias
-    alone 32/40 against its demonstrator's 35/40; a folder without records is refused."""
+    alone, with the behaviour-cloned models shipped then (now the set bc), 32/40 against its
+    demonstrator's 35/40; a folder without records is refused."""
     from nauts_drake.cli import main
     from tests.conftest import REPO
 
-    assert main(["bench", "competence", str(REPO / "results" / "bench" / "test-v4")]) == 0
+    assert main(["bench", "competence", str(REPO / "results" / "bench" / "test-v4"),
+                 "--models", "bc"]) == 0
     out = capsys.readouterr().out
-    assert "| alone_NoBias | 40 | 32/40 [0.65, 0.90] | 35/40 [0.74, 0.95] | 0.91 |" in out
+    assert "| alone_NoBias@bc | 40 | 32/40 [0.65, 0.90] | 35/40 [0.74, 0.95] | 0.91 |" in out
     assert main(["bench", "competence", str(tmp_path)]) == 2
     assert "not a records folder" in capsys.readouterr().err
 

@@ -68,3 +68,18 @@ def test_compare_prints_the_table_and_names_a_missing_campaign(tmp_path, capsys)
     assert "FR old" in table and "| grass | Nauts | 4 | 0 [0%, 49%] | 1 [5%, 70%] |" in table
     assert main(["compare", str(a), str(tmp_path / "nope")]) == 2
     assert "nope/results.csv" in capsys.readouterr().err
+
+
+def test_compare_reads_campaign_records_when_the_run_folder_is_gone(capsys):
+    """The fastmath campaigns' committed records (docs/benchmark.md, "The same trajectory on
+    any CPU"): 10 failures with fastmath, 13 without, discordant 0 / 3, from records alone."""
+    from nauts_drake.evaluation.paired import ComparePaired, ReadCampaign
+    from tests.conftest import REPO
+
+    on, off = (REPO / "results" / "campaign" / "fastmath" / side for side in ("on", "off"))
+    (total,) = [r for r in ComparePaired(ReadCampaign(on), ReadCampaign(off))
+                if r.diagram == "all"]
+    assert (total.pairs, total.failures_a, total.failures_b) == (50, 10, 13)
+    assert (total.only_a_failed, total.only_b_failed) == (0, 3)
+    assert main(["compare", str(on), str(off), "--labels", "on", "off"]) == 0
+    assert "| all | Nauts | 50 | 10 " in capsys.readouterr().out

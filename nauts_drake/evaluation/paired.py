@@ -1,6 +1,7 @@
 """Two campaigns on the same (diagram, seed) pairs, compared as DESIGN.md's evidence rules ask.
 
-`ComparePaired(a, b)` pairs the trials of two campaign folders (their `results.csv`) by
+`ComparePaired(a, b)` pairs the trials of two campaign folders (their `results.csv`, or a
+records folder of `campaign --records`: `ReadCampaign`) by
 (diagram, controller, seed) and, per (diagram, controller) and per controller over all its
 diagrams, reports:
 - FR: failures of each with a Wilson 95 % interval; the discordant pairs (a failed and b did
@@ -100,8 +101,21 @@ def DetectableDifference(pairs: int, failure_rate: float) -> float:
 
 def ReadCampaign(folder: str | Path) -> dict[tuple[str, str, int], Trial]:
     """(diagram, controller, seed) -> trial, from a campaign folder's results.csv (trials that
-    raised are left out)."""
+    raised are left out), or from a campaign's records folder
+    (`DIR/<diagram>/<controller>/seed<seed>.json`, `nauts_drake.evaluation.records`), so that
+    a run whose folder is gone is still compared."""
     path = Path(folder) / "results.csv"
+    records = sorted(Path(folder).glob("*/*/seed*.json"))
+    if not path.is_file() and records:
+        from nauts_drake.evaluation.records import CAMPAIGN_IDENTITY, ReadRecord
+
+        trials = {}
+        for record_path in records:
+            record = ReadRecord(record_path, fields=CAMPAIGN_IDENTITY)
+            result = record["result"]
+            trials[record["diagram"], record["controller"], int(record["seed"])] = Trial(
+                bool(result["reached_goal"]), float(result["time_s"]))
+        return trials
     if not path.is_file():
         raise UserInputError(f"{path}: no results.csv (run `nauts-drake campaign --out "
                              f"{folder}` first)")

@@ -225,11 +225,11 @@ def test_nauts_reaches_the_goal_on_rough_goto_from_the_cli(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("diagram, seed", [("tall_grass", 12), ("medium_rocks", None)])
+@pytest.mark.parametrize("diagram, seed", [("tall_grass", None), ("medium_rocks", None)])
 def test_nauts_reaches_the_goal_on_the_test_and_a_training_terrain(diagram, seed, capsys):
-    """The README's main job (tall_grass at seed 12: NAUTS reaches the goal on 21 of tall
-    grass's 25 seeds 11-35; seed 11, the shipped one, is one of the 4 it does not since issue
-    33's kernels, docs/benchmark.md) and a training terrain's shipped scenario."""
+    """The README's main job (tall_grass at its own seed, 11: with the shipped DAgger models
+    NAUTS reaches the goal on 19 of tall grass's 25 seeds 11-35, docs/results.md) and a
+    training terrain's shipped scenario."""
     code = main(["simulate", str(REPO / "diagrams" / f"{diagram}.yaml"), "--controller",
                  "nauts", *(["--seed", str(seed)] if seed is not None else [])])
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])

@@ -137,7 +137,9 @@ def ReadRecord(path: str | Path, expected: dict | None = None,
                           "trial again")
     if record.get("record_version") != RECORD_VERSION:
         raise RecordError(f"{path}: record_version {record.get('record_version')!r}, this "
-                          f"code reads version {RECORD_VERSION}")
+                          f"code reads version {RECORD_VERSION} (version 3 names the model "
+                          "files by content; delete the record to run the trial again, or "
+                          "see docs/benchmark.md, \"Record versions\")")
     missing = [key for key in (*fields, "result") if key not in record]
     result = record.get("result")
     if not missing and not (isinstance(result, dict) and "reached_goal" in result):

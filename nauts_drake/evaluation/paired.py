@@ -105,8 +105,8 @@ def ReadCampaign(folder: str | Path) -> dict[tuple[str, str, int], Trial]:
     (`DIR/<diagram>/<controller>/seed<seed>.json`, `nauts_drake.evaluation.records`), so that
     a run whose folder is gone is still compared."""
     path = Path(folder) / "results.csv"
-    records = sorted(Path(folder).glob("*/*/seed*.json"))
-    if not path.is_file() and records:
+    records = [] if path.is_file() else sorted(Path(folder).glob("*/*/seed*.json"))
+    if records:
         from nauts_drake.evaluation.records import CAMPAIGN_IDENTITY, ReadRecord
 
         trials = {}

@@ -36,6 +36,7 @@ from nauts_drake.evaluation.metrics import METRICS, TrialRun
 from nauts_drake.evaluation.records import (
     CAMPAIGN_IDENTITY,
     CampaignRecordPath,
+    FileDigest,
     MakeRecord,
     ModelDigests,
     ReadRecord,
@@ -177,7 +178,7 @@ def _Campaign(diagrams: list[str], controllers: list[str | None], trials: int, o
                             "continue that campaign, or another folder")
     _CheckNames(diagrams, controllers or [None])
     plans = PlanTrials(diagrams, controllers or [None], trials, list(overrides or []))
-    settings = {"diagrams": {Path(d).stem: _Sha256(d) for d in diagrams},
+    settings = {"diagrams": {Path(d).stem: FileDigest(d) for d in diagrams},
                 "controllers": [c or "" for c in controllers or [None]], "trials": trials,
                 "overrides": list(overrides or [])}
     executor_ = Executor(executor, workers, address)
@@ -352,12 +353,6 @@ def _CheckResumedSettings(out: Path, settings: dict, resume: bool) -> None:
     if differences:
         raise CampaignError(f"--resume {out}: that campaign ran other settings ("
                             + "; ".join(differences) + "); use another --out")
-
-
-def _Sha256(path: str) -> str:
-    import hashlib
-
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
 def _WriteResults(out: Path, records: list[dict], rows: list[CampaignRow], command: str,

@@ -23,6 +23,7 @@ from nauts_drake.spec.world import (
     TreeField,
 )
 from nauts_drake.world.husky import AddHusky
+from nauts_drake.world.meshes import ObjBuilder, VertexNormals
 from nauts_drake.world.patchwork import MakeTerrainMap, TypeCollisionObj
 from nauts_drake.world.terrain_types import (
     CATEGORIES,
@@ -264,3 +265,42 @@ def test_a_goal_on_a_trunk_is_refused_naming_the_trunk(tmp_path, capsys):
     # with the default keep_clear the trunk is taken away, and the rest of the forest stays
     cleared = LoadDiagramSpec(spec, [goal]).scenario
     assert tree not in PatchworkObstacles(cleared).trees
+
+
+def test_mesh_text_is_the_same_as_formatting_row_by_row():
+    """The meshes' OBJ text is formatted in one `%` over all rows (a new world's meshes took 2 s
+    row by row); Drake parses the text, so it must be the very same text, byte for byte."""
+    rng = np.random.default_rng(3)
+    vertices = rng.normal(0.0, 30.0, (500, 3))
+    vertices[:5] = [[-0.0, 0.0005, -0.0005], [1e5, -1e-9, 2.0], [0.1235, 0.1245, -2.5],
+                    [0.0, 0.0, 0.0], [-1e-4, 1e-4, 5e-4]]
+    faces = rng.integers(0, 500, (800, 3))
+    uvs = rng.uniform(-0.2, 1.2, (500, 2))
+    builder = ObjBuilder()
+    builder.Add("gravel", vertices, faces, uvs=uvs)
+    builder.Add("plain", vertices[:100] + 1.0, faces[faces.max(axis=1) < 100])
+    expected = ["# nauts-drake world mesh\n", "mtllib m.mtl\n"]
+    offset = 1
+    for material, (v, f, t) in {"gravel": (vertices, faces, np.clip(uvs, 0, 1)),
+                                "plain": (vertices[:100] + 1.0, faces[faces.max(axis=1) < 100],
+                                          np.zeros((100, 2)))}.items():
+        n = VertexNormals(v, f)
+        expected += [f"v {a:.3f} {b:.3f} {c:.3f}\n" for a, b, c in v]
+        expected += [f"vn {a:.3f} {b:.3f} {c:.3f}\n" for a, b, c in n]
+        expected += [f"vt {a:.3f} {b:.3f}\n" for a, b in t]
+        expected.append(f"usemtl {material}\n")
+        expected += [f"f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}\n" for a, b, c in f + offset]
+        offset += len(v)
+    assert builder.ToText("m.mtl") == "".join(expected)
+
+    tmap = MakeTerrainMap(MIXED, 5)
+    field = tmap.field
+    for k in range(len(tmap.type_names)):
+        text = TypeCollisionObj(tmap, k)
+        lines = text.splitlines()
+        verts, _ = _parse_obj(text)
+        assert lines[0] == f"# nauts-drake terrain: {tmap.type_names[k]}"
+        for line, (x, y, _z) in zip(lines[1:], verts, strict=False):
+            i, j = round((x - field.x0) / field.dx), round((y - field.y0) / field.dy)
+            assert line == (f"v {field.x0 + i * field.dx:.4f} {field.y0 + j * field.dy:.4f} "
+                            f"{field.z[i, j]:.4f}")

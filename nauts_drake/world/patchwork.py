@@ -285,10 +285,11 @@ def TypeCollisionObj(tmap: TerrainMap, type_index: int) -> str:
     xs = field.x0 + (used // ny) * field.dx
     ys = field.y0 + (used % ny) * field.dy
     zs = field.z.ravel()[used]
-    lines = [f"# nauts-drake terrain: {tmap.type_names[type_index]}"]
-    lines += [f"v {x:.4f} {y:.4f} {z:.4f}" for x, y, z in zip(xs, ys, zs, strict=True)]
-    lines += [f"f {p} {q} {r}" for p, q, r in faces.tolist()]
-    return "\n".join(lines) + "\n"
+    # One `%` over all rows: the same text as row by row, several times faster.
+    vertices = np.stack([xs, ys, zs], axis=1).ravel().tolist()
+    return (f"# nauts-drake terrain: {tmap.type_names[type_index]}\n"
+            + ("v %.4f %.4f %.4f\n" * len(xs)) % tuple(vertices)
+            + ("f %d %d %d\n" * len(faces)) % tuple(faces.ravel().tolist()))
 
 
 @dc.dataclass

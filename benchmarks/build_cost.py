@@ -1,0 +1,116 @@
+"""What building a trial's diagram costs for a world seen for the first time, and for one whose
+meshes are cached: the world's OBJ text formatted row by row (before) against one `%` over all
+rows (after), side by side in one run.
+
+    python benchmarks/build_cost.py [--diagram tall_grass] [--seeds 4] [--controller Nauts]
+
+Every campaign or bench trial on a new seed or course builds a new world: its terrain tiles'
+and grass cells' meshes are formatted as OBJ text and written to the mesh cache before Drake
+reads them. Each build here gets an empty cache folder (`NAUTS_DRAKE_CACHE`), so it pays that
+cost; the two formatters alternate seed by seed, and both write the same files (checked: every
+file of the two caches is compared byte for byte). The last column is a second build of the
+same world with its cache warm, as a bench trial of another method on the same course pays.
+Medians over the seeds, in seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import filecmp
+import io
+import logging
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from nauts_drake.diagram import BuildDiagram  # noqa: E402
+from nauts_drake.spec.diagram import LoadDiagramSpec  # noqa: E402
+from nauts_drake.world import meshes, patchwork  # noqa: E402
+
+SHIPPED = (meshes._write_rows, patchwork.TypeCollisionObj)
+
+
+def RowByRowRows(out: io.StringIO, tag: str, rows: np.ndarray, fmt: str,
+                 per_column: int = 1) -> None:
+    """Before: one `%` per row."""
+    line = tag + (" " + fmt) * (rows.shape[1] // per_column) + "\n"
+    out.write("".join(line % tuple(r) for r in rows.tolist()))
+
+
+def RowByRowCollisionObj(tmap, type_index: int) -> str:
+    """Before: the ground's collision OBJ formatted row by row (the shipped function's text,
+    rebuilt from it so that only the formatting differs)."""
+    text = SHIPPED[1](tmap, type_index)
+    lines = text.splitlines()
+    rows = [line.split()[1:] for line in lines[1:]]
+    out = [lines[0]]
+    out += [f"v {float(x):.4f} {float(y):.4f} {float(z):.4f}" if line.startswith("v ")
+            else f"f {int(x)} {int(y)} {int(z)}" for line, (x, y, z) in zip(lines[1:], rows,
+                                                                               strict=True)]
+    return "\n".join(out) + "\n"
+
+
+def Formatters(before: bool) -> None:
+    meshes._write_rows, patchwork.TypeCollisionObj = (
+        (RowByRowRows, RowByRowCollisionObj) if before else SHIPPED)
+
+
+def Build(diagram: str, controller: str, seed: int, cache: Path) -> float:
+    os.environ["NAUTS_DRAKE_CACHE"] = str(cache)
+    spec = LoadDiagramSpec(diagram, [f"controller=!{controller} {{}}", f"scenario.seed={seed}"])
+    start = time.perf_counter()
+    BuildDiagram(spec)
+    return time.perf_counter() - start
+
+
+def SameFiles(a: Path, b: Path) -> bool:
+    names = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
+    return names == sorted(p.relative_to(b) for p in b.rglob("*") if p.is_file()) and all(
+        filecmp.cmp(a / n, b / n, shallow=False) for n in names)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--diagram", default="tall_grass")
+    parser.add_argument("--controller", default="Nauts")
+    parser.add_argument("--seeds", type=int, default=4)
+    parser.add_argument("--first-seed", type=int, default=1000)
+    args = parser.parse_args()
+    logging.getLogger("drake").setLevel(logging.WARNING)
+    diagram = (args.diagram if args.diagram.endswith(".yaml")
+               else str(REPO / "diagrams" / f"{args.diagram}.yaml"))
+    times: dict[str, list[float]] = {"before": [], "after": [], "after, cache warm": []}
+    same = True
+    Build(diagram, args.controller, args.first_seed - 1, Path(tempfile.mkdtemp()))  # imports
+    with tempfile.TemporaryDirectory() as folder:
+        for k in range(args.seeds):
+            seed = args.first_seed + k
+            caches = {}
+            for setting in (("before", "after") if k % 2 == 0 else ("after", "before")):
+                Formatters(before=setting == "before")
+                caches[setting] = Path(folder) / f"{setting}_{seed}"
+                times[setting].append(Build(diagram, args.controller, seed, caches[setting]))
+            times["after, cache warm"].append(
+                Build(diagram, args.controller, seed, caches["after"]))
+            same = same and SameFiles(caches["before"], caches["after"])
+            print(f"seed {seed}: " + ", ".join(f"{n} {v[-1]:.2f} s" for n, v in times.items()),
+                  flush=True)
+    Formatters(before=False)
+    median = {name: float(np.median(v)) for name, v in times.items()}
+    print(f"\n{Path(diagram).stem}, {args.controller}, {args.seeds} new worlds "
+          f"(medians; the two caches' files the same byte for byte: {'yes' if same else 'NO'})\n")
+    print("| build | seconds | before / this |\n|---|---:|---:|")
+    for name, seconds in median.items():
+        print(f"| {name} | {seconds:.2f} | {median['before'] / seconds:.2f}x |")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -28,6 +28,7 @@ CONTACT = ("hydroelastic", "Hydroelastic", "ContactSurface", "contact_solvers", 
            "Obb", "Polygon", "SurfaceVolumeIntersector", "fcl::", "penetration")
 RENDER = ("vtk", "llvmpipe", "lp_", "libGL", "mesa", "gallium", "RenderEngineVtk",
           "RenderColorImage", "RenderDepthImage")
+SURFACES = ("ComputeContactSurface", "CalcContactSurfaces", "SurfaceVolumeIntersector")
 BUILD = ("BuildDiagram", "AddWorld", "AddSensors", "AddHusky", "RegisterCollisionGeometry")
 TRIAL = """
 import logging, sys
@@ -46,8 +47,10 @@ def Bucket(stack: str) -> str:
         return "diagram build"
     if any(key in stack for key in RENDER):
         return "camera: rendering (VTK, llvmpipe)"
+    if any(key in stack for key in SURFACES):
+        return "Drake: contact, hydroelastic surfaces"
     if any(key in stack for key in CONTACT):
-        return "Drake: contact (hydroelastic, SAP)"
+        return "Drake: contact, SAP (the problem and its solve)"
     ours = [f for f in frames if "nauts_drake/" in f]
     innermost = ours[-1].split(" (")[0] if ours else ""
     if ours and innermost in ("_Run", "Simulate") and any("AdvanceTo" in f for f in frames):

@@ -1,5 +1,5 @@
-"""`nauts-drake bench generate|run|report|rejudge`: the benchmark of generated courses
-(docs/benchmark.md)."""
+"""`nauts-drake bench generate|run|report|competence|power|diff|rejudge`: the benchmark of
+generated courses (docs/benchmark.md)."""
 
 from __future__ import annotations
 
@@ -94,6 +94,25 @@ def AddParser(commands, groups: OptionGroups) -> None:
     diff.add_argument("second", metavar="RECORDS")
     diff.add_argument("--labels", nargs=2, default=("first", "second"), metavar=("A", "B"))
     diff.set_defaults(run=RunDiff)
+
+    power = actions.add_parser(
+        "power", parents=[groups.common],
+        help="how many courses a suite needs to rank two settings (from paired scores)",
+        description="From a records folder: for each METHOD paired with --reference, the spread "
+        "of their paired score differences (with a bootstrap interval), the smallest difference "
+        "these pairs can find, the courses a paired two-sided test needs to find --effect at "
+        "--alpha with --power (nauts_drake.evaluation.power), and what that costs in "
+        "trial-hours at the records' own speed.")
+    power.add_argument("records", metavar="RECORDS")
+    power.add_argument("--methods", nargs="+", required=True, metavar="METHOD")
+    power.add_argument("--reference", default="nauts", metavar="METHOD")
+    power.add_argument("--effect", type=float, default=0.1,
+                       help="the score difference to find (default 0.1)")
+    power.add_argument("--alpha", type=float, default=0.05, help="two-sided level (0.05)")
+    power.add_argument("--power", type=float, default=0.8, help="power (0.8)")
+    power.add_argument("--workers", type=int, default=2, metavar="K",
+                       help="workers the hours are divided by (default 2)")
+    power.set_defaults(run=RunPower)
 
     rejudge = actions.add_parser(
         "rejudge", parents=[groups.common],
@@ -212,6 +231,41 @@ def RunCompetence(args: argparse.Namespace) -> int:
             if against != model_set:
                 print(f"### {model_set or 'shipped'} against {args.against}, paired\n")
                 print(FormatSetComparison(CompareSets(trials, against, model_set)) + "\n")
+    return 0
+
+
+def RunPower(args: argparse.Namespace) -> int:
+    from pathlib import Path
+    from statistics import NormalDist
+
+    from nauts_drake.evaluation.benchmark import ReadTrials
+    from nauts_drake.evaluation.power import FormatPower, MedianTrialSeconds, PowerRows
+    from nauts_drake.evaluation.records import HasRecords
+    from nauts_drake.jobs.bench import BenchError
+
+    folder = Path(args.records)
+    if not HasRecords(folder):
+        raise BenchError(f"{folder}: not a records folder (no <method>/c<course>_s<seed>.json)")
+    if not (0 < args.alpha < 1 and 0 < args.power < 1 and args.effect > 0):
+        raise BenchError(f"--alpha and --power must lie in (0, 1) and --effect be positive, got "
+                         f"{args.alpha}, {args.power}, {args.effect}")
+    trials, _ = ReadTrials(None, folder)
+    known = {t["method"] for t in trials}
+    for method in [args.reference, *args.methods]:
+        if method not in known:
+            raise BenchError(f"{folder}: no records of {method!r} (it has "
+                             f"{', '.join(sorted(known))})")
+    normal = NormalDist()
+    rows = PowerRows(trials, args.methods, args.reference, args.effect,
+                     normal.inv_cdf(1 - args.alpha / 2), normal.inv_cdf(args.power))
+    if not rows:
+        raise BenchError(f"{folder}: none of {', '.join(args.methods)} shares 3 pairs with "
+                         f"{args.reference}")
+    print(f"## Paired score differences against {args.reference}, {folder} (two-sided "
+          f"{args.alpha:g}, power {args.power:g})\n")
+    print(FormatPower(rows, args.effect,
+                      MedianTrialSeconds(trials, [args.reference, *args.methods]),
+                      workers=args.workers))
     return 0
 
 

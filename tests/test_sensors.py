@@ -294,6 +294,28 @@ def test_observation_and_estimate_reach_the_controller_only_through_sensors(roug
     assert not controller_sources & {"plant", "true_pose"}
 
 
+def test_a_context_whose_frames_are_held_keeps_its_last_frame_and_the_run_goes_on():
+    """DAgger's forks hold the camera (`HoldFrames`): their observation stays the frame of the
+    fork's start while the robot drives on; the run they were cloned from still renders."""
+    built = BuildDiagram(load("rough_goto"))
+    simulator = Simulator(built.diagram)
+    context = simulator.get_mutable_context()
+    built.SetInitialState(context)
+    simulator.AdvanceTo(1.05)
+    encoder = built.sensors.camera
+    at_fork = encoder.get_output_port().Eval(encoder.GetMyContextFromRoot(context)).copy()
+    fork = context.Clone()
+    encoder.HoldFrames(encoder.GetMyMutableContextFromRoot(fork))
+    Simulator(built.diagram, fork).AdvanceTo(2.05)
+    simulator.AdvanceTo(2.05)
+    held = encoder.get_output_port().Eval(encoder.GetMyContextFromRoot(fork))
+    rendered = encoder.get_output_port().Eval(encoder.GetMyContextFromRoot(context))
+    np.testing.assert_array_equal(held, at_fork)
+    assert not np.array_equal(rendered, at_fork)  # the robot moved: the run's frame is new
+    assert built.plant.GetPositions(built.plant.GetMyContextFromRoot(fork)) == pytest.approx(
+        built.plant.GetPositions(built.plant.GetMyContextFromRoot(context)))  # same driving
+
+
 def _frame(camera: CameraConfig) -> np.ndarray:
     built = BuildDiagram(DiagramSpec(scenario=FLAT, sensors=SensorsConfig(camera=camera)))
     context = built.diagram.CreateDefaultContext()

@@ -270,6 +270,11 @@ class DaggerLabeler:
         t = context.get_time()
         fork = context.Clone()
         TeachFrom(built.controller, fork)
+        if built.sensors is not None and built.sensors.camera is not None:
+            # The teacher reads no image, and the labels hold none (a sample's observation is
+            # the run's own at t): the fork's frames would be rendered for nothing.
+            camera = built.sensors.camera
+            camera.HoldFrames(camera.GetMyMutableContextFromRoot(fork))
         simulator = Simulator(built.diagram, fork)
         config = copy.copy(spec.simulator)
         config.start_time = t  # ApplySimulatorConfig sets the context's time to it

@@ -44,7 +44,13 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
-from pydrake.systems.framework import Context, DiagramBuilder, DiscreteValues, LeafSystem
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    DiagramBuilder,
+    DiscreteValues,
+    LeafSystem,
+)
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F, ImageRgba8U, RgbdSensor
 
 from nauts_drake.sensors.mount import SensorMount
@@ -94,6 +100,7 @@ class ObservationEncoder(LeafSystem):
         self._encoded = self.DeclareDiscreteState(np.zeros(observation.size))
         self.DeclareStateOutputPort(OBSERVATION, self._encoded)
         self.DeclarePeriodicDiscreteUpdateEvent(camera.period, 0.0, self._Encode)
+        self._rendering = self.DeclareNumericParameter(BasicVector([1.0]))
 
     @property
     def observation_config(self) -> ObservationConfig:
@@ -103,7 +110,15 @@ class ObservationEncoder(LeafSystem):
         """`vector` (this encoder's output) as the C x H x W array."""
         return ObservationTensor(vector, self._observation)
 
+    def HoldFrames(self, context: Context) -> None:
+        """In `context` (this encoder's own), render no more frames: `observation` keeps the last
+        one. For simulations in which no block reads the images (DAgger's forks, which only the
+        privileged teacher drives: a fifth of a DAgger episode's time went to their frames)."""
+        context.get_mutable_numeric_parameter(self._rendering).SetAtIndex(0, 0.0)
+
     def _Encode(self, context: Context, discrete_state: DiscreteValues) -> None:
+        if context.get_numeric_parameter(self._rendering).GetAtIndex(0) < 0.5:
+            return  # held (`HoldFrames`): the state keeps the last frame
         color = (np.asarray(self.get_input_port(0).Eval(context).data)
                  if self._needs_color else None)
         depth = (np.asarray(self.get_input_port(1).Eval(context).data)

@@ -246,9 +246,10 @@ def RunPower(args: argparse.Namespace) -> int:
     folder = Path(args.records)
     if not HasRecords(folder):
         raise BenchError(f"{folder}: not a records folder (no <method>/c<course>_s<seed>.json)")
-    if not (0 < args.alpha < 1 and 0 < args.power < 1 and args.effect > 0):
-        raise BenchError(f"--alpha and --power must lie in (0, 1) and --effect be positive, got "
-                         f"{args.alpha}, {args.power}, {args.effect}")
+    if not (0 < args.alpha < 1 and 0 < args.power < 1 and args.effect > 0 and args.workers > 0):
+        raise BenchError(f"--alpha and --power must lie in (0, 1), --effect and --workers be "
+                         f"positive, got {args.alpha}, {args.power}, {args.effect}, "
+                         f"{args.workers}")
     trials, _ = ReadTrials(None, folder)
     known = {t["method"] for t in trials}
     for method in [args.reference, *args.methods]:

@@ -113,7 +113,7 @@ class ObservationEncoder(LeafSystem):
     def HoldFrames(self, context: Context) -> None:
         """In `context` (this encoder's own), render no more frames: `observation` keeps the last
         one. For simulations in which no block reads the images (DAgger's forks, which only the
-        privileged teacher drives: a fifth of a DAgger episode's time went to their frames)."""
+        privileged teacher drives: a sixth of a DAgger episode's time went to their frames)."""
         context.get_mutable_numeric_parameter(self._rendering).SetAtIndex(0, 0.0)
 
     def _Encode(self, context: Context, discrete_state: DiscreteValues) -> None:

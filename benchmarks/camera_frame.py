@@ -53,7 +53,8 @@ from nauts_drake.spec.diagram import LoadDiagramSpec  # noqa: E402
 def FrozenScene(diagram: str, at_time: float):
     """The camera's render geometry at `at_time` s of the shipped diagram: a list of (name,
     shape, X_WG, perception properties), the camera's world pose X_WC, its colour and depth
-    cameras, and the images the camera itself rendered then."""
+    cameras, the images the camera itself rendered then, and the grass as recordings draw it
+    (a third of the blades, in one plain colour), posed alike."""
     spec = LoadDiagramSpec(diagram, ["controller=!GoToGoal {}"])
     built = BuildDiagram(spec)
     simulator = Simulator(built.diagram)
@@ -69,12 +70,20 @@ def FrozenScene(diagram: str, at_time: float):
     for g in inspector.GetAllGeometryIds(Role.kPerception):
         geometry.append((inspector.GetName(g), inspector.GetShape(g), query.GetPoseInWorld(g),
                          PerceptionProperties(inspector.GetPerceptionProperties(g))))
+    plant_scene = built.diagram.GetSubsystemByName("scene_graph")
+    plant_query = plant_scene.get_query_output_port().Eval(
+        plant_scene.GetMyContextFromRoot(context))
+    plant_inspector = plant_query.inspector()
+    fewer_blades = [(plant_inspector.GetName(g), plant_inspector.GetShape(g),
+                     plant_query.GetPoseInWorld(g), PerceptionProperties())
+                    for g in plant_inspector.GetAllGeometryIds(Role.kIllustration)
+                    if "grass" in plant_inspector.GetName(g)]
     X_WC = query.GetPoseInWorld(sensor.default_parent_frame_id()) @ sensor.default_X_PB()
     sensor_context = sensor.GetMyContextFromRoot(context)
     images = (np.array(sensor.color_image_output_port().Eval(sensor_context).data),
               np.array(sensor.depth_image_32F_output_port().Eval(sensor_context).data))
     return (geometry, X_WC, sensor.default_color_render_camera(),
-            sensor.default_depth_render_camera(), images)
+            sensor.default_depth_render_camera(), images, fewer_blades)
 
 
 class Variant:
@@ -145,13 +154,16 @@ def GlAvailable() -> str:
 
 
 def Measure(diagram: str, at_time: float, repeats: int) -> None:
-    geometry, X_WC, color, depth, images = FrozenScene(diagram, at_time)
+    geometry, X_WC, color, depth, images, fewer_blades = FrozenScene(diagram, at_time)
     grass = [g for g in geometry if "grass" in g[0]]
     terrain = [g for g in geometry if "terrain" in g[0]]
     in_view = [g for g in geometry if InFrustum(g, X_WC, color)]
     subsets = {"shipped (all geometry, sun, 64 x 48)": geometry,
                "frustum-culled by us (what VTK culls itself)": in_view,
-               "no grass": [g for g in geometry if g not in grass], "terrain only": terrain,
+               "no grass": [g for g in geometry if g not in grass],
+               "grass with a third of its blades (as recordings draw it)":
+                   [g for g in geometry if g not in grass] + fewer_blades,
+               "terrain only": terrain,
                "nothing (clear only)": []}
     variants = {
         "shipped (all geometry, sun, 64 x 48)": Variant(MakeSceneRenderer(), geometry, color,
@@ -162,7 +174,7 @@ def Measure(diagram: str, at_time: float, repeats: int) -> None:
         "32 x 24": Variant(MakeSceneRenderer(), geometry, color, depth, (32, 24)),
         "128 x 96": Variant(MakeSceneRenderer(), geometry, color, depth, (128, 96)),
     }
-    vertices = {id(g): len(Vertices(g)) for g in geometry}
+    vertices = {id(g): len(Vertices(g)) for g in geometry + fewer_blades}
     same = {name: np.array_equal(np.array(v.Color(X_WC).data), images[0])
             and np.array_equal(np.array(v.Depth(X_WC).data), images[1])
             for name, v in variants.items()}

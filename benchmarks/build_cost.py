@@ -45,16 +45,12 @@ def RowByRowRows(out: io.StringIO, tag: str, rows: np.ndarray, fmt: str,
 
 
 def RowByRowCollisionObj(tmap, type_index: int) -> str:
-    """Before: the ground's collision OBJ formatted row by row (the shipped function's text,
-    rebuilt from it so that only the formatting differs)."""
-    text = SHIPPED[1](tmap, type_index)
-    lines = text.splitlines()
-    rows = [line.split()[1:] for line in lines[1:]]
-    out = [lines[0]]
-    out += [f"v {float(x):.4f} {float(y):.4f} {float(z):.4f}" if line.startswith("v ")
-            else f"f {int(x)} {int(y)} {int(z)}" for line, (x, y, z) in zip(lines[1:], rows,
-                                                                               strict=True)]
-    return "\n".join(out) + "\n"
+    """Before: the ground's collision OBJ formatted row by row."""
+    vertices, faces = patchwork.TypeCollisionMesh(tmap, type_index)
+    lines = [f"# nauts-drake terrain: {tmap.type_names[type_index]}"]
+    lines += [f"v {x:.4f} {y:.4f} {z:.4f}" for x, y, z in vertices]
+    lines += [f"f {p} {q} {r}" for p, q, r in faces.tolist()]
+    return "\n".join(lines) + "\n"
 
 
 def Formatters(before: bool) -> None:

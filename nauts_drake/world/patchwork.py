@@ -273,6 +273,16 @@ def BandNoise(rng: np.random.Generator, shape: tuple[int, int], spacing: float,
 
 def TypeCollisionObj(tmap: TerrainMap, type_index: int) -> str:
     """OBJ text (top surface only, faces up) of the ground triangles of one type."""
+    vertices, faces = TypeCollisionMesh(tmap, type_index)
+    # One `%` over all rows: the same text as row by row, several times faster.
+    return (f"# nauts-drake terrain: {tmap.type_names[type_index]}\n"
+            + ("v %.4f %.4f %.4f\n" * len(vertices)) % tuple(vertices.ravel().tolist())
+            + ("f %d %d %d\n" * len(faces)) % tuple(faces.ravel().tolist()))
+
+
+def TypeCollisionMesh(tmap: TerrainMap, type_index: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ground triangles of one type: vertices (n, 3) world metres, faces (m, 3) 1-based
+    (OBJ's) and counter-clockwise seen from above."""
     field = tmap.field
     nx, ny = field.z.shape
     idx = np.arange(nx * ny).reshape(nx, ny)
@@ -281,15 +291,9 @@ def TypeCollisionObj(tmap: TerrainMap, type_index: int) -> str:
     faces = np.concatenate([np.stack([a, b, c], -1)[tmap.tri_type[..., 0] == type_index],
                             np.stack([a, c, d], -1)[tmap.tri_type[..., 1] == type_index]])
     used, faces = np.unique(faces, return_inverse=True)
-    faces = faces.reshape(-1, 3) + 1
-    xs = field.x0 + (used // ny) * field.dx
-    ys = field.y0 + (used % ny) * field.dy
-    zs = field.z.ravel()[used]
-    # One `%` over all rows: the same text as row by row, several times faster.
-    vertices = np.stack([xs, ys, zs], axis=1).ravel().tolist()
-    return (f"# nauts-drake terrain: {tmap.type_names[type_index]}\n"
-            + ("v %.4f %.4f %.4f\n" * len(xs)) % tuple(vertices)
-            + ("f %d %d %d\n" * len(faces)) % tuple(faces.ravel().tolist()))
+    vertices = np.stack([field.x0 + (used // ny) * field.dx, field.y0 + (used % ny) * field.dy,
+                         field.z.ravel()[used]], axis=1)
+    return vertices, faces.reshape(-1, 3) + 1
 
 
 @dc.dataclass

@@ -8,9 +8,10 @@ Every campaign or bench trial on a new seed or course builds a new world: its te
 and grass cells' meshes are formatted as OBJ text and written to the mesh cache before Drake
 reads them. Each build here gets an empty cache folder (`NAUTS_DRAKE_CACHE`), so it pays that
 cost; the two formatters alternate seed by seed, and both write the same files (checked: every
-file of the two caches is compared byte for byte). The last column is a second build of the
+file of the two caches is compared byte for byte). The last row is a second build of the
 same world with its cache warm, as a bench trial of another method on the same course pays.
-Medians over the seeds, in seconds.
+Medians over the seeds, in seconds, with the time spent formatting the text alone (timed
+inside the build, so it is steadier than the builds' totals on a busy machine).
 """
 
 from __future__ import annotations
@@ -53,9 +54,27 @@ def RowByRowCollisionObj(tmap, type_index: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+FORMATTING = [0.0]
+"""Seconds spent formatting OBJ text since the last `Formatters` call."""
+TO_TEXT = meshes.ObjBuilder.ToText
+
+
+def Timed(function):
+    def Wrapper(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return function(*args, **kwargs)
+        finally:
+            FORMATTING[0] += time.perf_counter() - start
+    return Wrapper
+
+
 def Formatters(before: bool) -> None:
-    meshes._write_rows, patchwork.TypeCollisionObj = (
-        (RowByRowRows, RowByRowCollisionObj) if before else SHIPPED)
+    rows, collision = (RowByRowRows, RowByRowCollisionObj) if before else SHIPPED
+    meshes._write_rows = rows
+    patchwork.TypeCollisionObj = Timed(collision)
+    meshes.ObjBuilder.ToText = Timed(TO_TEXT)
+    FORMATTING[0] = 0.0
 
 
 def Build(diagram: str, controller: str, seed: int, cache: Path) -> float:
@@ -83,6 +102,7 @@ def main() -> int:
     diagram = (args.diagram if args.diagram.endswith(".yaml")
                else str(REPO / "diagrams" / f"{args.diagram}.yaml"))
     times: dict[str, list[float]] = {"before": [], "after": [], "after, cache warm": []}
+    formatting: dict[str, list[float]] = {"before": [], "after": []}
     same = True
     Build(diagram, args.controller, args.first_seed - 1, Path(tempfile.mkdtemp()))  # imports
     with tempfile.TemporaryDirectory() as folder:
@@ -93,6 +113,7 @@ def main() -> int:
                 Formatters(before=setting == "before")
                 caches[setting] = Path(folder) / f"{setting}_{seed}"
                 times[setting].append(Build(diagram, args.controller, seed, caches[setting]))
+                formatting[setting].append(FORMATTING[0])
             times["after, cache warm"].append(
                 Build(diagram, args.controller, seed, caches["after"]))
             same = same and SameFiles(caches["before"], caches["after"])
@@ -102,9 +123,11 @@ def main() -> int:
     median = {name: float(np.median(v)) for name, v in times.items()}
     print(f"\n{Path(diagram).stem}, {args.controller}, {args.seeds} new worlds "
           f"(medians; the two caches' files the same byte for byte: {'yes' if same else 'NO'})\n")
-    print("| build | seconds | before / this |\n|---|---:|---:|")
+    print("| build | seconds | before / this | of which formatting OBJ text (s) |\n"
+          "|---|---:|---:|---:|")
     for name, seconds in median.items():
-        print(f"| {name} | {seconds:.2f} | {median['before'] / seconds:.2f}x |")
+        text = (f"{np.median(formatting[name]):.2f}" if name in formatting else "none (cached)")
+        print(f"| {name} | {seconds:.2f} | {median['before'] / seconds:.2f}x | {text} |")
     return 0 if same else 1
 
 

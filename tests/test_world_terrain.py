@@ -268,8 +268,8 @@ def test_a_goal_on_a_trunk_is_refused_naming_the_trunk(tmp_path, capsys):
 
 
 def test_mesh_text_is_the_same_as_formatting_row_by_row():
-    """The meshes' OBJ text is formatted in one `%` over all rows (a new world's meshes took 2 s
-    row by row); Drake parses the text, so it must be the very same text, byte for byte."""
+    """The meshes' OBJ text is formatted in one `%` over all rows (half the time of row by
+    row); Drake parses the text, so it must be the very same text, byte for byte."""
     rng = np.random.default_rng(3)
     vertices = rng.normal(0.0, 30.0, (500, 3))
     vertices[:5] = [[-0.0, 0.0005, -0.0005], [1e5, -1e-9, 2.0], [0.1235, 0.1245, -2.5],

@@ -114,8 +114,8 @@ class ObjBuilder:
 def _write_rows(out: io.StringIO, tag: str, rows: np.ndarray, fmt: str,
                 per_column: int = 1) -> None:
     """`tag` and the row's values in `fmt` (each of `per_column` values), one line per row.
-    One `%` over every row at once: the same text as formatting row by row, 3-5x faster (a
-    new world's meshes took 2 s to format row by row)."""
+    One `%` over every row at once: the same text as formatting row by row, in half the time
+    (a new tall_grass world's meshes: 0.57 s against 1.25 s, benchmarks/build_cost.py)."""
     if len(rows) == 0:
         return
     line = tag + (" " + fmt) * (rows.shape[1] // per_column) + "\n"

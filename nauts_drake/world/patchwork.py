@@ -274,7 +274,7 @@ def BandNoise(rng: np.random.Generator, shape: tuple[int, int], spacing: float,
 def TypeCollisionObj(tmap: TerrainMap, type_index: int) -> str:
     """OBJ text (top surface only, faces up) of the ground triangles of one type."""
     vertices, faces = TypeCollisionMesh(tmap, type_index)
-    # One `%` over all rows: the same text as row by row, several times faster.
+    # One `%` over all rows: the same text as row by row, in about half the time.
     return (f"# nauts-drake terrain: {tmap.type_names[type_index]}\n"
             + ("v %.4f %.4f %.4f\n" * len(vertices)) % tuple(vertices.ravel().tolist())
             + ("f %d %d %d\n" * len(faces)) % tuple(faces.ravel().tolist()))

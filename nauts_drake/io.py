@@ -8,6 +8,7 @@ temporary file is removed and the destination is left untouched.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import tempfile
 from collections.abc import Iterator
@@ -183,6 +184,20 @@ def ReadModelNpz(path: str | Path, file_format: str, version: int,
         except unreadable as e:
             raise error(f"{name}: corrupted model file ({e})") from e
     return header, arrays
+
+
+_FILE_DIGESTS: dict[tuple[str, int, int], str] = {}
+
+
+def FileDigest(path: str | Path) -> str:
+    """sha256 (first 16 hex digits) of a file's bytes, kept per (path, size, mtime) for this
+    process: a bench run names the same five models in every trial's identity."""
+    path = Path(path)
+    stat = path.stat()
+    key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns)
+    if key not in _FILE_DIGESTS:
+        _FILE_DIGESTS[key] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    return _FILE_DIGESTS[key]
 
 
 class OutputBatch:

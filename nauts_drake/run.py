@@ -267,5 +267,8 @@ def _AddTerrainAndPolicyLabels(logs: dict[str, np.ndarray], built: BuiltDiagram)
     logs["terrain_type_names"] = np.array(unique, dtype=str)
     logs["terrain_type"] = np.array([unique.index(n) for n in names], dtype=np.int32)
     if POLICY_WEIGHTS in logs and isinstance(built.controller, Diagram):
-        negotiator = built.controller.GetSubsystemByName("nauts.negotiator")
-        logs["policy_names"] = np.array(negotiator.policies, dtype=str)
+        # The system whose weights the controller exports: NAUTS's negotiator, or the learned
+        # oracle's switch; each names its policies in the weights' order.
+        weighing = next(system for system in built.controller.GetSystems()
+                        if hasattr(system, "policies") and system.HasOutputPort(POLICY_WEIGHTS))
+        logs["policy_names"] = np.array(weighing.policies, dtype=str)

@@ -1,5 +1,5 @@
-"""`nauts-drake bench generate|run|report|competence|power|diff|rejudge`: the benchmark of
-generated courses (docs/benchmark.md)."""
+"""`nauts-drake bench generate|run|report|competence|power|oracle-table|diff|rejudge`: the
+benchmark of generated courses (docs/benchmark.md)."""
 
 from __future__ import annotations
 
@@ -113,6 +113,22 @@ def AddParser(commands, groups: OptionGroups) -> None:
     power.add_argument("--workers", type=int, default=2, metavar="K",
                        help="workers the hours are divided by (default 2)")
     power.set_defaults(run=RunPower)
+
+    oracle_table = actions.add_parser(
+        "oracle-table", parents=[groups.common],
+        help="write the learned oracle's table from the dev rows of the five policies alone",
+        description="From a records folder of the `dev` suite (a `test` folder is refused): per "
+        "section type, the learned policy alone with the highest crossing rate, then the lowest "
+        "median pace, on the pairs all five ran (the qualification's rule); a type none entered "
+        "gets the policy with the best mean score. `!OracleLearned` (bench method "
+        "`oracle_learned`) follows it (nauts_drake.evaluation.oracle_table).")
+    oracle_table.add_argument("records", metavar="RECORDS")
+    oracle_table.add_argument("--models", default="", metavar="SET",
+                              help="the model set whose rows alone_<policy>@SET to read ('' or "
+                              "'shipped': the shipped models' rows alone_<policy>)")
+    oracle_table.add_argument("--out", required=True, metavar="NPZ",
+                              help="the table file (e.g. models/policies/oracle_learned.npz)")
+    oracle_table.set_defaults(run=RunOracleTable)
 
     rejudge = actions.add_parser(
         "rejudge", parents=[groups.common],
@@ -267,6 +283,22 @@ def RunPower(args: argparse.Namespace) -> int:
     print(FormatPower(rows, args.effect,
                       MedianTrialSeconds(trials, [args.reference, *args.methods]),
                       workers=args.workers))
+    return 0
+
+
+def RunOracleTable(args: argparse.Namespace) -> int:
+    from nauts_drake.evaluation.oracle_table import (
+        BuildLearnedOracleTable,
+        FormatLearnedOracleTable,
+    )
+    from nauts_drake.io import CheckOutputPath
+    from nauts_drake.policies.oracle_table import WriteLearnedOracleTable
+
+    out = CheckOutputPath(args.out, (".npz",), "--out")
+    table = BuildLearnedOracleTable(args.records, "" if args.models == "shipped" else args.models)
+    WriteLearnedOracleTable(out, table)
+    print(FormatLearnedOracleTable(table))
+    print(f"wrote {out}", file=sys.stderr)
     return 0
 
 

@@ -43,7 +43,7 @@ from nauts_drake.negotiation.objectives import ObjectiveConfig
 from nauts_drake.negotiation.outcome import OutcomeConfig
 from nauts_drake.negotiation.regret import RegretConfig
 from nauts_drake.prediction.batched import PRECISIONS, BatchedGpPredictor
-from nauts_drake.prediction.model_file import ReadModelFile
+from nauts_drake.prediction.model_file import ModelFile, ReadModelFile
 from nauts_drake.prediction.predictor import GpPredictor
 from nauts_drake.shipped import ResolveModelPath
 from nauts_drake.signals import (
@@ -116,7 +116,7 @@ def _SameNamedFields(settings: type, config: Nauts, **fixed):
     return settings(**fixed, **{name: getattr(config, name) for name in shared - set(fixed)})
 
 
-def _CheckObservationSize(predictor: LeafSystem, path, setup: ControllerSetup) -> None:
+def CheckObservationSize(predictor: LeafSystem, path, setup: ControllerSetup) -> None:
     if predictor.GetInputPort(OBSERVATION).size() != setup.observation_size:
         raise UserInputError(f"{path}: the model sees observations of size "
                              f"{predictor.GetInputPort(OBSERVATION).size()}, the diagram's "
@@ -128,20 +128,28 @@ def SnakeCase(name: str) -> str:
                    for i, c in enumerate(name))
 
 
-def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: ControllerSetup
-                       ) -> Diagram:
-    paths = [ResolveModelPath(p) for p in config.policies]
+def ReadPolicyModels(policies: list[str], horizon: int, dt: float, block: str = "NAUTS"
+                     ) -> tuple[list, list[ModelFile], list[str]]:
+    """(paths, model files, port names) of a controller's policy models, refused (naming the
+    file) when one's horizon or dt is not the controller's, or when two are the same policy."""
+    paths = [ResolveModelPath(p) for p in policies]
     models = [ReadModelFile(p) for p in paths]
     names = []
     for path, model in zip(paths, models, strict=True):
-        if model.horizon != config.horizon or not math.isclose(model.header["dt"], config.dt):
+        if model.horizon != horizon or not math.isclose(model.header["dt"], dt):
             raise UserInputError(f"{path}: model horizon T = {model.horizon}, dt = "
-                                 f"{model.header['dt']} does not match the NAUTS controller's "
-                                 f"horizon = {config.horizon}, dt = {config.dt}")
+                                 f"{model.header['dt']} does not match the {block} controller's "
+                                 f"horizon = {horizon}, dt = {dt}")
         names.append(SnakeCase(str(model.header["policy"])))
     if len(set(names)) != len(names):
-        raise UserInputError(f"NAUTS policies must be different policies, got {names} from "
+        raise UserInputError(f"{block} policies must be different policies, got {names} from "
                              f"{[str(p) for p in paths]}")
+    return paths, models, names
+
+
+def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: ControllerSetup
+                       ) -> Diagram:
+    paths, models, names = ReadPolicyModels(config.policies, config.horizon, config.dt)
 
     inner = DiagramBuilder()
     relative_goal = inner.AddNamedSystem("nauts.relative_goal", RelativeGoal())
@@ -172,7 +180,7 @@ def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: Controller
         predictors = inner.AddNamedSystem("nauts.predictors", BatchedGpPredictor(
             models, names, period=config.dt, precision=config.precision,
             fastmath=config.fastmath))
-        _CheckObservationSize(predictors, paths[0], setup)
+        CheckObservationSize(predictors, paths[0], setup)
         inner.ConnectInput(observation, predictors.GetInputPort(OBSERVATION))
         inner.Connect(relative_goal.GetOutputPort(RELATIVE_GOAL),
                       predictors.GetInputPort(RELATIVE_GOAL))
@@ -184,7 +192,7 @@ def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: Controller
         for name, path in zip(names, paths, strict=True):
             predictor = inner.AddNamedSystem(f"nauts.predictor.{name}", GpPredictor(
                 path, period=config.dt, dtype=PRECISIONS[config.precision]))
-            _CheckObservationSize(predictor, path, setup)
+            CheckObservationSize(predictor, path, setup)
             inner.ConnectInput(observation, predictor.GetInputPort(OBSERVATION))
             inner.Connect(relative_goal.GetOutputPort(RELATIVE_GOAL),
                           predictor.GetInputPort(RELATIVE_GOAL))

@@ -46,6 +46,7 @@ from nauts_drake.evaluation.html_report import WriteHtmlReport
 from nauts_drake.evaluation.paired import BootstrapMean, DetectableDifference, ExactMcNemar, Wilson
 from nauts_drake.evaluation.records import MachineLabel, ReadRecords, RecordPath, TrialResult
 from nauts_drake.evaluation.report import ReadTrialResult
+from nauts_drake.evaluation.room import FormatRoom, RoomRows
 from nauts_drake.evaluation.sections import IsTrue, Qualification, QualificationVerdict
 from nauts_drake.io import AtomicWriteBytes, AtomicWriteText
 
@@ -327,6 +328,12 @@ def _WriteReport(out: Path, settings: dict, trials: list[dict], sections: list[d
     paired = PairedRows(trials, reference)
     if paired:
         lines += ["", f"## Paired against `{reference}`", "", FormatPairedTable(paired)]
+    room = RoomRows(trials)
+    if room:
+        lines += ["", "## The room among the learned parts, and the share each row captures",
+                  "", "Paired on the pairs every row of the line ran (nauts_drake.evaluation."
+                  "room): the best part is the policy alone with the best mean score there.", "",
+                  FormatRoom(room)]
     qualifiers = [r for r in sections if r["method"].startswith("demo_")]
     if qualifiers:
         lines += ["", "## Qualification: the demonstrators by section type", "",

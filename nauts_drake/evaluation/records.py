@@ -30,7 +30,7 @@ import json
 import platform
 from pathlib import Path
 
-from nauts_drake.io import AtomicWriteText, UserInputError
+from nauts_drake.io import AtomicWriteText, FileDigest, UserInputError
 
 RECORD_VERSION = 3
 """2 -> 3: the identity names the model files by content (`models`)."""
@@ -172,20 +172,6 @@ def ModelDigests(files: list[tuple[str, str]]) -> dict[str, str]:
     pairs (`nauts_drake.spec.checks.ModelFiles`): equal digests, the same models, wherever the
     files lie and whatever their names."""
     return {field: FileDigest(path) for field, path in files}
-
-
-_FILE_DIGESTS: dict[tuple[str, int, int], str] = {}
-
-
-def FileDigest(path: str | Path) -> str:
-    """sha256 (first 16 hex digits) of a file's bytes, kept per (path, size, mtime) for this
-    process: a bench run names the same five models in every trial's identity."""
-    path = Path(path)
-    stat = path.stat()
-    key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns)
-    if key not in _FILE_DIGESTS:
-        _FILE_DIGESTS[key] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
-    return _FILE_DIGESTS[key]
 
 
 def TrajectoryDigest(logs: dict) -> str:

@@ -55,6 +55,7 @@ from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.shipped import ShippedPath
+from nauts_drake.spec.controllers import POLICY_NAMES
 from nauts_drake.spec.demonstrators import ORACLE_STYLES
 
 SUITES_FILE = ShippedPath("diagrams/bench/suites.yaml")
@@ -62,7 +63,7 @@ BASE_DIAGRAM = ShippedPath("diagrams/bench/base.yaml")
 SUITE_NAMES = ("dev", "test")
 REPEAT_STRIDE = 100_000
 """Scenario seed of repeat r on course c: c + r * REPEAT_STRIDE."""
-POLICIES = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")
+POLICIES = POLICY_NAMES
 """The demonstrators' tags, in `DEMONSTRATORS`' order (each names its shipped policy model)."""
 
 
@@ -155,6 +156,9 @@ def _Methods() -> dict[str, Method]:
         Method("oracle_goalward", ("controller=!OracleSwitch {preview_direction: goal}",),
                "the oracle, the ground ahead taken toward the goal, not along the heading "
                "(privileged)"),
+        Method("oracle_learned", ("controller=!OracleLearned {}",),
+               "the learned policy that did best alone on `dev` on the ground ahead, its "
+               "forecast followed (privileged; table models/policies/oracle_learned.npz)"),
     ]
     return {m.name: m for m in methods}
 

@@ -36,7 +36,6 @@ from nauts_drake.evaluation.metrics import METRICS, TrialRun
 from nauts_drake.evaluation.records import (
     CAMPAIGN_IDENTITY,
     CampaignRecordPath,
-    FileDigest,
     MakeRecord,
     ModelDigests,
     ReadRecord,
@@ -52,7 +51,7 @@ from nauts_drake.evaluation.report import (
     ReadTrialResult,
     SummarizeTrials,
 )
-from nauts_drake.io import AtomicWriteText, RemoveStaleTemps, UserInputError
+from nauts_drake.io import AtomicWriteText, FileDigest, RemoveStaleTemps, UserInputError
 from nauts_drake.jobs.executors import Executor
 from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar

@@ -45,8 +45,9 @@ class GoToGoal:
         return problems
 
 
-SHIPPED_POLICY_MODELS = [f"models/policies/{name}.npz" for name in (
-    "MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")]
+POLICY_NAMES = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")
+"""The five navigation policies (each a demonstrator's tag and a shipped model's name)."""
+SHIPPED_POLICY_MODELS = [f"models/policies/{name}.npz" for name in POLICY_NAMES]
 
 
 FORECASTS = ("batched", "separate")

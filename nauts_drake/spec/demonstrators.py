@@ -8,6 +8,7 @@ data and to bracket results as reference rows, never as a result.
 import dataclasses as dc
 
 from nauts_drake.spec.checks import Problem, Problems
+from nauts_drake.spec.controllers import POLICY_NAMES, PRECISIONS, SHIPPED_POLICY_MODELS
 from nauts_drake.spec.registry import RegisterBlock
 from nauts_drake.spec.world import TERRAIN_TYPE_NAMES
 
@@ -268,7 +269,57 @@ class OracleSwitch:
         return problems
 
 
-DAGGER_TEACHERS = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")
+LEARNED_ORACLE_TABLE = "models/policies/oracle_learned.npz"
+"""The shipped models' learned-oracle table (`nauts-drake bench oracle-table`, from `dev`)."""
+
+
+@RegisterBlock("controller", "nauts_drake.policies.oracle_learned:AddOracleLearned",
+               privileged=True, reads_camera=True)
+@dc.dataclass
+class OracleLearned:
+    """Reference row (privileged): follows the forecast of the learned policy that did best
+    alone on the section type just ahead (from the privileged map), by a table written from
+    `dev` (issue 36: the ceiling of negotiation among the learned parts).
+
+    nauts_drake.policies.oracle_learned builds it: the policies' forecasts as NAUTS makes them
+    (`nauts.predictors`), a switch by the ground ahead instead of the negotiator, NAUTS's plan
+    follower. With one policy named for every type it drives as `alone_<policy>` does."""
+
+    policies: list[str] = dc.field(default_factory=lambda: list(SHIPPED_POLICY_MODELS))
+    """The learned policies' model files, each a different policy of the table's five."""
+    table: str = LEARNED_ORACLE_TABLE
+    """The table (nauts_drake.evaluation.oracle_table): refused unless written from `dev`
+    records of these same model files."""
+    preview: float = 1.0
+    """The type this far ahead of the robot (m, along `preview_direction`) decides."""
+    preview_direction: str = "goal"
+    """`goal` (ahead along the straight line to the goal, which the steering does not swing, so
+    the choice does not chatter at a border as `heading` makes it; docs/benchmark.md) or
+    `heading` (along the estimated yaw, as `!OracleSwitch` does by default)."""
+    horizon: int = 9
+    """T, steps forecast; must match the model files."""
+    dt: float = 0.2
+    """Forecast step and predictor period, seconds; must match the model files."""
+    period: float = 0.05
+    """Plan-follower update period, seconds."""
+    precision: str = "float32"
+    """Floating point of the forecasts' kernel (as `!Nauts`'s `precision`)."""
+
+    def ModelFields(self) -> list[str]:
+        return ["policies", "table"]
+
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.OneOf(self, "preview_direction", ("heading", "goal"))
+        problems.OneOf(self, "precision", PRECISIONS)
+        problems.NonNegative(self, "preview")
+        problems.Positive(self, "dt", "period")
+        problems.Need(self.horizon >= 1, "horizon", f"must be >= 1, got {self.horizon}")
+        problems.Need(len(self.policies) >= 1, "policies", "must name at least one model file")
+        return problems
+
+
+DAGGER_TEACHERS = POLICY_NAMES
 """The demonstrators a DAgger episode can take as its teacher (by tag)."""
 
 

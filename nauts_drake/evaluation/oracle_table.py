@@ -1,0 +1,90 @@
+"""The learned oracle's table written from records: per section type, the learned policy that
+does best there alone on `dev` (issue 36: the ceiling of negotiation among the learned parts,
+`!OracleLearned`; the file's format is nauts_drake.policies.oracle_table).
+
+`BuildLearnedOracleTable(records, model_set)` reads the records of the five rows
+`alone_<policy>` (`alone_<policy>@<set>` for a model set) on the (course, seed) pairs all five
+ran, and applies the qualification's rule to them (`Qualification`: per section type the highest
+crossing rate, then the lowest median pace); a type none of them entered gets `default`, the
+policy with the highest mean score. The records must be of the `dev` suite: the table is frozen
+before any `test` row runs.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from nauts_drake.evaluation.records import ReadRecords, TrialResult
+from nauts_drake.evaluation.sections import Qualification
+from nauts_drake.policies.oracle_table import (
+    POLICIES,
+    TABLE_SUITE,
+    LearnedOracleTable,
+    OracleTableError,
+)
+
+
+def BuildLearnedOracleTable(records: str | Path, model_set: str = "") -> LearnedOracleTable:
+    """The table of the `alone_*` rows (of `model_set`, "" for the shipped models) in a
+    records folder (see the module docstring)."""
+    folder = Path(records)
+    suffix = f"@{model_set}" if model_set else ""
+    rows = {f"alone_{p}{suffix}": p for p in POLICIES}
+    found = [r for r in ReadRecords(folder) if r["method"] in rows]
+    missing = sorted(set(rows) - {r["method"] for r in found})
+    if missing:
+        raise OracleTableError(f"{folder}: no records of {', '.join(missing)} (run `bench run "
+                               f"--suite dev --methods {' '.join(missing)}` first)")
+    suites = sorted({str(r["suite"]) for r in found})
+    if suites != [TABLE_SUITE]:
+        raise OracleTableError(f"{folder}: the rows are of suite {', '.join(suites)}; a learned "
+                               f"oracle's table comes from `{TABLE_SUITE}` only (it is frozen "
+                               "before `test` runs)")
+    versions = sorted({int(r["generator_version"]) for r in found})
+    if len(versions) != 1:
+        raise OracleTableError(f"{folder}: records of generator versions {versions}")
+    pairs = set.intersection(*({(int(r["course"]), int(r["seed"])) for r in found
+                                if r["method"] == method} for method in rows))
+    if not pairs:
+        raise OracleTableError(f"{folder}: the five rows share no (course, seed) pair")
+    models: dict[str, str] = {}
+    crossings, scores = [], {p: [] for p in POLICIES}
+    for record in found:
+        policy = rows[record["method"]]
+        digests = sorted(set(record.get("models", {}).values()))
+        if len(digests) != 1 or models.setdefault(policy, digests[0]) != digests[0]:
+            raise OracleTableError(f"{folder}: the records of {record['method']} name model "
+                                   f"files {digests} and {models.get(policy)}: one model per row")
+        if (int(record["course"]), int(record["seed"])) not in pairs:
+            continue
+        result = TrialResult(record)
+        scores[policy].append(float(result["score"]))
+        crossings += [{**crossing, "method": policy} for crossing in result.get("sections", [])]
+    cells_by_type, best = Qualification(crossings)
+    default = max(POLICIES, key=lambda p: (float(np.mean(scores[p])), -POLICIES.index(p)))
+    cells = {t: {p: [c.crossed, c.attempts, c.median_pace] for p, c in by_policy.items()}
+             for t, by_policy in sorted(cells_by_type.items())}
+    return LearnedOracleTable(TABLE_SUITE, versions[0], str(records), model_set, models,
+                              dict(sorted(best.items())), default, len(pairs), cells)
+
+
+def FormatLearnedOracleTable(table: LearnedOracleTable) -> str:
+    """The table as markdown: per type, each policy's crossed / entered and median pace, the
+    choice in bold."""
+    lines = [f"Learned oracle's table from `{table.records}` ({table.suite}, generator version "
+             f"{table.generator_version}, {table.pairs} pairs per policy, models "
+             f"{table.model_set or 'shipped'}); default {table.default}.", "",
+             "| type | " + " | ".join(POLICIES) + " | follows |", "|---|" + "---:|" *
+             len(POLICIES) + "---|"]
+    for section_type, by_policy in table.cells.items():
+        cells = []
+        for policy in POLICIES:
+            crossed, entered, pace = by_policy.get(policy, [0, 0, math.nan])
+            text = f"{crossed}/{entered}" + ("" if math.isnan(pace) else f" ({pace:.2f} s/m)")
+            cells.append(f"**{text}**" if table.choices.get(section_type) == policy else text)
+        lines.append(f"| {section_type} | " + " | ".join(cells)
+                     + f" | {table.Choice(section_type)} |")
+    return "\n".join(lines)

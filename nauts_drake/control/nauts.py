@@ -157,15 +157,17 @@ def AddNautsController(builder: DiagramBuilder, config: Nauts, setup: Controller
     regret = _SameNamedFields(RegretConfig, config, variant=config.regret)
     outcome = _SameNamedFields(OutcomeConfig, config)
     reach = max(float(m.header["goal_reach"]) for m in models)
-    initial_v = None
-    if config.v_start == "trained":
+    trained_v = None
+    if config.ReadsVFile():
         from nauts_drake.negotiation.training import ReadNegotiationFile
 
-        _, initial_v = ReadNegotiationFile(ResolveModelPath(config.v_file), names,
+        _, trained_v = ReadNegotiationFile(ResolveModelPath(config.v_file), names,
                                            setup.observation_size)
     negotiator = inner.AddNamedSystem("nauts.negotiator", Negotiator(
         names, config.horizon, setup.observation_size, config.dt, config.negotiation_period,
-        objective, regret, reach, outcome, initial_v))
+        objective, regret, reach, outcome,
+        initial_v=trained_v if config.v_start == "trained" else None,
+        prior_v=trained_v if config.v_prior_weight > 0 else None))
     follower = inner.AddNamedSystem("nauts.plan_follower",
                                     PlanFollower(config.horizon, config.dt, config.period))
 

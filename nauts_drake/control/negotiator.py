@@ -24,6 +24,10 @@ made `outcome_steps` ticks before: the progress each policy's forecast promised 
 estimated progress made since, and the running outcome regret O (N) is added to every step of
 each policy's regret before the negotiation.
 
+With a V* prior (`ObjectiveConfig.v_prior_weight` > 0) every negotiation is also pulled toward
+the trained V*'s weights for the current observation (`prior_v`, a constant of the system, not
+state: training fixed it).
+
 State (discrete, in the Context, warm-started across updates): the weights (N, 1/N at first),
 V (N x q, zeros at first, or the trained V* of `initial_v`), the regrets (N x T), the plan
 (2 T), the plan's time t_p (-1 before the first) and the last negotiation's time. With the
@@ -70,7 +74,7 @@ class Negotiator(LeafSystem):
     def __init__(self, policies: list[str], horizon: int, observation_size: int, dt: float,
                  negotiation_period: float, objective: ObjectiveConfig, regret: RegretConfig,
                  goal_reach: float, outcome: OutcomeConfig | None = None,
-                 initial_v: np.ndarray | None = None):
+                 initial_v: np.ndarray | None = None, prior_v: np.ndarray | None = None):
         super().__init__()
         if not policies:
             raise ValueError("the negotiator needs at least one policy")
@@ -99,6 +103,10 @@ class Negotiator(LeafSystem):
                              f"{np.shape(initial_v)}")
         self._v = self.DeclareDiscreteState(np.zeros(n * observation_size) if initial_v is None
                                             else np.asarray(initial_v, float).ravel())
+        if objective.v_prior_weight > 0 and np.shape(prior_v) != (n, observation_size):
+            raise ValueError(f"v_prior_weight > 0 needs prior_v ({n}, {observation_size}), got "
+                             f"{None if prior_v is None else np.shape(prior_v)}")
+        self._prior_v = None if prior_v is None else np.asarray(prior_v, np.float64)
         self._regrets = self.DeclareDiscreteState(np.zeros(n * t))
         self._plan = self.DeclareDiscreteState(np.zeros(2 * t))
         self._plan_time = self.DeclareDiscreteState([-1.0])
@@ -160,7 +168,7 @@ class Negotiator(LeafSystem):
         if now - last >= self.negotiation_period - 1e-9:
             V = context.get_discrete_state(self._v).value().reshape(n, -1)
             new_weights, new_v, ok = NegotiationStep(self.objective, weights, V, observation,
-                                                     regrets)
+                                                     regrets, self._prior_v)
             if ok:
                 weights = new_weights
                 state.set_value(self._weights, weights)

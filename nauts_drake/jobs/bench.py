@@ -134,6 +134,13 @@ def _Methods() -> dict[str, Method]:
                "puts the policies' usual spread of 0.016 m^2 at 8, the progress term's scale)"),
         Method("nauts_trained", ("controller=!Nauts {v_start: trained}",),
                "NAUTS started from V* trained per Eq. 3 (models/policies/negotiation.npz)"),
+        Method("nauts_v_prior", ("controller=!Nauts {v_start: trained, v_prior_weight: 1.0}",),
+               "NAUTS from V* with every negotiation pulled toward V*'s weights (kappa 1: as "
+               "much as one forecast step at the largest regret)"),
+        Method("nauts_v_prior_strong",
+               ("controller=!Nauts {v_start: trained, v_prior_weight: 9.0}",),
+               "NAUTS with the V* prior at kappa 9 (a whole horizon at the largest regret: "
+               "the trained weights lead)"),
         Method("uniform_blend", ("controller=!Nauts {objective: uniform}",),
                "the five forecasts blended with w = 1/N (negotiation off)"),
         *(Method(f"alone_{p}", (f"controller=!Nauts {{policies: [models/policies/{p}.npz]}}",),

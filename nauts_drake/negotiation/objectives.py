@@ -9,6 +9,10 @@ paper's V (N, q) -- the observation o (q,) and the regrets r (N, T) of the curre
   warm-started from V (`nauts_drake.negotiation.solver.Solve`). Faithful; what it does is in
   docs/negotiation.md (the lowest-regret policy can get weight 0).
 - `paper_normalize`: the printed closed form, V rescaled so that the weights sum to one.
+  Both take a V* prior (`v_prior_weight` > 0, issue 37): Eq. 4 plus kappa lambda3 max|r|^2
+  |w - p|^2 with p = V* o normalized (`PriorWeights`; the solver's `prior`), so the weights on
+  unseen ground start from what training learned about similar observations and the online
+  regrets move them from there (0: the paper, bit for bit).
 - `hedge`: exponential weights over the discounted excess regret
   R_i = sum_k beta^(k-1) (r[i, k] - r*_k),  r*_k = min_i r[i, k]:
   w ∝ w_prev * exp(-R / tau), then mixed with the uniform share gamma / N. It is the
@@ -66,6 +70,10 @@ def RegisterObjective(name: str, uses_v: bool = False
     return register
 
 
+PRIOR_OBJECTIVES = ("paper", "paper_normalize")
+"""The objectives that take a V* prior (`v_prior_weight`)."""
+
+
 @dc.dataclass
 class ObjectiveConfig:
     name: str = "hedge"
@@ -89,6 +97,9 @@ class ObjectiveConfig:
     """paper: weight of the regret fit (paper: 1)."""
     lambda4: float = 0.1
     """paper: weight of the exploration norm (paper: 0.1)."""
+    v_prior_weight: float = 0.0
+    """paper, paper_normalize: kappa, the pull toward the trained V*'s weights (the solver's
+    `prior`; 0 = off, the paper)."""
 
     def __post_init__(self):
         if self.name not in OBJECTIVES:
@@ -102,6 +113,11 @@ class ObjectiveConfig:
             raise ValueError(f"discount must be in (0, 1], got {self.discount}")
         if not (0.0 <= self.uniform_mix < 1.0):
             raise ValueError(f"uniform_mix must be in [0, 1), got {self.uniform_mix}")
+        if not self.v_prior_weight >= 0.0 or (self.v_prior_weight > 0.0
+                                              and self.name not in PRIOR_OBJECTIVES):
+            raise ValueError(f"v_prior_weight must be >= 0, and > 0 only with "
+                             f"{' or '.join(PRIOR_OBJECTIVES)}, got {self.v_prior_weight} "
+                             f"with {self.name}")
         if not (0.0 <= self.w_min < 1.0) or not self.lambda4 >= 0.0:
             raise ValueError(f"need 0 <= w_min < 1 and lambda4 >= 0, got w_min={self.w_min}, "
                              f"lambda4={self.lambda4}")
@@ -154,41 +170,61 @@ def Softmax(logits: np.ndarray) -> np.ndarray:
 
 
 def NegotiationStep(config: ObjectiveConfig, w_prev: np.ndarray, V: np.ndarray,
-                    o: np.ndarray, r: np.ndarray) -> StepResult:
+                    o: np.ndarray, r: np.ndarray, prior_v: np.ndarray | None = None
+                    ) -> StepResult:
     """One negotiation: (weights (N,), V (N, q), ok). Not ok: a non-finite input or a failed
-    solve; then the previous weights and V come back unchanged."""
+    solve; then the previous weights and V come back unchanged. `prior_v` (N, q): the trained
+    V* that `v_prior_weight` > 0 pulls the weights toward (read only then)."""
     o = np.asarray(o, np.float64)
     r = np.asarray(r, np.float64)
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(o))):
         return w_prev, V, False
     if r.shape[0] == 1:
         return np.ones(1), V, True
+    if config.v_prior_weight > 0.0:
+        if prior_v is None:
+            raise ValueError("v_prior_weight > 0 needs the trained V* (prior_v)")
+        return OBJECTIVES[config.name].step(config, w_prev, V, o, r,
+                                            prior=PriorWeights(prior_v, o))
     return OBJECTIVES[config.name].step(config, w_prev, V, o, r)
 
 
+def PriorWeights(prior_v: np.ndarray, o: np.ndarray) -> np.ndarray:
+    """The prior's weights for observation `o`: p = V* o / sum(V* o) (Eq. 3's V* sums to one on
+    its training observations, about one elsewhere); uniform when that sum is not positive or
+    not finite."""
+    w = np.asarray(prior_v, np.float64) @ np.asarray(o, np.float64)
+    total = float(w.sum())
+    if not (np.all(np.isfinite(w)) and total > 1e-12):
+        return np.full(w.shape[0], 1.0 / w.shape[0])
+    return w / total
+
+
 def _Alg1(config: ObjectiveConfig, w_prev: np.ndarray, V: np.ndarray, o: np.ndarray,
-          r: np.ndarray, constraint: str) -> StepResult:
+          r: np.ndarray, constraint: str, prior: np.ndarray | None) -> StepResult:
     # Imported here: the objectives' names are read when a spec loads, the solver (scipy,
     # osqp) only when a paper objective negotiates.
     from nauts_drake.negotiation.solver import NegotiationConfig, Solve
 
     solved = Solve(o, r, V0=V if np.any(V) else None,
                    config=NegotiationConfig(solver="alg1", constraint=constraint,
-                                            lambda3=config.lambda3, lambda4=config.lambda4),
-                   fallback_weights=w_prev)
+                                            lambda3=config.lambda3, lambda4=config.lambda4,
+                                            prior=config.v_prior_weight),
+                   fallback_weights=w_prev, prior_weights=prior)
     return (solved.weights, solved.V, True) if solved.ok else (w_prev, V, False)
 
 
 @RegisterObjective("paper", uses_v=True)
-def PaperStep(config, w_prev, V, o, r) -> StepResult:
-    """Eq. 4 by Alg. 1 with the constraint restored (`lagrange`), warm-started from V."""
-    return _Alg1(config, w_prev, V, o, r, "lagrange")
+def PaperStep(config, w_prev, V, o, r, prior=None) -> StepResult:
+    """Eq. 4 by Alg. 1 with the constraint restored (`lagrange`), warm-started from V; with
+    `prior` (N,) weights, pulled toward them by `v_prior_weight`."""
+    return _Alg1(config, w_prev, V, o, r, "lagrange", prior)
 
 
 @RegisterObjective("paper_normalize", uses_v=True)
-def PaperNormalizeStep(config, w_prev, V, o, r) -> StepResult:
+def PaperNormalizeStep(config, w_prev, V, o, r, prior=None) -> StepResult:
     """Alg. 1's printed closed form, V rescaled so that the weights sum to one."""
-    return _Alg1(config, w_prev, V, o, r, "normalize")
+    return _Alg1(config, w_prev, V, o, r, "normalize", prior)
 
 
 @RegisterObjective("hedge")

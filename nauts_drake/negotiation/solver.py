@@ -112,6 +112,12 @@ class NegotiationConfig:
     (o, r) pairs (``SolveWindow``) so V maps observations to terrain-dependent weights; 1 is the
     paper."""
 
+    prior: float = 0.0
+    """kappa, the pull toward prior weights p (``Solve``'s ``prior_weights``, e.g. the trained
+    V* o): the term ``kappa lambda3 max|r|^2 ||w - p||^2`` is added to Eq. 4, i.e. kappa in units
+    of one policy's regret fit after the regrets are divided by max|r| (each a_i is at most T).
+    0 (the paper) leaves the solve as it was, bit for bit."""
+
 
 @dataclass
 class NegotiationResult:
@@ -159,6 +165,7 @@ def Solve(
     workspace: "OsqpWorkspace | None" = None,
     fallback_weights: np.ndarray | None = None,
     v0_factors: tuple[np.ndarray, np.ndarray] | None = None,
+    prior_weights: np.ndarray | None = None,
 ) -> NegotiationResult:
     """Negotiate the policy weights for observation ``o`` (q,) and regrets ``r`` (N, T).
 
@@ -175,6 +182,11 @@ def Solve(
         v0_factors: ``(w0, o0)`` with ``V0 == outer(w0, o0) / |o0|^2`` (true of every V this
             module returns; trusted, not checked): reads ``||V0||_E`` and ``V0 o`` in O(N) and
             O(q) instead of O(N q). ``WarmStartedNegotiation`` passes it.
+        prior_weights: (N,) finite weights summing to 1 that ``config.prior > 0`` pulls toward
+            (a V* prior: ``nauts_drake.negotiation.objectives.PriorWeights``). The pull enters
+            every subproblem as ``a_i + kappa`` and ``b_i + kappa p_i``: V's rows stay multiples
+            of ``o``, since a prior ``kappa / 2 ||V - V*||_F^2`` in V moves only the components
+            of V* along ``o`` into the weights (its other components never reach ``V o``).
 
     Raises:
         ValueError: on wrong shapes or an invalid config (programming errors); bad *values*
@@ -228,6 +240,12 @@ def Solve(
     # gamma = rho / (2 lambda3 kappa^2 |o|^2); dividing step by step keeps it from a 0 / 0.
     ridge_per_rho = 1.0 / (2.0 * config.lambda3) / kappa / kappa / o_sq if kappa > 0.0 else 0.0
     n_c = n * c
+    if config.prior > 0.0 and prior_weights is not None:
+        p = np.asarray(prior_weights, dtype=np.float64)
+        if p.shape != (n,):
+            raise ValueError(f"prior_weights must be ({n},), got {p.shape}")
+        a, b = a + config.prior, b + config.prior * p
+        n_c += config.prior * float(p @ p)  # kappa ||w - p||^2 = kappa (|w|^2 - 2 p.w + |p|^2)
     # The loop below runs on plain float lists: with N ~ 5, Python arithmetic beats numpy's
     # per-call overhead (this is what keeps a solve near 40 us).
     a_l, b_l = a.tolist(), b.tolist()
@@ -597,6 +615,8 @@ def _check_config(config: NegotiationConfig) -> None:
         raise ValueError("window must be >= 1; window > 1 needs alg1 with constraint='lagrange'")
     if not np.isfinite(config.w_min) or not config.ridge_floor > 0.0:
         raise ValueError("w_min must be finite and ridge_floor > 0")
+    if not (math.isfinite(config.prior) and config.prior >= 0.0):
+        raise ValueError(f"prior must be finite and >= 0, got {config.prior}")
 
 
 def _checked_v0(V0: np.ndarray | None, n: int, q: int) -> np.ndarray | None:

@@ -115,6 +115,13 @@ class Nauts:
     v_file: str = "models/policies/negotiation.npz"
     """The negotiation file of `v_start: trained` (absolute, or relative to the working
     directory or the project); its policies must be `policies`, in that order."""
+    v_prior_weight: float = 0.0
+    """The V* prior (issue 37; objectives paper and paper_normalize): kappa, the pull of every
+    negotiation toward the weights of the trained V* (`v_file`) for the current observation,
+    p = V* o / sum(V* o), in units of one policy's regret fit after the regrets are divided by
+    their largest (a_i <= T = 9). 0: the paper, bit for bit. It keeps V near V* along the
+    observation, which `v_start: trained` alone does not (Alg. 1 reaches the same weights from
+    any start, docs/nauts.md)."""
     outcome_weight: float = 0.0
     """The outcome regret (nauts_drake.negotiation.outcome): what the ground yielded after each
     plan, held against the progress each followed forecast promised, added to Eq. 2 at this
@@ -143,7 +150,10 @@ class Nauts:
     trajectory on any CPU"). Off: the same bits on any x86-64 CPU."""
 
     def ModelFields(self) -> list[str]:
-        return ["policies", *(["v_file"] if self.v_start == "trained" else [])]
+        return ["policies", *(["v_file"] if self.ReadsVFile() else [])]
+
+    def ReadsVFile(self) -> bool:
+        return self.v_start == "trained" or self.v_prior_weight > 0
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
@@ -162,7 +172,10 @@ class Nauts:
         problems.Need(self.v_start == "zero" or self.objective in ("paper", "paper_normalize"),
                       "v_start", f"trained needs objective paper or paper_normalize (the ones "
                       f"that keep V), got objective {self.objective}")
-        problems.NonNegative(self, "outcome_weight")
+        problems.NonNegative(self, "outcome_weight", "v_prior_weight")
+        problems.Need(self.v_prior_weight == 0 or self.objective in ("paper", "paper_normalize"),
+                      "v_prior_weight", f"> 0 needs objective paper or paper_normalize (the "
+                      f"ones that keep V), got objective {self.objective}")
         problems.Positive(self, "outcome_similarity")
         problems.Need(1 <= self.outcome_steps <= self.horizon, "outcome_steps",
                       f"must lie in 1 .. horizon = {self.horizon}, got {self.outcome_steps}")

@@ -19,6 +19,11 @@ negotiation (`objectives.NegotiationStep`; the first negotiation happens at the 
 forecast), and blends the plan of Eq. 5: local_plan = sum_i w_i a^i_{1:T}. A forecast that is not
 finite (or of mixed times) leaves the weights, V and the plan as they were.
 
+With `outcome_model: linucb` the running average gives way to LinUCB's contextual model of
+the shortfall (nauts_drake.negotiation.outcome): each pending check also holds the
+observation's features at the plan, each check updates the ridge state (A: N x d x d, b: N x
+d), and O is the optimistic bound at the current observation, recomputed at each negotiation.
+
 With the outcome regret on (`nauts_drake.negotiation.outcome`), every tick also checks the plan
 made `outcome_steps` ticks before: the progress each policy's forecast promised against the
 estimated progress made since, and the running outcome regret O (N) is added to every step of
@@ -45,11 +50,18 @@ from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from nauts_drake.negotiation.objectives import NegotiationStep, ObjectiveConfig
 from nauts_drake.negotiation.outcome import (
+    FEATURE_BLOCKS,
+    OUTCOME_MODELS,
     CommandedDistance,
     FollowedShare,
+    LinUcbRegret,
+    LinUcbStart,
+    LinUcbUpdate,
     MadeProgress,
     OutcomeConfig,
+    OutcomeFeatures,
     PromisedProgress,
+    ShortfallMetres,
     UpdateOutcomeRegret,
 )
 from nauts_drake.negotiation.regret import ComputeRegret, RegretConfig
@@ -112,10 +124,19 @@ class Negotiator(LeafSystem):
         self._plan_time = self.DeclareDiscreteState([-1.0])
         self._negotiated = self.DeclareDiscreteState([-np.inf])
         self._checks_on = self.outcome.outcome_weight > 0
+        self._linucb = self._checks_on and self.outcome.outcome_model == "linucb"
+        if self.outcome.outcome_model not in OUTCOME_MODELS:
+            raise ValueError(f"outcome_model must be one of {OUTCOME_MODELS}, got "
+                             f"{self.outcome.outcome_model!r}")
         if self._checks_on:
             self._outcome = self.DeclareDiscreteState(np.zeros(n))
-            slots = np.zeros((self.outcome.outcome_steps, 7 + 3 * n))
+            features = 1 + FEATURE_BLOCKS if self._linucb else 0
+            slots = np.zeros((self.outcome.outcome_steps, 7 + 3 * n + features))
             slots[:, 0] = -1.0
+            if self._linucb:
+                a, b = LinUcbStart(n)
+                self._ucb_a = self.DeclareDiscreteState(a.ravel())
+                self._ucb_b = self.DeclareDiscreteState(b.ravel())
             self._pending = self.DeclareDiscreteState(slots.ravel())
             self._previous_pose = self.DeclareDiscreteState([-1.0, 0.0, 0.0, 0.0])
         self.DeclareStateOutputPort(POLICY_WEIGHTS, self._weights)
@@ -160,7 +181,11 @@ class Negotiator(LeafSystem):
                                 ).reshape(n, t, 3)
         regrets = ComputeRegret(actions, states, goal, self.regret_config, variance)
         if self._checks_on:
-            outcome = state.get_value(self._outcome)
+            if self._linucb:
+                outcome = self._LinUcbRegret(state, observation)
+                state.set_value(self._outcome, outcome)
+            else:
+                outcome = state.get_value(self._outcome)
             regrets = regrets + self.outcome.outcome_weight * np.asarray(outcome)[:, None]
         weights = context.get_discrete_state(self._weights).value().copy()
         last = context.get_discrete_state(self._negotiated).value()[0]
@@ -180,11 +205,12 @@ class Negotiator(LeafSystem):
         state.set_value(self._plan, plan.ravel())
         state.set_value(self._plan_time, [times[0]])
         if self._checks_on:
-            self._NoteForecast(context, state, times[0], actions, states, goal, plan)
+            self._NoteForecast(context, state, times[0], actions, states, goal, plan,
+                               observation)
 
     def _NoteForecast(self, context: Context, state: DiscreteValues, t_f: float,
                       actions: np.ndarray, states: np.ndarray, goal: np.ndarray,
-                      plan: np.ndarray) -> None:
+                      plan: np.ndarray, observation: np.ndarray) -> None:
         """A pending check of the plan made from the forecasts of t_f, from the pose then (the
         previous tick's, when it was at t_f)."""
         then = context.get_discrete_state(self._previous_pose).value()
@@ -196,7 +222,8 @@ class Negotiator(LeafSystem):
         slots = state.get_value(self._pending).reshape(h, -1).copy()
         slot = int(round(t_f / self.dt)) % h
         slots[slot] = [t_f, *then[1:4], *u, CommandedDistance(plan[:h], self.dt), *promised,
-                       *followed, *CommandedDistance(actions[:, :h], self.dt)]
+                       *followed, *CommandedDistance(actions[:, :h], self.dt),
+                       *(OutcomeFeatures(observation) if self._linucb else ())]
         state.set_value(self._pending, slots.ravel())
 
     def _CheckOutcomes(self, context: Context, state: DiscreteValues) -> None:
@@ -215,9 +242,30 @@ class Negotiator(LeafSystem):
             entry = slots[k]
             made = (MadeProgress(entry[1:4], pose, entry[4:6]) if np.all(np.isfinite(pose[:3]))
                     else np.nan)
-            promised, followed, commanded = entry[7:].reshape(3, n)
-            outcome = UpdateOutcomeRegret(outcome, promised, followed, commanded, entry[6],
-                                          made, reach, self.outcome.outcome_decay)
+            promised, followed, commanded = entry[7:7 + 3 * n].reshape(3, n)
+            if self._linucb:
+                metres = ShortfallMetres(promised, followed, commanded, entry[6], made, reach)
+                if metres is not None:
+                    self._LinUcbLearn(context, state, entry[7 + 3 * n:], metres / reach,
+                                      followed)
+            else:
+                outcome = UpdateOutcomeRegret(outcome, promised, followed, commanded, entry[6],
+                                              made, reach, self.outcome.outcome_decay)
             slots[k, 0] = -1.0
         state.set_value(self._outcome, outcome)
         state.set_value(self._pending, slots.ravel())
+
+    def _LinUcbLearn(self, context: Context, state: DiscreteValues, features: np.ndarray,
+                     shortfall: np.ndarray, followed: np.ndarray) -> None:
+        n, d = len(self.policies), 1 + FEATURE_BLOCKS
+        a = state.get_value(self._ucb_a).reshape(n, d, d)
+        b = state.get_value(self._ucb_b).reshape(n, d)
+        a, b = LinUcbUpdate(a, b, features, shortfall, followed)
+        state.set_value(self._ucb_a, a.ravel())
+        state.set_value(self._ucb_b, b.ravel())
+
+    def _LinUcbRegret(self, state: DiscreteValues, observation: np.ndarray) -> np.ndarray:
+        n, d = len(self.policies), 1 + FEATURE_BLOCKS
+        a = np.asarray(state.get_value(self._ucb_a)).reshape(n, d, d)
+        b = np.asarray(state.get_value(self._ucb_b)).reshape(n, d)
+        return LinUcbRegret(a, b, OutcomeFeatures(observation), self.outcome.outcome_alpha)

@@ -127,6 +127,11 @@ def _Methods() -> dict[str, Method]:
         Method("nauts_hedge_progress_outcome",
                ("controller=!Nauts {objective: hedge, regret: progress, outcome_weight: 40}",),
                "hedge over the progress regret plus the outcome regret"),
+        Method("nauts_hedge_progress_linucb",
+               ("controller=!Nauts {objective: hedge, regret: progress, outcome_weight: 40, "
+                "outcome_model: linucb}",),
+               "hedge over the progress regret plus LinUCB's contextual outcome regret (what "
+               "ground like this view yielded when each policy was followed)"),
         Method("nauts_hedge_risk",
                ("controller=!Nauts {objective: hedge, regret: progress_uncertainty, "
                 "uncertainty_weight: 500}",),

@@ -10,6 +10,7 @@ come from the negotiation package's own registries.
 import dataclasses as dc
 
 from nauts_drake.negotiation.objectives import OBJECTIVES
+from nauts_drake.negotiation.outcome import OUTCOME_MODELS
 from nauts_drake.negotiation.regret import VARIANTS
 from nauts_drake.spec.checks import Problem, Problems
 from nauts_drake.spec.registry import RegisterBlock
@@ -133,6 +134,13 @@ class Nauts:
     outcome_similarity: float = 0.3
     """Outcome regret: command distance (m/s, rad/s) at which a policy counts as followed by
     exp(-1)."""
+    outcome_model: str = "average"
+    """Outcome regret: "average" (a running average of the shortfall, as above) or "linucb"
+    (issue 37's contextual bandit: per policy a ridge model of the shortfall by the
+    observation's features, learned only from the plans that followed that policy, and
+    LinUCB's optimistic bound at the current observation; nauts_drake.negotiation.outcome)."""
+    outcome_alpha: float = 1.0
+    """Outcome regret, linucb: the optimism's width in standard errors."""
     forecasts: str = "batched"
     """"batched": the N policies' forecasts in one evaluation of one system (`nauts.predictors`,
     nauts_drake.prediction.batched; 12x faster than separate in float32); "separate": one
@@ -177,6 +185,8 @@ class Nauts:
                       "v_prior_weight", f"> 0 needs objective paper or paper_normalize (the "
                       f"ones that keep V), got objective {self.objective}")
         problems.Positive(self, "outcome_similarity")
+        problems.OneOf(self, "outcome_model", OUTCOME_MODELS)
+        problems.NonNegative(self, "outcome_alpha")
         problems.Need(1 <= self.outcome_steps <= self.horizon, "outcome_steps",
                       f"must lie in 1 .. horizon = {self.horizon}, got {self.outcome_steps}")
         problems.Need(0 <= self.outcome_decay < 1, "outcome_decay",

@@ -90,8 +90,8 @@ def FormatRoom(rows: list[RoomRow]) -> str:
     lines = ["| method | pairs | best part | room (oracle_learned − best part) | row − best part "
              "| share of the room |", "|---|---:|---|---|---|---|"]
     for row in rows:
-        clear = row.room[1] > 0
-        share = _Text(row.share) + ("" if clear else " (room's interval reaches 0)")
+        # A share of a room whose interval reaches 0 (or lies below it) means nothing.
+        share = _Text(row.share) if row.room[1] > 0 else "— (no room: its interval reaches 0)"
         lines.append(f"| {row.method} | {row.pairs} | {row.best_part} | {_Text(row.room)} | "
                      f"{_Text(row.gain)} | {share} |")
     return "\n".join(lines)

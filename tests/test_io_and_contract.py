@@ -82,7 +82,7 @@ def test_a_camera_controller_on_a_diagram_without_a_camera_is_told_it_drives_bli
     from tests.conftest import REPO
 
     assert {e.tag for e in Entries("controller") if e.reads_camera} == {
-        "Nauts", "Mppi", "Tral", "Badgr", "Land", "Dagger"}
+        "Nauts", "Mppi", "Tral", "Badgr", "Land", "Dagger", "OracleLearned"}
     flat = REPO / "diagrams/flat_goto.yaml"
     with caplog.at_level("WARNING", logger="nauts_drake"):
         BuildDiagram(LoadDiagramSpec(flat))

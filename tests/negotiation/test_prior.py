@@ -112,3 +112,15 @@ def test_nauts_with_a_prior_reads_v_star_and_names_it_among_its_models():
     step = NegotiationStep(ObjectiveConfig(name="paper", v_prior_weight=1.0), np.full(2, 0.5),
                            np.zeros((2, 3)), np.ones(3), np.ones((2, T)), np.eye(2, 3))
     assert step[2] and step[0].sum() == pytest.approx(1.0)
+
+
+def test_every_candidate_of_issue_37_is_a_method_bench_run_lists(capsys):
+    from nauts_drake.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["bench", "run", "--help"])
+    listed = capsys.readouterr().out.replace("\n", " ")
+    for method in ("nauts", "nauts_hedge_progress", "nauts_outcome", "nauts_hedge_progress_outcome",
+                   "nauts_v_prior", "nauts_v_prior_strong", "nauts_hedge_progress_linucb",
+                   "uniform_blend", "oracle_learned"):
+        assert f" {method}," in listed or listed.rstrip().endswith(f" {method}"), method

@@ -289,3 +289,16 @@ def test_a_record_gives_back_the_result_it_was_made_of():
     assert record["result"]["leaders"]["leader"] == [["a", 2], ["tie", 1], ["b", 3]]
     assert "machine" not in record["result"] and record["machine"] == {"cpu": "x"}
     assert TrialResult(json.loads(json.dumps(record))) == result
+
+
+def test_a_shipped_models_digest_is_taken_from_any_working_folder(tmp_path, monkeypatch):
+    """A shipped diagram keeps its model paths as written; the record's digest is of the file
+    the blocks read, found in the shipped files when the working folder has none (a DAgger
+    round run from another checkout wrote its models there)."""
+    from nauts_drake.evaluation.records import ModelDigests
+    from nauts_drake.io import FileDigest
+    from nauts_drake.shipped import ShippedPath
+
+    monkeypatch.chdir(tmp_path)
+    assert ModelDigests([("controller.policies[0]", "models/policies/MaxSpeed.npz")]) == {
+        "controller.policies[0]": FileDigest(ShippedPath("models/policies/MaxSpeed.npz"))}

@@ -31,6 +31,7 @@ import platform
 from pathlib import Path
 
 from nauts_drake.io import AtomicWriteText, FileDigest, UserInputError
+from nauts_drake.shipped import ResolveModelPath
 
 RECORD_VERSION = 3
 """2 -> 3: the identity names the model files by content (`models`)."""
@@ -170,8 +171,10 @@ def HasRecords(folder: str | Path) -> bool:
 def ModelDigests(files: list[tuple[str, str]]) -> dict[str, str]:
     """{dotted field: sha256 (first 16 hex digits) of the file's bytes} for `(field, path)`
     pairs (`nauts_drake.spec.checks.ModelFiles`): equal digests, the same models, wherever the
-    files lie and whatever their names."""
-    return {field: FileDigest(path) for field, path in files}
+    files lie and whatever their names. A relative path is the file the blocks will read
+    (`ResolveModelPath`: the working folder, then the shipped files), since a shipped diagram
+    keeps its model paths as written."""
+    return {field: FileDigest(ResolveModelPath(path)) for field, path in files}
 
 
 def TrajectoryDigest(logs: dict) -> str:

@@ -19,15 +19,15 @@ negotiation (`objectives.NegotiationStep`; the first negotiation happens at the 
 forecast), and blends the plan of Eq. 5: local_plan = sum_i w_i a^i_{1:T}. A forecast that is not
 finite (or of mixed times) leaves the weights, V and the plan as they were.
 
-With `outcome_model: linucb` the running average gives way to LinUCB's contextual model of
-the shortfall (nauts_drake.negotiation.outcome): each pending check also holds the
-observation's features at the plan, each check updates the ridge state (A: N x d x d, b: N x
-d), and O is the optimistic bound at the current observation, recomputed at each negotiation.
-
 With the outcome regret on (`nauts_drake.negotiation.outcome`), every tick also checks the plan
 made `outcome_steps` ticks before: the progress each policy's forecast promised against the
 estimated progress made since, and the running outcome regret O (N) is added to every step of
 each policy's regret before the negotiation.
+
+With `outcome_model: linucb` the running average gives way to LinUCB's contextual model of
+the shortfall (nauts_drake.negotiation.outcome): each pending check also holds the
+observation's features at the plan, each check updates the ridge state (A: N x d x d, b: N x
+d), and O is the optimistic bound at the current observation, recomputed at each negotiation.
 
 With a V* prior (`ObjectiveConfig.v_prior_weight` > 0) every negotiation is also pulled toward
 the trained V*'s weights for the current observation (`prior_v`, a constant of the system, not

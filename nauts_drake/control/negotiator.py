@@ -82,6 +82,12 @@ from nauts_drake.signals import (
 )
 
 
+def IsNewForecast(times: np.ndarray, plan_time: float) -> bool:
+    """Whether the policies' forecast times (N,) are one new set to plan from: made (not the
+    predictors' -1 before their first), all at one time, and later than the plan's."""
+    return not (times[0] < 0 or np.ptp(times) > 1e-9 or times[0] <= plan_time)
+
+
 class Negotiator(LeafSystem):
     def __init__(self, policies: list[str], horizon: int, observation_size: int, dt: float,
                  negotiation_period: float, objective: ObjectiveConfig, regret: RegretConfig,
@@ -160,9 +166,8 @@ class Negotiator(LeafSystem):
     def _Negotiate(self, context: Context, state: DiscreteValues) -> None:
         n, t = len(self.policies), self.horizon
         times = np.array([f[PREDICTION_TIME].Eval(context)[0] for f in self._forecasts])
-        if times[0] < 0 or np.ptp(times) > 1e-9 or times[0] <= context.get_discrete_state(
-                self._plan_time).value()[0]:
-            return  # no forecast yet, mixed times, or nothing new
+        if not IsNewForecast(times, context.get_discrete_state(self._plan_time).value()[0]):
+            return
         actions = np.array([f[PREDICTED_ACTIONS].Eval(context) for f in self._forecasts]
                            ).reshape(n, t, 2)
         states = np.array([f[PREDICTED_STATES].Eval(context) for f in self._forecasts]

@@ -179,15 +179,23 @@ class OracleSwitchPolicy(Policy):
 
     def StyleAt(self, state: np.ndarray, goal: np.ndarray | None = None) -> str:
         """The style for the ground `preview` m ahead: along the yaw, or toward `goal`."""
-        x, y, yaw = state[:3]
-        if self.config.preview_direction == "goal" and goal is not None:
-            yaw = math.atan2(goal[1] - y, goal[0] - x)
-        d = self.config.preview
-        ground = str(self._world.terrain_type_at(x + d * math.cos(yaw), y + d * math.sin(yaw)))
+        ahead = PointAhead(state, goal, self.config.preview, self.config.preview_direction)
+        ground = str(self._world.terrain_type_at(*ahead))
         return self._choices.get(ground, self.config.default)
 
     def Twist(self, t, state, goal, previous):
         return self.styles[self.StyleAt(state, goal)].Twist(t, state, goal, previous)
+
+
+def PointAhead(state: np.ndarray, goal: np.ndarray | None, distance: float, direction: str
+               ) -> tuple[float, float]:
+    """The world point `distance` m ahead of `state` ([x, y, yaw, ...]): along the yaw
+    (`direction` "heading", or "goal" without a goal) or along the line to `goal` ("goal"):
+    where an oracle reads the ground it chooses by."""
+    x, y, yaw = state[:3]
+    if direction == "goal" and goal is not None:
+        yaw = math.atan2(goal[1] - y, goal[0] - x)
+    return x + distance * math.cos(yaw), y + distance * math.sin(yaw)
 
 
 class DemonstratorBlock(ControllerBlock):

@@ -27,7 +27,9 @@ from nauts_drake.control.nauts import (
     ReadPolicyModels,
     RelativeGoal,
 )
+from nauts_drake.control.negotiator import IsNewForecast
 from nauts_drake.io import FileDigest
+from nauts_drake.policies.demonstrators import PointAhead
 from nauts_drake.policies.oracle_table import (
     LearnedOracleTable,
     OracleTableError,
@@ -99,19 +101,15 @@ class LearnedSwitch(LeafSystem):
 
     def Choice(self, state: np.ndarray, goal: np.ndarray) -> int | None:
         """The index of the policy for the ground ahead of `state` (None if not finite)."""
-        x, y, yaw = (float(v) for v in state[:3])
-        if self.preview_direction == "goal":
-            yaw = math.atan2(float(goal[1]) - y, float(goal[0]) - x)
-        ahead = (x + self.preview * math.cos(yaw), y + self.preview * math.sin(yaw))
+        ahead = PointAhead(state, goal, self.preview, self.preview_direction)
         if not all(math.isfinite(v) for v in ahead):
             return None
         return self._choose.get(str(self._world.terrain_type_at(*ahead)), self._default)
 
     def _Update(self, context: Context, state: DiscreteValues) -> None:
         times = np.array([f[PREDICTION_TIME].Eval(context)[0] for f in self._forecasts])
-        if times[0] < 0 or np.ptp(times) > 1e-9 or times[0] <= context.get_discrete_state(
-                self._plan_time).value()[0]:
-            return  # no forecast yet, mixed times, or nothing new
+        if not IsNewForecast(times, context.get_discrete_state(self._plan_time).value()[0]):
+            return
         choice = self.Choice(self._state.Eval(context), self._goal.Eval(context))
         if choice is None:
             choice = int(context.get_discrete_state(self._choice).value()[0])

@@ -7,6 +7,7 @@ Maps each config tag in a `DiagramSpec` to its block and wires the whole diagram
     plant --> camera (RgbdSensor) --> ObservationEncoder --observation--> controller
         (a zero source when the camera is disabled) <--goal-- goal source
     controller --twist_command--> skid_steer_driver --wheel_desired_state--> plant
+        (with `recovery.enabled`, through the stall recovery, which also reads the GPS)
     EKF --estimated_state--> skid_steer_driver (yaw-rate feedback)
 
 plus `TruePose` (privileged, for logs and metrics only), the signal loggers and, when asked, the
@@ -30,6 +31,7 @@ from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from nauts_drake.control.contract import CheckControllerPorts, ControllerSetup
 from nauts_drake.control.skid_steer_driver import WHEEL_DESIRED_STATE, AddSkidSteerDriver
+from nauts_drake.control.stall_recovery import RECOVERY_STATE, AddStallRecovery
 from nauts_drake.estimation.estimators import EstimatorBlock, EstimatorInputs
 from nauts_drake.recording import MeshcatRecorder
 from nauts_drake.sensors.faults import AddActuatorFaults, AddSensorFaults
@@ -60,7 +62,9 @@ LOGGED_SIGNALS = ("true_pose", "estimated_state", "twist_command", "wheel_rate_c
 ekf_covariance (36): the full covariance, row-major; ekf_diagnostics: see
 nauts_drake.estimation.ekf.DIAGNOSTIC_NAMES; gps (4): [x, y, valid, t_sample] of the latest fix;
 gps_valid (1): 1 while the latest fix is valid. With `!GroundTruthState` the EKF signals are
-zeros. With `logging.observation` also `observation` (C*H*W) and `imu` (7). A controller with
+zeros. `twist_command` is the command driven (the stall recovery's when it is on; then also
+`recovery_state` (2), see nauts_drake.control.stall_recovery). With `logging.observation` also
+`observation` (C*H*W) and `imu` (7). A controller with
 `policy_weights` (N) or `local_plan` (2 T) outputs (NAUTS) has them logged too."""
 
 
@@ -153,8 +157,18 @@ def BuildDiagram(spec: DiagramSpec, recording: RecordingConfig | None = None,
     builder.Connect(observation.get_output_port(), controller.GetInputPort(OBSERVATION))
     builder.Connect(goal.get_output_port(), controller.GetInputPort(GOAL))
 
+    command = controller.GetOutputPort(TWIST_COMMAND)
+    recovery = None
+    if spec.recovery.enabled:
+        recovery = AddStallRecovery(builder, spec.recovery, spec.sensors.gps.period)
+        builder.Connect(command, recovery.GetInputPort(TWIST_COMMAND))
+        builder.Connect(sensors.gps.GetOutputPort(GPS), recovery.GetInputPort(GPS))
+        builder.Connect(estimator.GetOutputPort(ESTIMATED_STATE),
+                        recovery.GetInputPort(ESTIMATED_STATE))
+        builder.Connect(goal.get_output_port(), recovery.GetInputPort(GOAL))
+        command = recovery.twist_output()
     driver = AddSkidSteerDriver(builder, spec.driver)
-    builder.Connect(controller.GetOutputPort(TWIST_COMMAND), driver.GetInputPort(TWIST_COMMAND))
+    builder.Connect(command, driver.GetInputPort(TWIST_COMMAND))
     builder.Connect(estimator.GetOutputPort(ESTIMATED_STATE), driver.GetInputPort(ESTIMATED_STATE))
     builder.Connect(AddActuatorFaults(builder, driver.GetOutputPort(WHEEL_DESIRED_STATE),
                                       spec.faults.actuators, spec.driver.period,
@@ -165,13 +179,16 @@ def BuildDiagram(spec: DiagramSpec, recording: RecordingConfig | None = None,
     sources = {
         "true_pose": true_pose.get_output_port(),
         "estimated_state": estimator.GetOutputPort(ESTIMATED_STATE),
-        "twist_command": controller.GetOutputPort(TWIST_COMMAND),
+        "twist_command": command,
         "wheel_rate_command": driver.GetOutputPort(WHEEL_DESIRED_STATE),
         "gps": sensors.gps.GetOutputPort(GPS),
         "gps_valid": sensors.gps.GetOutputPort(GPS_VALID),
         **estimator_block.logs,
     }
     logged = list(LOGGED_SIGNALS)
+    if recovery is not None:
+        sources[RECOVERY_STATE] = recovery.GetOutputPort(RECOVERY_STATE)
+        logged.append(RECOVERY_STATE)
     for optional in (POLICY_WEIGHTS, LOCAL_PLAN):  # NAUTS: the weight trace and the plan
         if controller.HasOutputPort(optional):
             sources[optional] = controller.GetOutputPort(optional)

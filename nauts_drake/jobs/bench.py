@@ -9,7 +9,9 @@
   A model set (a folder `models/policies/<set>/` holding the five policy model files, e.g.
   retrained ones) adds the learned rows on it as `<row>@<set>` (`alone_MaxSpeed@<set>`,
   `nauts@<set>`, `uniform_blend@<set>`); `METHOD_SETS` name groups of rows (`competence`:
-  each learned policy alone and each demonstrator, `competence@<set>` on a model set).
+  each learned policy alone and each demonstrator, `competence@<set>` on a model set); a
+  `VARIANTS` suffix adds settings to any row or group (`alone_MaxSpeed+recovery`,
+  `competence+recovery`: with the stall recovery).
 - `Generate(suite, out)` writes each course's diagram (`OUT/courses/c<course>_s<seed>.yaml`:
   the shipped `diagrams/bench/base.yaml` with the course's scenario), its difficulty metrics
   (`OUT/courses.csv`) and, with `figure`, top views of six courses that together show the
@@ -219,6 +221,25 @@ def RefreshModelSets() -> None:
             METHODS.setdefault(method.name, method)
 
 
+VARIANTS: dict[str, tuple[str, str]] = {
+    "recovery": ("recovery.enabled=true",
+                 "with the stall recovery (nauts_drake.control.stall_recovery)"),
+}
+"""Suffixes any row takes, `<row>+<variant>` (`alone_MaxSpeed+recovery`, `nauts@<set>+recovery`,
+`competence+recovery`): the row's overrides, then the variant's."""
+
+
+def AddVariantMethods(names: list[str]) -> None:
+    """Adds to `METHODS` each `<row>+<variant>` in `names` whose row and variant are known."""
+    for name in names:
+        row, plus, variant = name.rpartition("+")
+        if plus and row in METHODS and variant in VARIANTS and name not in METHODS:
+            override, what = VARIANTS[variant]
+            base = METHODS[row]
+            METHODS[name] = Method(name, (*base.overrides, override),
+                                   f"{base.description}, {what}")
+
+
 COMPETENCE = (*(f"alone_{p}" for p in POLICIES), *(f"demo_{d}" for d in DEMONSTRATORS))
 """The rows of the competence table: each learned policy alone, then each demonstrator."""
 
@@ -229,10 +250,13 @@ def ExpandMethods(names: list[str]) -> list[str]:
     runs the demonstrators once), a row named twice by hand stays twice (and is refused)."""
     rows: list[str] = []
     for name in names:
-        base, _, model_set = name.partition("@")
+        named, plus, variant = name.partition("+")
+        base, _, model_set = named.partition("@")
         if base == "competence":
-            rows += [row for row in (f"{m}@{model_set}" if model_set and m.startswith("alone_")
-                                     else m for m in COMPETENCE) if row not in rows]
+            rows += [row for row in (f"{m}@{model_set}{plus}{variant}"
+                                     if model_set and m.startswith("alone_")
+                                     else f"{m}{plus}{variant}" for m in COMPETENCE)
+                     if row not in rows]
         else:
             rows.append(name)
     return rows
@@ -506,6 +530,7 @@ def _RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int
 
     RefreshModelSets()
     methods = ExpandMethods(list(methods))
+    AddVariantMethods(methods)
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise BenchError(f"--methods: unknown {', '.join(unknown)}; known: "

@@ -36,6 +36,7 @@ from nauts_drake.spec.run import (
     FailureConfig,
     LoggingConfig,
     RecordingConfig,
+    RecoveryConfig,
     VideoConfig,
 )
 from nauts_drake.spec.sensors import ObservationConfig, SensorsConfig
@@ -76,6 +77,8 @@ class DiagramSpec:
     sensors: SensorsConfig = dc.field(default_factory=SensorsConfig)
     observation: ObservationConfig = dc.field(default_factory=ObservationConfig)
     driver: DriverConfig = dc.field(default_factory=DriverConfig)
+    recovery: RecoveryConfig = dc.field(default_factory=RecoveryConfig)
+    """The stall recovery between controller and driver (off by default)."""
     failure: FailureConfig = dc.field(default_factory=FailureConfig)
     logging: LoggingConfig = dc.field(default_factory=LoggingConfig)
     recording: RecordingConfig = dc.field(default_factory=RecordingConfig)

@@ -24,6 +24,48 @@ class DriverConfig:
 
 
 @dc.dataclass
+class RecoveryConfig:
+    """The stall recovery between the controller and the driver
+    (nauts_drake.control.stall_recovery): off by default, so every controller drives as it
+    did; on, a robot that the GPS shows standing still while the controller commands it
+    forward is backed up, turned in place and stepped out along the new heading, then handed
+    back."""
+
+    enabled: bool = False
+    """Whether the block is in the diagram (false: the controller's command goes to the driver)."""
+    window: float = 6.0
+    """Seconds of GPS fixes the ground speed is fitted over (6 s of 5 Hz fixes with 0.5 m noise
+    give a speed std of about 0.05 m/s per axis)."""
+    min_command: float = 0.25
+    """Mean commanded forward speed over the window (m/s) below which no stall is judged."""
+    stall_speed: float = 0.15
+    """Fitted ground speed (m/s) below which, with the command above, the robot is stalled."""
+    stall_ratio: float = 0.35
+    """... and below this fraction of the mean commanded forward speed (so a slow policy that
+    moves is not judged stalled by the noise)."""
+    back_speed: float = 0.4
+    """Reverse speed while backing out, m/s."""
+    back_time: float = 2.0
+    """Seconds of backing out."""
+    turn_rate: float = 1.0
+    """Yaw rate of the turn in place after backing out, rad/s."""
+    turn_time: float = 1.2
+    """Seconds of turning (the first turn toward the goal's side, then alternating sides)."""
+    step_speed: float = 0.4
+    """Forward speed of the step out along the new heading, m/s (so that the controller, handed
+    the wheel back, starts beside the obstacle, not in front of it again)."""
+    step_time: float = 2.0
+    """Seconds of the step out (0: none)."""
+
+    def Problems(self) -> list[Problem]:
+        problems = Problems()
+        problems.Positive(self, "window", "stall_speed", "stall_ratio", "back_speed",
+                          "back_time", "turn_rate", "turn_time")
+        problems.NonNegative(self, "min_command", "step_speed", "step_time")
+        return problems
+
+
+@dc.dataclass
 class FailureConfig:
     """When a trial counts as failed (paper Sec. IV: failures per 10 trials)."""
 

@@ -44,6 +44,10 @@ CANDIDATES = {
     "washboard_6_40": dict(ripples=[0.06, 0.40], size=[6.0, 14.0]),
     "washboard_3_50": dict(ripples=[0.03, 0.50], size=[6.0, 14.0]),
     "washboard_4_70": dict(ripples=[0.04, 0.70], size=[6.0, 14.0]),
+    "washboard_3_30": dict(ripples=[0.03, 0.30], size=[6.0, 14.0]),
+    "washboard_4_30": dict(ripples=[0.04, 0.30], size=[6.0, 14.0]),
+    "washboard_5_30": dict(ripples=[0.05, 0.30], size=[6.0, 14.0]),
+    "washboard_6_30": dict(ripples=[0.06, 0.30], size=[6.0, 14.0]),
 }
 HAZARD_START = 6.0
 """Where each hazard begins along the route, metres from the start (the robot is at speed)."""

@@ -60,6 +60,9 @@ def test_no_stall_is_judged_before_a_whole_window_or_without_a_forward_command()
     config = RecoveryConfig(enabled=True)
     assert not Stalled(_Fixes(0.0, 0.5, 3.0, 0), 3.0, config)  # half a window
     assert not Stalled(_Fixes(0.0, 0.1, 6.2, 0), 6.0, config)  # it is not asked to move
+    starting = _Fixes(0.0, 0.5, 6.2, 0)
+    starting[:5, 3] = 0.0  # its first second turning on the spot, as at a start
+    assert not Stalled(starting, 6.0, config)
     empty = np.full((32, 4), np.nan)
     assert not Stalled(empty, 6.0, config)
 
@@ -159,7 +162,7 @@ def test_a_robot_driven_into_a_wall_is_backed_out_with_the_recovery_and_stuck_wi
     assert logs[RECOVERY_STATE][-1, 1] == 1
     pose, phase = logs["true_pose"], logs[RECOVERY_STATE][:, 0]
     first = int(np.argmax(phase == BACKING))
-    assert pose[first, 0] - pose[first:, 0].min() > 0.4  # it really went back
+    assert pose[first, 0] - pose[first:, 0].min() > 0.25  # it really went back
     assert np.unwrap(pose[first:, 5]).max() > pose[first, 5] + 0.4  # and turned left, goalward
     assert np.all(np.isfinite(logs["twist_command"]))
 

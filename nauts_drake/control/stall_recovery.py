@@ -13,9 +13,9 @@ Every GPS period (`GpsConfig.period`) the block
 
 1. stores the newest valid fix (x, y, stamp) and the controller's commanded forward speed;
 2. when normal, fits x(t) and y(t) by least squares over the fixes of the last `window`
-   seconds; the robot is **stalled** when the fixes span at least 0.8 of the window, the mean
-   commanded forward speed is at least `min_command` and the fitted ground speed is below both
-   `stall_speed` and `stall_ratio` times the mean commanded speed;
+   seconds; the robot is **stalled** when the fixes span at least 0.8 of the window, the
+   commanded forward speed was at least `min_command` at every one of them, and the fitted
+   ground speed is below both `stall_speed` and `stall_ratio` times the mean commanded speed;
 3. on a stall, overrides the command: `back_time` seconds at -`back_speed`, then `turn_time`
    seconds turning in place at `turn_rate`, toward the goal's side the first time and to
    alternate sides after, then `step_time` seconds forward at `step_speed` along the new
@@ -156,11 +156,11 @@ def Stalled(fixes: np.ndarray, now: float, config: RecoveryConfig) -> bool:
     rows = fixes[np.isfinite(fixes[:, 0]) & (fixes[:, 0] >= now - config.window - 1e-9)]
     if len(rows) < 3 or np.ptp(rows[:, 0]) < _SPAN_FRACTION * config.window:
         return False
-    command = float(np.mean(rows[:, 3]))
-    if command < config.min_command:
+    # Forward throughout: a robot turning on the spot, or starting, is not stalled.
+    if float(np.min(rows[:, 3])) < config.min_command:
         return False
     speed = GroundSpeed(rows[:, 0], rows[:, 1:3])
-    return speed < config.stall_speed and speed < config.stall_ratio * command
+    return speed < config.stall_speed and speed < config.stall_ratio * float(np.mean(rows[:, 3]))
 
 
 def GroundSpeed(stamps: np.ndarray, positions: np.ndarray) -> float:

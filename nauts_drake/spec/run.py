@@ -36,8 +36,9 @@ class RecoveryConfig:
     window: float = 6.0
     """Seconds of GPS fixes the ground speed is fitted over (6 s of 5 Hz fixes with 0.5 m noise
     give a speed std of about 0.05 m/s per axis)."""
-    min_command: float = 0.25
-    """Mean commanded forward speed over the window (m/s) below which no stall is judged."""
+    min_command: float = 0.2
+    """The commanded forward speed must have been at least this at every fix of the window
+    (m/s): a robot that turns on the spot, starts or slows down is not judged stalled."""
     stall_speed: float = 0.15
     """Fitted ground speed (m/s) below which, with the command above, the robot is stalled."""
     stall_ratio: float = 0.35
@@ -45,8 +46,9 @@ class RecoveryConfig:
     moves is not judged stalled by the noise)."""
     back_speed: float = 0.4
     """Reverse speed while backing out, m/s."""
-    back_time: float = 2.0
-    """Seconds of backing out."""
+    back_time: float = 1.0
+    """Seconds of backing out (short: backing far returns the robot to where it was before the
+    stall, which the judge's stuck window then reads as no progress)."""
     turn_rate: float = 1.0
     """Yaw rate of the turn in place after backing out, rad/s."""
     turn_time: float = 1.2
@@ -54,7 +56,7 @@ class RecoveryConfig:
     step_speed: float = 0.4
     """Forward speed of the step out along the new heading, m/s (so that the controller, handed
     the wheel back, starts beside the obstacle, not in front of it again)."""
-    step_time: float = 2.0
+    step_time: float = 2.5
     """Seconds of the step out (0: none)."""
 
     def Problems(self) -> list[Problem]:

@@ -48,6 +48,8 @@ CANDIDATES = {
     "washboard_4_30": dict(ripples=[0.04, 0.30], size=[6.0, 14.0]),
     "washboard_5_30": dict(ripples=[0.05, 0.30], size=[6.0, 14.0]),
     "washboard_6_30": dict(ripples=[0.06, 0.30], size=[6.0, 14.0]),
+    "washboard_6_35": dict(ripples=[0.06, 0.35], size=[6.0, 14.0]),
+    "washboard_7_35": dict(ripples=[0.07, 0.35], size=[6.0, 14.0]),
 }
 HAZARD_START = 6.0
 """Where each hazard begins along the route, metres from the start (the robot is at speed)."""

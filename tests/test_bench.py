@@ -14,6 +14,7 @@ from nauts_drake.evaluation.metrics import EvaluateTrial, TrialJudge
 from nauts_drake.evaluation.paired import BootstrapMean, ExactMcNemar, Wilson
 from nauts_drake.evaluation.sections import Qualification, SectionCrossings
 from nauts_drake.jobs.bench import (
+    SUITES_FILES,
     BenchError,
     LoadSuites,
     SuiteTrials,
@@ -29,6 +30,7 @@ from nauts_drake.world.courses import (
     GENERATOR_VERSION,
     LENGTH_RANGE,
     RIDE_LIMIT,
+    RIPPLES,
     SECTION_TYPES,
     CourseDifficulty,
     GenerateCourse,
@@ -88,6 +90,36 @@ def test_the_suites_are_fixed_disjoint_and_tied_to_the_generator_version(tmp_pat
                            "test: {courses: [2]}\n")
     with pytest.raises(BenchError, match="share courses"):
         LoadSuites(overlapping)
+
+
+def test_version_5_is_version_4_with_the_ground_of_some_types_rippled(tmp_path):
+    """The same routes and sections for a seed, the same obstacles; only the patches of the
+    rippled types differ, and a version-5 course is a pure function of its seed too."""
+    suites = LoadSuites(version=5)
+    assert len(suites.dev.courses) == len(suites.test.courses) == 90
+    assert not set(suites.dev.courses) & set(suites.test.courses)
+    assert set(LoadSuites().dev.courses) <= set(suites.dev.courses)
+    rippled = 0
+    for seed in suites.dev.courses[:30]:
+        four, five = GenerateCourse(seed, 4), GenerateCourse(seed, 5)
+        assert five == GenerateCourse(seed, 5) and five.version == 5
+        assert (four.sections, four.length_m, four.heading) == (five.sections, five.length_m,
+                                                               five.heading)
+        a, b = four.Terrain(), five.Terrain()
+        assert [p.type for p in a.patches] == [p.type for p in b.patches]
+        for pa, pb in zip(a.patches, b.patches, strict=True):
+            assert pa.ripples == []
+            assert pb.ripples == (list(RIPPLES[pb.type]) if pb.type in RIPPLES else [])
+            rippled += bool(pb.ripples)
+        assert (a.rocks, a.trees, a.logs) == (b.rocks, b.trees, b.logs)
+    assert rippled >= 5
+    course, seed = SuiteTrials("dev", version=5)[0]
+    spec = LoadDiagramSpec(WriteCourseDiagram(tmp_path, course, seed, version=5))
+    assert spec.scenario == GenerateCourse(course, 5).Scenario(seed)
+    with pytest.raises(BenchError, match="not version 5"):
+        LoadSuites(SUITES_FILES[4], version=5)
+    with pytest.raises(ValueError, match="generator version 6"):
+        GenerateCourse(1000, 6)
 
 
 def _CourseIsDrivable(course_seed: int, trial_seed: int) -> bool:

@@ -15,6 +15,7 @@ root in a checkout)."""
 
 def AddParser(commands, groups: OptionGroups) -> None:
     from nauts_drake.jobs.bench import METHODS, SUITE_NAMES
+    from nauts_drake.world.courses import GENERATOR_VERSION, VERSIONS
 
     bench = commands.add_parser(
         "bench", parents=[groups.common], help="the benchmark: generated courses, fixed dev "
@@ -28,6 +29,9 @@ def AddParser(commands, groups: OptionGroups) -> None:
         "generate", parents=[groups.common], help="write a suite's course diagrams, their "
         "difficulty metrics (courses.csv) and a picture of a few")
     generate.add_argument("--suite", choices=SUITE_NAMES, required=True)
+    generate.add_argument("--generator", type=int, choices=VERSIONS, default=GENERATOR_VERSION,
+                          help="the course generator's version, whose suites file gives the "
+                          f"courses (default {GENERATOR_VERSION})")
     generate.add_argument("--out", required=True, metavar="DIR")
     generate.add_argument("--courses", type=int, default=None, metavar="K",
                           help="only the suite's first K courses")
@@ -39,6 +43,9 @@ def AddParser(commands, groups: OptionGroups) -> None:
         "run", parents=[groups.job, groups.common], help="run methods on a suite",
         epilog="methods: " + ", ".join(METHODS))
     run.add_argument("--suite", choices=SUITE_NAMES, required=True)
+    run.add_argument("--generator", type=int, choices=VERSIONS, default=GENERATOR_VERSION,
+                     help="the course generator's version: its suites and courses, its records "
+                     f"folder <suite>-v<version> (default {GENERATOR_VERSION})")
     run.add_argument("--methods", nargs="+", required=True, metavar="M",
                      help="rows to run (see below)")
     run.add_argument("--courses", type=int, default=None, metavar="K",
@@ -149,7 +156,7 @@ def AddParser(commands, groups: OptionGroups) -> None:
 def RunGenerate(args: argparse.Namespace) -> int:
     from nauts_drake.jobs.bench import Generate
 
-    rows = Generate(args.suite, args.out, args.courses, args.figure)
+    rows = Generate(args.suite, args.out, args.courses, args.figure, args.generator)
     print(f"wrote {len(rows)} course diagrams under {args.out}/courses and {args.out}/courses.csv",
           file=sys.stderr)
     return 0
@@ -161,7 +168,7 @@ def RunRun(args: argparse.Namespace) -> int:
     path = RunBench(args.suite, args.methods, args.out, workers=args.workers,
                     executor=args.executor, address=args.address, resume=args.resume,
                     courses=args.courses, progress=not args.quiet, command=CommandLine(),
-                    records=args.records)
+                    records=args.records, version=args.generator)
     print(path.read_text())
     return 0
 

@@ -61,6 +61,9 @@ from nauts_drake.spec.controllers import POLICY_NAMES
 from nauts_drake.spec.demonstrators import ORACLE_STYLES
 
 SUITES_FILE = ShippedPath("diagrams/bench/suites.yaml")
+"""Version 4's suites (the default version's)."""
+SUITES_FILES = {4: SUITES_FILE, 5: ShippedPath("diagrams/bench/suites-v5.yaml")}
+"""Generator version -> its suites file."""
 BASE_DIAGRAM = ShippedPath("diagrams/bench/base.yaml")
 SUITE_NAMES = ("dev", "test")
 REPEAT_STRIDE = 100_000
@@ -269,20 +272,27 @@ def TrialSeed(course: int, repeat: int) -> int:
     return int(course) + int(repeat) * REPEAT_STRIDE
 
 
-def LoadSuites(path: str | Path = SUITES_FILE) -> SuitesFile:
-    """The committed suites; refused if fixed with another generator version or overlapping."""
+def LoadSuites(path: str | Path | None = None, version: int | None = None) -> SuitesFile:
+    """The committed suites of a generator version (default: `GENERATOR_VERSION`'s file);
+    refused if fixed with another version or overlapping."""
     from pydrake.common.yaml import yaml_load_typed
 
     from nauts_drake.world.courses import GENERATOR_VERSION
 
+    version = GENERATOR_VERSION if version is None else int(version)
+    if path is None:
+        if version not in SUITES_FILES:
+            raise BenchError(f"--generator {version}: suites exist for versions "
+                             + ", ".join(map(str, SUITES_FILES)))
+        path = SUITES_FILES[version]
     path = Path(path)
     try:
         suites = yaml_load_typed(schema=SuitesFile, data=path.read_text())
     except Exception as e:  # noqa: BLE001 - any unreadable file is the same user error
         raise BenchError(f"{path}: not a suites file: {e}") from e
-    if suites.generator_version != GENERATOR_VERSION:
+    if suites.generator_version != version:
         raise BenchError(f"{path}: the suites were fixed with generator version "
-                         f"{suites.generator_version}, this is version {GENERATOR_VERSION}: "
+                         f"{suites.generator_version}, not version {version}: "
                          "the same seeds would give other courses")
     overlap = set(suites.dev.courses) & set(suites.test.courses)
     if overlap:
@@ -291,11 +301,13 @@ def LoadSuites(path: str | Path = SUITES_FILE) -> SuitesFile:
 
 
 def SuiteTrials(suite_name: str, suites: SuitesFile | None = None,
-                courses: int | None = None) -> list[tuple[int, int]]:
-    """(course seed, scenario seed) of every trial of a suite (the first `courses` only)."""
+                courses: int | None = None, version: int | None = None
+                ) -> list[tuple[int, int]]:
+    """(course seed, scenario seed) of every trial of a suite (the first `courses` only), of
+    generator `version`'s suites (default: `GENERATOR_VERSION`'s) unless `suites` are given."""
     if suite_name not in SUITE_NAMES:
         raise BenchError(f"--suite {suite_name}: expected one of {SUITE_NAMES}")
-    suite: Suite = getattr(suites or LoadSuites(), suite_name)
+    suite: Suite = getattr(suites or LoadSuites(version=version), suite_name)
     if courses is not None and not 1 <= courses <= len(suite.courses):
         raise BenchError(f"--courses {courses}: the {suite_name} suite has "
                          f"{len(suite.courses)} courses; give 1 to {len(suite.courses)} (or "
@@ -308,19 +320,22 @@ def CourseDiagramPath(out: Path, course: int, trial_seed: int) -> Path:
     return out / "courses" / f"c{course}_s{trial_seed}.yaml"
 
 
-def WriteCourseDiagram(out: Path, course: int, trial_seed: int) -> Path:
-    """The diagram of one (course, seed): the base diagram with the course's scenario."""
+def WriteCourseDiagram(out: Path, course: int, trial_seed: int,
+                       version: int | None = None) -> Path:
+    """The diagram of one (course, seed) of generator `version` (default:
+    `GENERATOR_VERSION`): the base diagram with the course's scenario."""
     from pydrake.common.yaml import yaml_dump_typed
 
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
     from nauts_drake.world.courses import GENERATOR_VERSION, GenerateCourse
 
-    generated = GenerateCourse(course)
+    version = GENERATOR_VERSION if version is None else int(version)
+    generated = GenerateCourse(course, version)
     spec = dc.replace(LoadDiagramSpec(BASE_DIAGRAM), scenario=generated.Scenario(trial_seed),
                       failure=generated.Failure())
     path = CourseDiagramPath(out, course, trial_seed)
     path.parent.mkdir(parents=True, exist_ok=True)
-    header = (f"# Benchmark course c{course} (generator version {GENERATOR_VERSION}), scenario "
+    header = (f"# Benchmark course c{course} (generator version {version}), scenario "
               f"seed {trial_seed}: {generated.length_m:.1f} m, sections "
               + ", ".join(f"{s.type} {s.start_m:.1f}-{s.end_m:.1f} m" for s in generated.sections)
               + f"\n# nauts-drake simulate {path}\n")
@@ -329,23 +344,25 @@ def WriteCourseDiagram(out: Path, course: int, trial_seed: int) -> Path:
 
 
 def Generate(suite_name: str, out: str | Path, courses: int | None = None,
-             figure: str | Path | None = None) -> list[dict]:
-    """Writes the suite's course diagrams and `courses.csv` (difficulty metrics); returns its
-    rows."""
+             figure: str | Path | None = None, version: int | None = None) -> list[dict]:
+    """Writes the suite's course diagrams and `courses.csv` (difficulty metrics) for generator
+    `version` (default: `GENERATOR_VERSION`); returns its rows."""
     from nauts_drake.evaluation.benchmark import PlotCourses, WriteCsv
-    from nauts_drake.world.courses import CourseDifficulty, GenerateCourse
+    from nauts_drake.world.courses import GENERATOR_VERSION, CourseDifficulty, GenerateCourse
 
+    version = GENERATOR_VERSION if version is None else int(version)
     out = Path(out)
     rows = []
-    for course, seed in SuiteTrials(suite_name, courses=courses):
-        WriteCourseDiagram(out, course, seed)
-        generated = GenerateCourse(course)
+    for course, seed in SuiteTrials(suite_name, courses=courses, version=version):
+        WriteCourseDiagram(out, course, seed, version)
+        generated = GenerateCourse(course, version)
         rows.append({"suite": suite_name, "course": course, "seed": seed,
                      "sections": " ".join(s.type for s in generated.sections),
                      **{k: round(v, 3) for k, v in CourseDifficulty(generated, seed).items()}})
     WriteCsv(out / "courses.csv", rows)
     if figure:
-        PlotCourses(_Showcase(SuiteTrials(suite_name, courses=courses)), figure)
+        PlotCourses(_Showcase(SuiteTrials(suite_name, courses=courses, version=version)),
+                    figure)
     return rows
 
 
@@ -508,18 +525,19 @@ def Rejudge(source: str | Path, out: str | Path, records: str | Path | None = No
 def RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int = 1,
              executor: str = "local", address: str | None = None, resume: bool = False,
              courses: int | None = None, progress: bool = True, command: str = "",
-             records: str | Path | None = None) -> Path:
+             records: str | Path | None = None, version: int | None = None) -> Path:
     """Runs the suite for every method (see the module docstring); returns results.md's path.
-    `records`: the root of the tracked records (the CLI's `results/bench`), or None for none."""
+    `records`: the root of the tracked records (the CLI's `results/bench`), or None for none;
+    `version`: the generator version's suites and courses (default: `GENERATOR_VERSION`)."""
     with OutputFolder(out, "bench", command):
         return _RunBench(suite_name, methods, out, workers, executor, address, resume, courses,
-                         progress, command, records)
+                         progress, command, records, version)
 
 
 def _RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int = 1,
               executor: str = "local", address: str | None = None, resume: bool = False,
               courses: int | None = None, progress: bool = True, command: str = "",
-              records: str | Path | None = None) -> Path:
+              records: str | Path | None = None, version: int | None = None) -> Path:
     """`RunBench` inside its folder's lock."""
     from pydrake.common.yaml import yaml_dump_typed
 
@@ -538,13 +556,15 @@ def _RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int
     if len(set(methods)) != len(methods):
         raise BenchError(f"--methods: a method is named twice ({' '.join(methods)})")
     out = Path(out)
-    trials = SuiteTrials(suite_name, courses=courses)
-    settings = {"suite": suite_name, "generator_version": GENERATOR_VERSION,
+    version = GENERATOR_VERSION if version is None else int(version)
+    trials = SuiteTrials(suite_name, courses=courses, version=version)
+    settings = {"suite": suite_name, "generator_version": version,
                 "courses": sorted({c for c, _ in trials}), "trials": len(trials)}
     _CheckSettings(out, settings, resume)
-    folder_of_records = (BenchRecordsFolder(records, suite_name, GENERATOR_VERSION)
+    folder_of_records = (BenchRecordsFolder(records, suite_name, version)
                          if records is not None else None)
-    recorded_trials = _RecordedTrials(folder_of_records, suite_name, methods, trials, resume)
+    recorded_trials = _RecordedTrials(folder_of_records, suite_name, methods, trials, resume,
+                                      version)
     executor_ = Executor(executor, workers, address)
     if resume:
         RemoveStaleTemps(out)
@@ -569,13 +589,14 @@ def _RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int
             if finished is not None:
                 if folder_of_records is not None:  # a trial of a run made before its records
                     WriteRecord(RecordPath(folder_of_records, method, course, seed), MakeRecord(
-                        _Identity(suite_name, method, course, seed), finished, command))
+                        _Identity(suite_name, method, course, seed, version), finished,
+                        command))
                 done += 1
                 continue
             (folder / "error.txt").unlink(missing_ok=True)
             diagram = CourseDiagramPath(out, course, seed)
             if not diagram.exists():
-                WriteCourseDiagram(out, course, seed)
+                WriteCourseDiagram(out, course, seed, version)
             spec = LoadDiagramSpec(diagram, list(METHODS[method].overrides))
             tasks.append({"diagram": str(diagram), "folder": str(folder), "method": method,
                           "course": course, "seed": seed, "code_version": code_version,
@@ -593,7 +614,7 @@ def _RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int
                 WriteRecord(RecordPath(folder_of_records, task["method"], task["course"],
                                        task["seed"]),
                             MakeRecord(_Identity(suite_name, task["method"], task["course"],
-                                                 task["seed"]), result, command))
+                                                 task["seed"], version), result, command))
             bar.Advance(f"{task['method']} c{task['course']} seed {task['seed']}: "
                         + ("error" if "error" in result else "goal" if result["reached_goal"]
                            else str(result["failure"] or result["stopped"])))
@@ -602,11 +623,14 @@ def _RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int
     return Report(out, wall_s=time.perf_counter() - started)
 
 
-def _Identity(suite_name: str, method: str, course: int, seed: int) -> dict:
+def _Identity(suite_name: str, method: str, course: int, seed: int,
+              version: int | None = None) -> dict:
     """The identity fields of a trial's record (`nauts_drake.evaluation.records.IDENTITY`)."""
     from nauts_drake.world.courses import GENERATOR_VERSION
 
-    return {"suite": suite_name, "generator_version": GENERATOR_VERSION, "method": method,
+    return {"suite": suite_name,
+            "generator_version": GENERATOR_VERSION if version is None else int(version),
+            "method": method,
             "overrides": list(METHODS[method].overrides), "models": MethodModels(method),
             "course": course, "seed": seed}
 
@@ -631,7 +655,8 @@ def MethodModels(method: str) -> dict[str, str]:
 
 
 def _RecordedTrials(folder: Path | None, suite_name: str, methods: list[str],
-                    trials: list[tuple[int, int]], resume: bool) -> set[tuple[str, int, int]]:
+                    trials: list[tuple[int, int]], resume: bool,
+                    version: int | None = None) -> set[tuple[str, int, int]]:
     """The (method, course, seed) of this run that `folder` holds records of, each checked to
     be that trial's (another trial's or a corrupt record raises, naming the file and field).
     Without `resume`, any record refuses the run: it would be run again beside its record."""
@@ -643,7 +668,7 @@ def _RecordedTrials(folder: Path | None, suite_name: str, methods: list[str],
             path = RecordPath(folder, method, course, seed)
             if path.exists():
                 try:
-                    ReadRecord(path, _Identity(suite_name, method, course, seed))
+                    ReadRecord(path, _Identity(suite_name, method, course, seed, version))
                 except RecordError as e:
                     raise BenchError(str(e)) from e
                 found.add((method, course, seed))

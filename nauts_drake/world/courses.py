@@ -24,9 +24,10 @@ leaving the course's terrain.
 `CourseDifficulty(course, seed)` gives the BARN-style difficulty metrics of one (course, seed)
 from its placed obstacles (no Drake plant is built).
 
-`GENERATOR_VERSION` changes whenever the same seed would give another course; the suites
-(`diagrams/bench/suites.yaml`) name the version they were fixed with, and loading a suite of
-another version is refused.
+A new version is made whenever the same seed would give another course; each suites file
+(`diagrams/bench/suites.yaml` for version 4, `suites-v5.yaml` for version 5) names the version
+it was fixed with, and loading it as another version is refused. `GENERATOR_VERSION` is the
+version the benchmark runs unless told otherwise.
 
 Frames: world W, z up; the route frame has its x along the route from the start (station s,
 metres) and y to the left (lateral offset, metres).
@@ -52,12 +53,32 @@ from nauts_drake.spec.world import (
 )
 
 GENERATOR_VERSION = 4
-"""1: the first design (docs/benchmark.md); 2: wider margins around the route (the learned
-controllers drove off version 1's terrain behind the start when the goal lay behind them);
-3: version 2's courses with a ride limit (`RIDE_LIMIT`: on version 2 speed cost nothing, so
-the fastest demonstrator was best on 7 of 9 section types); 4: version 3's courses with the
-edge rule (`EDGE_MARGIN`: on version 3 every "flipped" verdict on `test` was a fall off the
-terrain's edge)."""
+"""The version the benchmark runs by default (the one whose suites qualified). 1: the first
+design (docs/benchmark.md); 2: wider margins around the route (the learned controllers drove
+off version 1's terrain behind the start when the goal lay behind them); 3: version 2's
+courses with a ride limit (`RIDE_LIMIT`: on version 2 speed cost nothing, so the fastest
+demonstrator was best on 7 of 9 section types); 4: version 3's courses with the edge rule
+(`EDGE_MARGIN`: on version 3 every "flipped" verdict on `test` was a fall off the terrain's
+edge); 5 (a candidate, not yet qualified): version 4's routes and sections, with the ground
+of some section types rippled (`RIPPLES`: on version 4 `test` the fastest style was still best
+on 6 of 9 types)."""
+VERSIONS = (4, 5)
+"""The versions this code generates (`GenerateCourse(seed, version)`)."""
+
+RIPPLES: dict[str, tuple[float, float]] = {
+    "gravel": (0.05, 0.40),
+}
+"""Version 5: section type -> transverse ripples [amplitude, wavelength] (m) over the whole
+section (`TerrainPatch.ripples`): a gravel road's washboard. A wheel that follows ripples of
+amplitude A and wavelength L at speed v needs A (2 pi v / L)^2 of downward acceleration, more
+than g above v* = (L / 2 pi) sqrt(g / A): 0.89 m/s for 5 cm / 40 cm, so the ride limit fails the
+top speed and not a careful one (docs/benchmark.md, "Version 5"). Sized by the Husky
+(models/husky/README.md): 16.5 cm wheels, which bridge shorter ripples (at 30 cm the measured
+bound lies 0.1-0.2 m/s above the formula), and 11 cm of clearance, which 2 A must not exceed
+by much (the chassis would strike the crests at any speed). Mud cannot carry ripples: on its
+low friction and high rolling resistance every demonstrator stuck on 6 cm / 40 cm. Version 5 is
+a candidate until its qualification starts (no row has run on it); from then on a change here
+is a new version."""
 
 RIDE_LIMIT = 9.81
 """m/s^2 (1 g): a trial fails with "shock" when the chassis' vertical acceleration exceeds it
@@ -186,9 +207,11 @@ class Course:
             end = self.length_m + GOAL_MARGIN + 1.0 if k == last else section.end_m
             ground = "short_grass" if section.type == "tall_grass" else section.type
             middle = 0.5 * (begin + end) * d
+            ripples = (list(RIPPLES[section.type])
+                       if self.version >= 5 and section.type in RIPPLES else [])
             patches.append(TerrainPatch(type=ground, center=_List(middle),
                                         size=[end - begin, across], yaw=self.heading,
-                                        edge_noise=0.25))
+                                        edge_noise=0.25, ripples=ripples))
             if section.type == "tall_grass":
                 # The band: from beyond the far edge of the terrain to `grass_gap_m` off the
                 # route on its open side, 0.5 m short of the section's ends.
@@ -217,8 +240,13 @@ class Course:
                               time_limit=_Round(self.time_limit_s), seed=int(trial_seed))
 
 
-def GenerateCourse(seed: int) -> Course:
-    """The course of one generator seed (`GENERATOR_VERSION`)."""
+def GenerateCourse(seed: int, version: int = GENERATOR_VERSION) -> Course:
+    """The course of one generator seed in one of `VERSIONS`. Versions 4 and 5 draw the same
+    route and sections for a seed (so its sections, OT and score are the same); only the
+    ground differs (`Course.Terrain`)."""
+    if version not in VERSIONS:
+        raise ValueError(f"generator version {version}: this code generates versions "
+                         f"{', '.join(map(str, VERSIONS))}")
     rng = np.random.default_rng([int(seed), ROUTE_STREAM, 0xC0C5E])
     length = float(rng.uniform(*LENGTH_RANGE))
     heading = float(rng.uniform(-math.pi, math.pi))
@@ -237,7 +265,7 @@ def GenerateCourse(seed: int) -> Course:
             section = dc.replace(section, grass_side=int(rng.choice([-1, 1])),
                                  grass_gap_m=_Round(float(rng.uniform(*GRASS_GAP_RANGE))))
         sections.append(section)
-    return Course(seed=int(seed), version=GENERATOR_VERSION, heading=_Round(heading, 4),
+    return Course(seed=int(seed), version=int(version), heading=_Round(heading, 4),
                   start_yaw=_Round(start_yaw, 4), length_m=_Round(length), sections=tuple(sections))
 
 

@@ -156,6 +156,15 @@ def test_the_competence_ratio_pairs_a_learned_policy_with_its_own_teacher():
     assert (retrained.only_teacher, retrained.only_learned) == (1, 1)
     table = FormatCompetence([row, retrained])
     assert "| alone_MinSteering | 10 | 4/10" in table and "0.44" in table
+    # A variant's rows (the stall recovery), against the plain teacher or the teacher's variant.
+    trials += [_Trial("alone_MinSteering+recovery", c, c < 6, "stuck") for c in range(10)]
+    trials += [_Trial("demo_min_steering+recovery", c, True) for c in range(10)]
+    (plain_teacher,) = CompetenceRows(trials, sections, "shipped+recovery")
+    assert plain_teacher.learned == "alone_MinSteering+recovery"
+    assert plain_teacher.ratio == pytest.approx(6 / 9)
+    (same_help,) = CompetenceRows(trials, sections, "+recovery", teacher_variant="recovery")
+    assert same_help.teacher == "demo_min_steering+recovery"
+    assert same_help.ratio == pytest.approx(6 / 10)
 
 
 def test_the_competence_method_set_expands_to_the_learned_rows_and_their_teachers():

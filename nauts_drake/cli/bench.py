@@ -85,7 +85,11 @@ def AddParser(commands, groups: OptionGroups) -> None:
     competence.add_argument("records", metavar="RECORDS")
     competence.add_argument("--models", nargs="+", default=[""], metavar="SET",
                             help="model sets (models/policies/<SET>/) whose alone rows to "
-                            "judge; '' or 'shipped' for the shipped models (default)")
+                            "judge; '' or 'shipped' for the shipped models (default); "
+                            "SET+VARIANT for that variant's rows (shipped+recovery)")
+    competence.add_argument("--teacher-variant", default="", metavar="VARIANT",
+                            help="judge against the demonstrators' rows with this variant "
+                            "(recovery: demo_<tag>+recovery); default the plain rows")
     competence.add_argument("--against", default=None, metavar="SET",
                             help="also pair each --models set's learned rows with this set's "
                             "('shipped' for the shipped models): discordant pairs, McNemar p, "
@@ -242,7 +246,7 @@ def RunCompetence(args: argparse.Namespace) -> int:
     trials, sections = ReadTrials(None, folder)
     for model_set in args.models:
         model_set = "" if model_set == "shipped" else model_set
-        rows = CompetenceRows(trials, sections, model_set)
+        rows = CompetenceRows(trials, sections, model_set, args.teacher_variant)
         if not rows:
             suffix = f"@{model_set}" if model_set else ""
             raise BenchError(f"{folder}: no learned row alone_*{suffix} shares a pair with its "

@@ -71,16 +71,18 @@ class CompetenceRow:
         return self.learned_failures.get(OFF_EDGE, 0)
 
 
-def CompetenceRows(trials: list[dict], sections: list[dict], model_set: str = ""
-                   ) -> list[CompetenceRow]:
-    """One row per policy whose learned row (on `model_set`, "" for the shipped models) and
-    demonstrator row both have judged trials on shared pairs. `trials` and `sections` are
+def CompetenceRows(trials: list[dict], sections: list[dict], model_set: str = "",
+                   teacher_variant: str = "") -> list[CompetenceRow]:
+    """One row per policy whose learned row (on `model_set`, "" for the shipped models; a
+    `+<variant>` suffix, e.g. "+recovery" or "dagger_r1+recovery", names that variant's rows)
+    and demonstrator row (`demo_<tag>`, or `demo_<tag>+<teacher_variant>`) both have judged
+    trials on shared pairs. `trials` and `sections` are
     `nauts_drake.evaluation.benchmark.ReadTrials`' rows."""
     judged = {(t["method"], t["course"], t["seed"]): t for t in trials if not t.get("error")}
     rows = []
     for policy, tag in TEACHERS:
-        learned = f"alone_{policy}" + (f"@{model_set}" if model_set else "")
-        teacher = f"demo_{tag}"
+        learned = LearnedRow(policy, model_set)
+        teacher = f"demo_{tag}" + (f"+{teacher_variant}" if teacher_variant else "")
         pairs = sorted((c, s) for m, c, s in judged if m == learned
                        and (teacher, c, s) in judged)
         if not pairs:
@@ -155,7 +157,7 @@ def CompareSets(trials: list[dict], first: str, second: str) -> list[SetComparis
     judged = {(t["method"], t["course"], t["seed"]): t for t in trials if not t.get("error")}
     rows = []
     for policy, _ in TEACHERS:
-        a, b = (f"alone_{policy}" + (f"@{name}" if name else "") for name in (first, second))
+        a, b = (LearnedRow(policy, name) for name in (first, second))
         pairs = sorted((c, s) for m, c, s in judged if m == a and (b, c, s) in judged)
         if not pairs:
             continue
@@ -211,3 +213,11 @@ def _Sections(sections: list[dict], learned: str, teacher: str, keys: set[tuple[
     mine, theirs = rates.get(learned, {}), rates.get(teacher, {})
     return {t: (mine.get(t, (0, 0)), theirs.get(t, (0, 0)))
             for t in sorted(set(mine) | set(theirs))}
+
+
+def LearnedRow(policy: str, model_set: str) -> str:
+    """The method name of `policy` alone on `model_set` ("" or "shipped": the shipped models;
+    "SET+VARIANT" or "+VARIANT": that variant's row, e.g. `alone_MaxSpeed@bc+recovery`)."""
+    name, plus, variant = model_set.partition("+")
+    name = "" if name == "shipped" else name
+    return f"alone_{policy}" + (f"@{name}" if name else "") + (f"+{variant}" if plus else "")

@@ -45,6 +45,9 @@ def AddParser(commands, groups: OptionGroups) -> None:
     dagger.add_argument("--inducing", type=int, default=128)
     dagger.add_argument("--name", default="dagger",
                         help="model sets are models/policies/<name>_r<k>/ (default dagger)")
+    dagger.add_argument("--threads", type=int, default=None, metavar="N",
+                        help="torch threads for the rounds' training (default: torch's); 1 "
+                        "when other jobs share the machine (docs/performance.md)")
     dagger.add_argument("--no-competence", dest="competence", action="store_false",
                         help="do not judge the rounds on dev")
     dagger.set_defaults(run=Run)
@@ -62,7 +65,7 @@ def Run(args: argparse.Namespace) -> int:
         seed=args.seed, goal_input=args.goal_input, steps=args.steps, inducing=args.inducing,
         name=args.name, competence=args.competence, workers=args.workers,
         executor=args.executor, address=args.address, teacher_sight=args.teacher_sight,
-        **terrains)
+        threads=args.threads, **terrains)
     cards = DaggerRounds(config, progress=not args.quiet, command=CommandLine())
     print(json.dumps(cards))
     return 0

@@ -35,6 +35,11 @@ def AddParser(commands, groups: OptionGroups) -> None:
                        "the paper's) or the teacher's goal clipped to the policy's reach "
                        "(what the predictor asks at run time)")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.add_argument("--threads", type=int, default=None, metavar="N",
+                       help="torch threads (default: torch's, one per core); give 1 when other "
+                       "jobs share the machine: measured beside a 2-worker benchmark on 2 cores, "
+                       "an optimizer step took 45-80 s with torch's default and 2.3 s with 1 "
+                       "(docs/performance.md)")
     train.add_argument("--recalibrate", action="store_true",
                        help="do not train: add the per-output noise and fresh held-out metrics "
                        "to the model files already in --out")
@@ -55,6 +60,7 @@ def Run(args: argparse.Namespace) -> int:
         return 0
     report = TrainPolicies([Path(d) for d in args.data], policies, Path(args.out), args.optimizer,
                            args.steps, args.inducing, args.seed, progress=not args.quiet,
-                           command=CommandLine(), goal_input=args.goal_input)
+                           command=CommandLine(), goal_input=args.goal_input,
+                           threads=args.threads)
     print(json.dumps(report))
     return 0

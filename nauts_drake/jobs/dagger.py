@@ -74,6 +74,8 @@ class DaggerConfig:
     models_root: str = str(MODELS)
     terrains: list[str] = dc.field(default_factory=lambda: list(TRAINING_SCENARIOS))
     """Training terrains only (the collector refuses others for DAgger)."""
+    threads: int | None = None
+    """Torch threads of the rounds' training (None: torch's default, one per core)."""
     teacher_sight: str = "all"
     """The labelling teachers' `Avoidance.sight` (`camera`: they plan only on what the
     learner's camera could show)."""
@@ -132,7 +134,7 @@ def _Rounds(config: DaggerConfig, tags: list[str], progress: bool, command: str)
         if missing:
             TrainPolicies(aggregate, missing, models, "adam", config.steps, config.inducing,
                           config.seed, progress=progress, command=command,
-                          goal_input=config.goal_input)
+                          goal_input=config.goal_input, threads=config.threads)
         for policy in POLICIES:  # the set is whole: the others as the learner had them
             if not (models / f"{policy}.npz").exists():
                 shutil.copyfile(learner / f"{policy}.npz", models / f"{policy}.npz")

@@ -48,11 +48,19 @@ class TrainError(UserInputError):
 def TrainPolicies(data: Path | list[Path], policies: list[str], out: Path, optimizer: str,
                   steps: int,
                   inducing: int, seed: int, progress: bool = True, command: str = "",
-                  goal_input: str = "hindsight") -> dict:
+                  goal_input: str = "hindsight", threads: int | None = None) -> dict:
+    """Trains each policy's model (Eq. 1) on `data` into `out`; `threads`: torch's threads
+    (None: its default, one per core; 1 beside other jobs, docs/performance.md)."""
     if goal_input not in GOAL_INPUTS:
         raise TrainError(f"--goal-input {goal_input}: one of {', '.join(GOAL_INPUTS)}")
     if steps < 1:
         raise TrainError(f"--steps {steps}: must be >= 1")
+    if threads is not None:
+        if threads < 1:
+            raise TrainError(f"--threads {threads}: must be >= 1")
+        import torch
+
+        torch.set_num_threads(threads)
     if not 1 <= inducing <= MAX_INDUCING:
         raise TrainError(f"--inducing {inducing}: must be in [1, {MAX_INDUCING}]")
     if Path(out).exists() and not Path(out).is_dir():

@@ -120,6 +120,14 @@ def test_version_5_is_version_4_with_the_ground_of_some_types_rippled(tmp_path):
         LoadSuites(SUITES_FILES[4], version=5)
     with pytest.raises(ValueError, match="generator version 6"):
         GenerateCourse(1000, 6)
+    # The command line: `bench generate --generator 5` writes version 5's diagrams.
+    from nauts_drake.cli import main
+
+    assert main(["bench", "generate", "--suite", "dev", "--generator", "5", "--courses", "2",
+                 "--out", str(tmp_path / "v5")]) == 0
+    for course, seed in SuiteTrials("dev", version=5)[:2]:
+        written = LoadDiagramSpec(tmp_path / "v5" / "courses" / f"c{course}_s{seed}.yaml")
+        assert written.scenario == GenerateCourse(course, 5).Scenario(seed)
 
 
 def _CourseIsDrivable(course_seed: int, trial_seed: int) -> bool:

@@ -14,7 +14,7 @@ root in a checkout)."""
 
 
 def AddParser(commands, groups: OptionGroups) -> None:
-    from nauts_drake.jobs.bench import METHODS, SUITE_NAMES
+    from nauts_drake.jobs.bench import METHODS, SUITE_NAMES, VARIANTS
     from nauts_drake.world.courses import GENERATOR_VERSION, VERSIONS
 
     bench = commands.add_parser(
@@ -41,7 +41,9 @@ def AddParser(commands, groups: OptionGroups) -> None:
 
     run = actions.add_parser(
         "run", parents=[groups.job, groups.common], help="run methods on a suite",
-        epilog="methods: " + ", ".join(METHODS))
+        epilog="methods: " + ", ".join(METHODS) + "; any of them, and competence, with a "
+        "suffix: " + ", ".join(f"+{v}" for v in VARIANTS) + " (e.g. alone_MaxSpeed+recovery: "
+        "with the stall recovery)")
     run.add_argument("--suite", choices=SUITE_NAMES, required=True)
     run.add_argument("--generator", type=int, choices=VERSIONS, default=GENERATOR_VERSION,
                      help="the course generator's version: its suites and courses, its records "

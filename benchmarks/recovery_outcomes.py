@@ -27,6 +27,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from nauts_drake.control.stall_recovery import BACKING, RECOVERY_STATE  # noqa: E402
+from nauts_drake.evaluation.benchmark import BenchTrialKeys  # noqa: E402
+from nauts_drake.evaluation.records import RecordPath  # noqa: E402
 
 HELD_FAST = 0.15
 """Metres the true pose must move while backing out for the recovery to count as moving it."""
@@ -56,7 +58,7 @@ def main() -> None:
     for run in args.runs:
         for result_path in sorted(run.glob("trials/*/c*/seed*/result.json")):
             folder = result_path.parent
-            method = folder.parent.parent.name
+            method, course, seed = BenchTrialKeys(folder)
             logs = dict(np.load(folder / "logs.npz", allow_pickle=True))
             result = json.loads(result_path.read_text())
             row = rows.setdefault(method, {"trials": 0, "with": 0, "recoveries": 0, "held": 0,
@@ -69,12 +71,10 @@ def main() -> None:
                 row["held"] += sum(m < HELD_FAST for m in moved)
                 row["verdicts"][result.get("failure") or "goal"] += 1
             if args.records is not None:
-                base = method.rpartition("+")[0]
-                name = f"{folder.parent.name}_s{folder.name.removeprefix('seed')}.json"
-                record = args.records / base / name
+                record = RecordPath(args.records, method.rpartition("+")[0], course, seed)
                 if record.exists():
                     before = json.loads(record.read_text())["result"]
-                    key = f"{folder.parent.name}: {before.get('failure') or 'goal'} -> " \
+                    key = f"c{course}: {before.get('failure') or 'goal'} -> " \
                           f"{result.get('failure') or 'goal'}"
                     if before.get("reached_goal") and not result.get("reached_goal"):
                         row["lost"].append(key)

@@ -71,7 +71,6 @@ class StallRecovery(LeafSystem):
         if gps_period <= 0:
             raise ValueError(f"the GPS period must be positive, got {gps_period}")
         self._config = config
-        self._period = gps_period
         self._slots = int(math.ceil(config.window / gps_period)) + 2
         self._twist_in = self.DeclareVectorInputPort(TWIST_COMMAND, TWIST_SIZE)
         self._gps = self.DeclareVectorInputPort(GPS, 4)

@@ -272,14 +272,19 @@ def TrialSeed(course: int, repeat: int) -> int:
     return int(course) + int(repeat) * REPEAT_STRIDE
 
 
+def GeneratorVersion(version: int | None) -> int:
+    """`version`, or `GENERATOR_VERSION` (the benchmark's default) when None."""
+    from nauts_drake.world.courses import GENERATOR_VERSION
+
+    return GENERATOR_VERSION if version is None else int(version)
+
+
 def LoadSuites(path: str | Path | None = None, version: int | None = None) -> SuitesFile:
     """The committed suites of a generator version (default: `GENERATOR_VERSION`'s file);
     refused if fixed with another version or overlapping."""
     from pydrake.common.yaml import yaml_load_typed
 
-    from nauts_drake.world.courses import GENERATOR_VERSION
-
-    version = GENERATOR_VERSION if version is None else int(version)
+    version = GeneratorVersion(version)
     if path is None:
         if version not in SUITES_FILES:
             raise BenchError(f"--generator {version}: suites exist for versions "
@@ -327,9 +332,9 @@ def WriteCourseDiagram(out: Path, course: int, trial_seed: int,
     from pydrake.common.yaml import yaml_dump_typed
 
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
-    from nauts_drake.world.courses import GENERATOR_VERSION, GenerateCourse
+    from nauts_drake.world.courses import GenerateCourse
 
-    version = GENERATOR_VERSION if version is None else int(version)
+    version = GeneratorVersion(version)
     generated = GenerateCourse(course, version)
     spec = dc.replace(LoadDiagramSpec(BASE_DIAGRAM), scenario=generated.Scenario(trial_seed),
                       failure=generated.Failure())
@@ -348,9 +353,9 @@ def Generate(suite_name: str, out: str | Path, courses: int | None = None,
     """Writes the suite's course diagrams and `courses.csv` (difficulty metrics) for generator
     `version` (default: `GENERATOR_VERSION`); returns its rows."""
     from nauts_drake.evaluation.benchmark import PlotCourses, WriteCsv
-    from nauts_drake.world.courses import GENERATOR_VERSION, CourseDifficulty, GenerateCourse
+    from nauts_drake.world.courses import CourseDifficulty, GenerateCourse
 
-    version = GENERATOR_VERSION if version is None else int(version)
+    version = GeneratorVersion(version)
     out = Path(out)
     rows = []
     for course, seed in SuiteTrials(suite_name, courses=courses, version=version):
@@ -544,7 +549,6 @@ def _RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int
     from nauts_drake.evaluation.benchmark import Report
     from nauts_drake.jobs.provenance import CodeVersion
     from nauts_drake.spec.diagram import DiagramSpec, LoadDiagramSpec
-    from nauts_drake.world.courses import GENERATOR_VERSION
 
     RefreshModelSets()
     methods = ExpandMethods(list(methods))
@@ -556,7 +560,7 @@ def _RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int
     if len(set(methods)) != len(methods):
         raise BenchError(f"--methods: a method is named twice ({' '.join(methods)})")
     out = Path(out)
-    version = GENERATOR_VERSION if version is None else int(version)
+    version = GeneratorVersion(version)
     trials = SuiteTrials(suite_name, courses=courses, version=version)
     settings = {"suite": suite_name, "generator_version": version,
                 "courses": sorted({c for c, _ in trials}), "trials": len(trials)}
@@ -626,11 +630,7 @@ def _RunBench(suite_name: str, methods: list[str], out: str | Path, workers: int
 def _Identity(suite_name: str, method: str, course: int, seed: int,
               version: int | None = None) -> dict:
     """The identity fields of a trial's record (`nauts_drake.evaluation.records.IDENTITY`)."""
-    from nauts_drake.world.courses import GENERATOR_VERSION
-
-    return {"suite": suite_name,
-            "generator_version": GENERATOR_VERSION if version is None else int(version),
-            "method": method,
+    return {"suite": suite_name, "generator_version": GeneratorVersion(version), "method": method,
             "overrides": list(METHODS[method].overrides), "models": MethodModels(method),
             "course": course, "seed": seed}
 

@@ -292,6 +292,32 @@ def test_a_dagger_round_on_chosen_terrains_keeps_to_the_training_ones(tmp_path, 
     assert not (tmp_path / "out").exists()
 
 
+def test_a_learner_with_observation_features_fits_the_collections_observation(tmp_path):
+    """Its kernel reads 5 channels, the camera gives 4: it is checked by what it reads; a start
+    set whose learners compute different features is refused, naming them."""
+    from nauts_drake.jobs.collect import CheckLearners, DaggerSettings
+    from nauts_drake.jobs.dagger import DaggerError, LearnerFeatures
+    from nauts_drake.prediction.features import FeatureCamera
+    from nauts_drake.prediction.model_file import ModelFile, ReadModelFile, WriteModelFile
+
+    shipped = ReadModelFile("models/policies/MaxSpeed.npz")
+    header = {k: v for k, v in shipped.header.items() if k not in ("format", "version")}
+    inducing = shipped.arrays["inducing_observations"]
+    featured = {**shipped.arrays,
+                "inducing_observations": np.concatenate([inducing, inducing[:, 3:]], axis=1),
+                "observation_mean": np.append(shipped.arrays["observation_mean"], 0.05),
+                "observation_std": np.append(shipped.arrays["observation_std"], 0.1)}
+    WriteModelFile(tmp_path / "MaxSpeed.npz", ModelFile(
+        {**header, "observation_features": ["steepness"], "feature_camera": FeatureCamera()},
+        featured))
+    CheckLearners(DaggerSettings(str(tmp_path), 0.5), ["MaxSpeed"], 0.2, 9, "concrete")
+    assert LearnerFeatures(tmp_path, ["MaxSpeed"]) == ["steepness"]
+    WriteModelFile(tmp_path / "NoBias.npz", ModelFile({**header, "policy": "NoBias"},
+                                                       shipped.arrays))
+    with pytest.raises(DaggerError, match="compute different observation features"):
+        LearnerFeatures(tmp_path, ["MaxSpeed", "NoBias"])
+
+
 @pytest.mark.slow
 def test_a_dagger_round_aggregates_retrains_and_resumes(tmp_path, monkeypatch):
     """One round on one terrain: DAgger samples collected with the shipped learner, split,

@@ -34,6 +34,10 @@ def AddParser(commands, groups: OptionGroups) -> None:
                        help="the model's goal input: the displacement reached at T (default, "
                        "the paper's) or the teacher's goal clipped to the policy's reach "
                        "(what the predictor asks at run time)")
+    train.add_argument("--features", nargs="+", default=[], metavar="NAME",
+                       help="observation features the models compute before their kernel "
+                       "(steepness: the slope of the ground the depth channel sees; "
+                       "nauts_drake/prediction/features.py); default none")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.add_argument("--threads", type=int, default=None, metavar="N",
                        help="torch threads (default: torch's, one per core); give 1 when other "
@@ -61,6 +65,6 @@ def Run(args: argparse.Namespace) -> int:
     report = TrainPolicies([Path(d) for d in args.data], policies, Path(args.out), args.optimizer,
                            args.steps, args.inducing, args.seed, progress=not args.quiet,
                            command=CommandLine(), goal_input=args.goal_input,
-                           threads=args.threads)
+                           threads=args.threads, features=args.features)
     print(json.dumps(report))
     return 0

@@ -515,6 +515,7 @@ def CheckLearners(dagger: DaggerSettings, tags: list[str], dt: float, horizon: i
     """Refuses, before any episode, a DAgger collection whose learner files are missing,
     unreadable, of another policy, or of another horizon, step or observation size than the
     collection's (naming the file)."""
+    from nauts_drake.prediction.features import ObservationShape
     from nauts_drake.prediction.model_file import ReadModelFile
     from nauts_drake.spec.diagram import LoadDiagramSpec
 
@@ -531,7 +532,7 @@ def CheckLearners(dagger: DaggerSettings, tags: list[str], dt: float, horizon: i
         if not path.exists():
             raise CollectionError(f"--learner {dagger.learner}: no {path.name} ({tag}'s model)")
         model = ReadModelFile(path)  # a corrupt file raises ModelFileError naming it
-        shape = tuple(model.arrays["inducing_observations"].shape[1:])
+        shape = ObservationShape(model.header, model.arrays["inducing_observations"].shape[1:])
         problems = [f"{what} {theirs} (the collection's: {ours})" for what, theirs, ours in (
             ("policy", model.header["policy"], tag), ("horizon T", model.horizon, horizon),
             ("dt", float(model.header["dt"]), dt),

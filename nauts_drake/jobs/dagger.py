@@ -134,7 +134,8 @@ def _Rounds(config: DaggerConfig, tags: list[str], progress: bool, command: str)
         if missing:
             TrainPolicies(aggregate, missing, models, "adam", config.steps, config.inducing,
                           config.seed, progress=progress, command=command,
-                          goal_input=config.goal_input, threads=config.threads)
+                          goal_input=config.goal_input, threads=config.threads,
+                          features=LearnerFeatures(learner, tags))
         for policy in POLICIES:  # the set is whole: the others as the learner had them
             if not (models / f"{policy}.npz").exists():
                 shutil.copyfile(learner / f"{policy}.npz", models / f"{policy}.npz")
@@ -144,6 +145,19 @@ def _Rounds(config: DaggerConfig, tags: list[str], progress: bool, command: str)
         if StoppedRising([start_ratio, *(c.get("mean_competence_ratio") for c in cards)]):
             break
     return cards
+
+
+def LearnerFeatures(learner: Path, tags: list[str]) -> list[str]:
+    """The observation features the round's learners compute (each round retrains with its
+    learners' own); DaggerError when they differ between the policies."""
+    from nauts_drake.prediction.model_file import ReadModelFile
+
+    found = {tag: ReadModelFile(learner / f"{tag}.npz").header.get("observation_features", [])
+             for tag in tags}
+    if len({tuple(f) for f in found.values()}) > 1:
+        raise DaggerError(f"--start {learner}: its learners compute different observation "
+                          f"features ({found}); a round retrains them all with one set")
+    return list(next(iter(found.values()), []))
 
 
 def ModelCard(config: DaggerConfig, k: int, learner: Path, aggregate: list[Path],
@@ -157,6 +171,7 @@ def ModelCard(config: DaggerConfig, k: int, learner: Path, aggregate: list[Path]
                   "terrains": list(config.terrains), "teacher_sight": config.teacher_sight,
                   "learner": str(learner), "data": [str(d) for d in aggregate],
                   "goal_input": config.goal_input, "label_every": config.label_every,
+                  "observation_features": LearnerFeatures(learner, tags),
                   "command": command, "policies": {}}
     for tag in tags:
         train, _ = PolicyTrainingData(aggregate, tag, "teacher")

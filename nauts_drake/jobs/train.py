@@ -6,6 +6,8 @@ Eq. 1 (`nauts_drake.prediction.train`), its held-out episodes evaluate it
 the data summary and the held-out metrics in its header) and `OUT/<Policy>.log.json` (loss,
 NLL and RMSE per step) are written atomically. `goal_input` (`GOAL_INPUTS`) picks what the
 model's goal input is; the header's `goal_input` says which (a file without it: hindsight).
+`features` (`nauts_drake.prediction.features`) are channels the model computes from the
+observation before its kernel; the header's `observation_features` names them.
 """
 
 from __future__ import annotations
@@ -24,6 +26,13 @@ from nauts_drake.io import AtomicWriteText, UserInputError
 from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.prediction.evaluate import HeldOutMetrics, OutputNoise
+from nauts_drake.prediction.features import (
+    CameraFromHeader,
+    CheckFeatures,
+    FeatureCamera,
+    FeatureError,
+    WithFeaturesUint8,
+)
 from nauts_drake.prediction.model_file import ModelFile, ReadModelFile, WriteModelFile
 from nauts_drake.prediction.predictor import PredictorCore
 from nauts_drake.prediction.train import (
@@ -48,9 +57,11 @@ class TrainError(UserInputError):
 def TrainPolicies(data: Path | list[Path], policies: list[str], out: Path, optimizer: str,
                   steps: int,
                   inducing: int, seed: int, progress: bool = True, command: str = "",
-                  goal_input: str = "hindsight", threads: int | None = None) -> dict:
+                  goal_input: str = "hindsight", threads: int | None = None,
+                  features: list[str] | tuple[str, ...] = ()) -> dict:
     """Trains each policy's model (Eq. 1) on `data` into `out`; `threads`: torch's threads
-    (None: its default, one per core; 1 beside other jobs, docs/performance.md)."""
+    (None: its default, one per core; 1 beside other jobs, docs/performance.md); `features`:
+    the observation features the models compute (none: the observation as recorded)."""
     if goal_input not in GOAL_INPUTS:
         raise TrainError(f"--goal-input {goal_input}: one of {', '.join(GOAL_INPUTS)}")
     if steps < 1:
@@ -72,15 +83,23 @@ def TrainPolicies(data: Path | list[Path], policies: list[str], out: Path, optim
         if inducing > len(samples[tag][0]["goal"]):
             raise TrainError(f"--inducing {inducing}: more than the {len(samples[tag][0]['goal'])}"
                              f" training samples of {tag} in {data}")
+        try:
+            CheckFeatures(tuple(features), samples[tag][0]["observation"].shape[1])
+        except FeatureError as error:
+            raise TrainError(f"--features: {error}") from None
     with OutputFolder(out, None, command):
         return _TrainEach(samples, data, Path(out), optimizer, steps, inducing, seed, progress,
-                          command, goal_input)
+                          command, goal_input, tuple(features))
 
 
 def _TrainEach(samples: dict, data: Path | list[Path], out: Path, optimizer: str, steps: int,
-               inducing: int, seed: int, progress: bool, command: str, goal_input: str) -> dict:
-    """`TrainPolicies` once its data is read and its folder locked: each policy in turn."""
+               inducing: int, seed: int, progress: bool, command: str, goal_input: str,
+               features: tuple[str, ...]) -> dict:
+    """`TrainPolicies` once its data is read and its folder locked: each policy in turn. The
+    kernel trains on the featured observations; the calibration and the held-out metrics ask
+    the model file as a controller does, with the observations as recorded."""
     report = {}
+    camera = FeatureCamera()
     for tag, (train, held) in samples.items():
         config = TrainConfig(optimizer=optimizer, steps=steps, inducing=inducing, seed=seed)
         bar = ProgressBar(steps, "step", progress, label=f"{tag} ({optimizer})")
@@ -89,7 +108,10 @@ def _TrainEach(samples: dict, data: Path | list[Path], out: Path, optimizer: str
         def show_step(step: int, loss: float, nll: float, bar: ProgressBar = bar) -> None:
             bar.SetTo(step, f"loss {loss:.3f} nll {nll:.2f}")
 
-        model, posterior, log = Train(train, config, show_step)
+        featured = {**train, "observation": WithFeaturesUint8(train["observation"], features,
+                                                              CameraFromHeader(camera))}
+        model, posterior, log = Train(featured, config, show_step)
+        del featured
         seconds = time.perf_counter() - start
         bar.Close()
         dt = float(np.median(np.diff(np.unique(train["time"])))) if len(train["time"]) > 1 \
@@ -98,6 +120,8 @@ def _TrainEach(samples: dict, data: Path | list[Path], out: Path, optimizer: str
         model_file = ToModelFile(model, posterior, tag, dt, {
             "command": command, "optimizer": optimizer, "train_config": dc.asdict(config),
             "goal_input": goal_input,
+            **({"observation_features": list(features), "feature_camera": camera}
+               if features else {}),
             "training_seconds": seconds,
             "data": {"dir": ", ".join(map(str, Folders(data))),
                      "train_samples": len(train["goal"]),

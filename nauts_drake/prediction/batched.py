@@ -67,17 +67,19 @@ class BatchedPredictorCore:
         first = cores[0]
         for model, core in zip(models, cores, strict=True):
             mine = (core.layers, core.filter_size, core.pool, core.shape, core.horizon,
-                    core.z.shape[0])
+                    core.z.shape[0], core.features, core.feature_camera)
             theirs = (first.layers, first.filter_size, first.pool, first.shape, first.horizon,
-                      first.z.shape[0])
+                      first.z.shape[0], first.features, first.feature_camera)
             if mine != theirs:
                 raise UserInputError(
                     f"policy {model.header['policy']}: kernel (layers, filter, pool, input shape, "
-                    f"horizon, inducing points) {mine} differs from {theirs} of policy "
+                    f"horizon, inducing points, observation features, their camera) {mine} "
+                    f"differs from {theirs} of policy "
                     f"{models[0].header['policy']}; batched forecasts need one kernel shape "
                     "(set `forecasts: separate`)")
         self.policies = [str(model.header["policy"]) for model in models]
         self.horizon, self.shape = first.horizon, first.shape
+        self._featured = first.Featured  # the same features for all (checked above)
         self.layers, self.radius, self.pool = first.layers, first.filter_size // 2, first.pool
         self.output_noise = np.stack([core.output_noise for core in cores])  # (N, 5T)
         self.goal_reach = np.array([core.goal_reach for core in cores])
@@ -114,7 +116,8 @@ class BatchedPredictorCore:
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(actions (N, T, 2), states (N, T, 3), latent variances (N,)) for one observation
         (C*H*W or C x H x W, in [0, 1]) and each policy's relative goal (N x 2, metres)."""
-        x = self._Prepare(np.asarray(observation, np.float64).reshape(self.shape))
+        x = self._Prepare(self._featured(np.asarray(observation, np.float64).reshape(
+            (1,) + self.shape))[0])
         x_roots, last_mean = self._self_map_roots(x, self.w_var, self.b_var, self.layers,
                                                   self.radius)
         self._kernel_means(x.astype(self.dtype), self.z, x_roots.astype(self.dtype),

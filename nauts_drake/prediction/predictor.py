@@ -28,6 +28,12 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
+from nauts_drake.prediction.features import (
+    CameraFromHeader,
+    CheckFeatures,
+    ObservationShape,
+    WithFeatures,
+)
 from nauts_drake.prediction.model_file import ModelFile, ReadModelFile
 from nauts_drake.signals import (
     OBSERVATION,
@@ -62,7 +68,12 @@ class PredictorCore:
             else np.full(5 * model.horizon, float(h["noise_variance"]))
         """Noise variance per standardized output (the shared one when the file has none)."""
         self.alpha, self.w = a["alpha"].astype(self.dtype), a["w"].astype(np.float64)
-        self.shape = a["inducing_observations"].shape[1:]
+        self.features = tuple(h.get("observation_features", ()))
+        """Channels computed from the observation before the kernel (`features`)."""
+        self.feature_camera = CameraFromHeader(h.get("feature_camera"))
+        self.shape = ObservationShape(h, a["inducing_observations"].shape[1:])
+        """The observation this model reads (C x H x W), before its features."""
+        CheckFeatures(self.features, self.shape[0])
         self.z = self._Prepare(a["inducing_observations"].astype(np.float64) / 255.0)
         self.z_goals = a["inducing_goals"].astype(self.dtype)
         self.z_maps = self._SelfMaps(self.z)
@@ -72,7 +83,8 @@ class PredictorCore:
                 ) -> tuple[np.ndarray, np.ndarray, float]:
         """(actions (T, 2), states (T, 3), latent variance) for one observation (C*H*W or
         C x H x W, in [0, 1]) and relative goal (2,)."""
-        x = self._Prepare(np.asarray(observation, np.float64).reshape((1,) + self.shape))
+        x = self._Prepare(self.Featured(np.asarray(observation, np.float64).reshape(
+            (1,) + self.shape)))
         x_maps = self._SelfMaps(x)
         k = np.einsum("nchw,mchw->mhw", x, self.z, optimize=False) / x.shape[1]  # (m, h, w)
         for layer in range(self.layers):
@@ -90,6 +102,10 @@ class PredictorCore:
         variance = max(prior + float(row64 @ self.w @ row64), 1e-12)
         t = self.horizon
         return mean[:2 * t].reshape(t, 2), mean[2 * t:].reshape(t, 3), variance
+
+    def Featured(self, images: np.ndarray) -> np.ndarray:
+        """(N, C, H, W) observations in [0, 1] with this model's feature channels appended."""
+        return WithFeatures(images, self.features, self.feature_camera)
 
     def _Prepare(self, images: np.ndarray) -> np.ndarray:
         x = (images - self.obs_mean[None, :, None, None]) / self.obs_std[None, :, None, None]

@@ -41,7 +41,7 @@ from pydrake.geometry import (
     Role,
     SceneGraph,
 )
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import (
@@ -56,15 +56,15 @@ from pydrake.systems.sensors import CameraInfo, ImageDepth32F, ImageRgba8U, Rgbd
 from nauts_drake.sensors.mount import SensorMount
 from nauts_drake.sensors.render_scene import AddRenderScene
 from nauts_drake.signals import OBSERVATION
+from nauts_drake.spec.camera_geometry import (  # noqa: F401 (the camera's geometry, re-exported)
+    CHANNEL_NAMES,
+    CameraPose,
+    DepthPoints,
+    ObservationTensor,
+)
 from nauts_drake.spec.sensors import CameraConfig, ObservationConfig
 
 RENDERER_NAME = "nauts_drake_vtk"
-CHANNEL_NAMES: dict[int, tuple[str, ...]] = {
-    4: ("red", "green", "blue", "depth"),
-    3: ("red", "green", "blue"),
-    1: ("depth",),
-}
-"""Channel order of the observation tensor for each supported channel count."""
 SKY_COLOR = (0.60, 0.75, 0.92)
 """Background (clear) colour of the render, RGB in [0, 1]."""
 SUN_DIRECTION = (0.4, 0.3, -1.0)
@@ -152,52 +152,6 @@ def EncodeObservation(color: np.ndarray | None, depth: np.ndarray | None,
         d = np.where(np.isfinite(d), d, d_max)  # NaN / inf: nothing within range
         planes.append((np.clip(d, d_min, d_max) - d_min) / (d_max - d_min))
     return _BlockMean(np.stack(planes), observation.height, observation.width)
-
-
-def ObservationTensor(vector: np.ndarray, observation: ObservationConfig) -> np.ndarray:
-    """The flattened `observation` vector as its C x H x W array (a view when possible)."""
-    vector = np.asarray(vector)
-    if vector.size != observation.size:
-        raise ValueError(f"observation vector has {vector.size} values, the config's "
-                         f"{observation.channels} x {observation.height} x {observation.width} "
-                         f"needs {observation.size}")
-    return vector.reshape(observation.channels, observation.height, observation.width)
-
-
-def DepthPoints(observation: np.ndarray, camera: CameraConfig,
-                layout: ObservationConfig) -> np.ndarray:
-    """The observation's depth channel back-projected: (H, W, 3) points in base_link (metres),
-    one per depth cell, NaN where the cell is at d_max (sky, far ground) or the observation has
-    no depth. Each cell is the mean depth of its block of rendered pixels, placed on the block's
-    centre ray (a pinhole with the camera's vertical field of view and square pixels; Drake's
-    depth is the distance along the optical axis). The inverse of `EncodeObservation`'s depth
-    plane, for blocks that read geometry from the camera (MPPI's obstacle map)."""
-    channels = CHANNEL_NAMES.get(layout.channels)
-    if channels is None or "depth" not in channels:
-        return np.full((layout.height, layout.width, 3), np.nan)
-    tensor = ObservationTensor(observation, layout)
-    d_min, d_max = float(camera.depth_range[0]), float(camera.depth_range[1])
-    depth = d_min + tensor[channels.index("depth")] * (d_max - d_min)  # (H, W) metres
-    depth = np.where(depth < d_max - 1e-3 * (d_max - d_min), depth, np.nan)
-    h, w = camera.height, camera.width
-    focal = (h / 2) / np.tan(camera.fov_y / 2)
-    rows = (np.arange(layout.height) + 0.5) * (h / layout.height) - h / 2
-    cols = (np.arange(layout.width) + 0.5) * (w / layout.width) - w / 2
-    v, u = np.meshgrid(rows, cols, indexing="ij")
-    p_c = np.stack([u / focal * depth, v / focal * depth, depth], axis=-1)  # camera frame C
-    X_BC = CameraPose(camera)
-    return p_c @ X_BC.rotation().matrix().T + X_BC.translation()
-
-
-def CameraPose(camera: CameraConfig) -> RigidTransform:
-    """X_BC: the camera's optical frame C in base_link B (Drake's camera convention: +Z out of
-    the lens, +X right, +Y down in the image), pitched down by `camera.pitch`."""
-    pitch = camera.pitch
-    z = np.array([np.cos(pitch), 0.0, -np.sin(pitch)])  # optical axis: forward and down
-    x = np.array([0.0, -1.0, 0.0])  # image right = robot's right
-    y = np.cross(z, x)  # image down
-    return RigidTransform(RotationMatrix(np.column_stack([x, y, z])),
-                          np.asarray(camera.position, float))
 
 
 def CheckCameraConfig(camera: CameraConfig, observation: ObservationConfig) -> None:

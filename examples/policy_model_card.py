@@ -58,6 +58,10 @@ def Card(folder: Path) -> str:
                   f"{first.get('goal_input', 'hindsight')} (docs/prediction.md, 'Closed-loop "
                   f"imitation'). Data: `{first['data']['dir']}`. Command: `{first['command']}` "
                   "(MaxSpeed's; the others differ in `--policy`)."]
+        if first.get("observation_features"):
+            lines[-1] += (f" Observation features: {', '.join(first['observation_features'])} "
+                          "(computed from the camera tensor before the kernel, "
+                          "nauts_drake/prediction/features.py).")
     for name in names:  # models trained on another dataset than the first's
         h = models[name].header
         if shipped and h["data"]["dir"] != first["data"]["dir"]:

@@ -1,4 +1,4 @@
-"""`nauts-drake bench generate|run|report|competence|power|oracle-table|diff|rejudge`: the
+"""`nauts-drake bench generate|run|report|competence|power|oracle-table|diff|rejudge|ship`: the
 benchmark of generated courses (docs/benchmark.md)."""
 
 from __future__ import annotations
@@ -157,6 +157,20 @@ def AddParser(commands, groups: OptionGroups) -> None:
     rejudge.add_argument("--no-records", dest="records", action="store_const", const=None,
                          help="keep no records")
     rejudge.set_defaults(run=RunRejudge)
+
+    ship = actions.add_parser(
+        "ship", parents=[groups.common],
+        help="make a model set the shipped default, and move the default rows' records with it",
+        description="Copies models/policies/SET/*.npz over the shipped policy files (the "
+        "replaced ones stay a set, with the V* they ran with), retires every default row's "
+        "records made with the replaced files to RECORDS/retired/<previous set>/, and copies "
+        "each <row>@SET's records into the default row (nauts_drake.jobs.ship). V* and the "
+        "model card are left to train-negotiation and examples/policy_model_card.py.")
+    ship.add_argument("set", metavar="SET", help="the model set (a folder of models/policies)")
+    ship.add_argument("--records", default=RECORDS_ROOT, metavar="DIR",
+                      help=f"the records root (default {RECORDS_ROOT})")
+    ship.add_argument("--dry-run", action="store_true", help="print the plan, change nothing")
+    ship.set_defaults(run=RunShip)
 
 
 def RunGenerate(args: argparse.Namespace) -> int:
@@ -339,4 +353,13 @@ def RunDiff(args: argparse.Namespace) -> int:
     if not rows:
         raise BenchError(f"{args.first} and {args.second} share no trial")
     print(FormatDiff(rows, tuple(args.labels)))
+    return 0
+
+
+def RunShip(args: argparse.Namespace) -> int:
+    import json
+
+    from nauts_drake.jobs.ship import ShipModelSet
+
+    print(json.dumps(ShipModelSet(args.set, args.records, dry_run=args.dry_run), indent=1))
     return 0

@@ -1,0 +1,135 @@
+"""Shipping a model set: its five policy files become the shipped default, and the benchmark's
+records follow, so that no default row keeps trials made with the models it no longer reads.
+
+`nauts-drake bench ship SET` (`ShipModelSet`), once a set has passed the swap rule
+(docs/prediction.md):
+
+1. The shipped files the set replaces are kept as a set: the folder of the set whose five files
+   they are (found by content) receives the shipped V* (`negotiation.npz`) it ran with, or, if
+   no set holds them, they are copied into `models/policies/shipped_before_<SET>/`.
+2. `models/policies/<Policy>.npz` become the set's files, byte for byte.
+3. In every suite folder of the records (`results/bench/<suite>-v<version>/`), each default row
+   (a method without `@`) whose records read the replaced files is retired: its records move
+   to `<records>/retired/<previous set>/<suite folder>/<row>/` (outside every suite folder, so
+   no report or resume reads them as today's), unless `<row>@<previous set>` holds the same
+   trials to the last bit, in which case the copies are removed.
+4. Each `<row>@<SET>` folder is copied into the default row `<row>`: the same results, with the
+   default row's method, overrides and model digests (which are the set's files', checked), and
+   the command prefixed `(copied from <row>@<SET>: the same model files)`.
+
+V* is not refitted here (`nauts-drake train-negotiation`: it needs a dataset), nor the model
+card written (`python examples/policy_model_card.py models/policies`); the report says so.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from nauts_drake.io import AtomicWriteBytes, FileDigest, UserInputError
+
+POLICIES = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")
+
+
+class ShipError(UserInputError):
+    """A set that cannot be shipped (the message names it and why)."""
+
+
+def ShipModelSet(name: str, records_root: str | Path = "results/bench",
+                 models_root: str | Path | None = None, dry_run: bool = False) -> dict:
+    """Ships model set `name` (the module docstring); returns what it did (or, with `dry_run`,
+    would do): the previous set, the rows retired, removed and copied per suite folder."""
+    from nauts_drake.jobs.bench import MODELS, ModelSets
+
+    models = Path(models_root) if models_root is not None else MODELS
+    records = Path(records_root)
+    if name not in ModelSets(models):
+        raise ShipError(f"bench ship {name}: no model set {models / name} with the five policy "
+                        f"files ({', '.join(p + '.npz' for p in POLICIES)})")
+    shipped = {p: FileDigest(models / f"{p}.npz") for p in POLICIES}
+    incoming = {p: FileDigest(models / name / f"{p}.npz") for p in POLICIES}
+    if shipped == incoming:
+        raise ShipError(f"bench ship {name}: its files are already the shipped ones")
+    previous = next((s for s in ModelSets(models) if s != name and all(
+        FileDigest(models / s / f"{p}.npz") == shipped[p] for p in POLICIES)), None)
+    report: dict = {"set": name, "previous": previous or f"shipped_before_{name}",
+                    "suites": {}, "todo": [
+                        "nauts-drake train-negotiation --data <dataset> --out "
+                        "models/policies/negotiation.npz (V* for the new models)",
+                        "python examples/policy_model_card.py models/policies"]}
+    old_digests = set(shipped.values())
+    for suite in sorted(d for d in records.glob("*-v*") if d.is_dir()):
+        report["suites"][suite.name] = _SuitePlan(suite, name, report["previous"], old_digests)
+    if dry_run:
+        return report
+    _KeepPrevious(models, previous, name)
+    for p in POLICIES:
+        AtomicWriteBytes(models / f"{p}.npz", (models / name / f"{p}.npz").read_bytes())
+    for suite_name, plan in report["suites"].items():
+        suite = records / suite_name
+        for row in plan["retired"]:
+            target = records / "retired" / report["previous"] / suite_name / row
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.move(str(suite / row), str(target))
+        for row in plan["removed"]:
+            shutil.rmtree(suite / row)
+        for row in plan["copied"]:
+            _CopyRow(suite, row, name)
+    return report
+
+
+def _SuitePlan(suite: Path, name: str, previous: str, old_digests: set[str]) -> dict:
+    """Which default rows of one suite folder are retired, removed (their `@previous` twin
+    holds the same trials) or copied from `<row>@<name>`."""
+    from nauts_drake.evaluation.records import ReadRecord
+
+    plan: dict = {"retired": [], "removed": [], "copied": []}
+    for row in sorted(d.name for d in suite.iterdir() if d.is_dir() and "@" not in d.name):
+        paths = sorted((suite / row).glob("c*_s*.json"))
+        if not paths or not old_digests & set(ReadRecord(paths[0])["models"].values()):
+            continue
+        twin = suite / _SetRow(row, previous)
+        same = twin.is_dir() and all(
+            (twin / p.name).exists()
+            and ReadRecord(twin / p.name)["result"] == ReadRecord(p)["result"] for p in paths)
+        plan["removed" if same else "retired"].append(row)
+    plan["copied"] = sorted(d.name.replace(f"@{name}", "") for d in suite.iterdir()
+                            if d.is_dir() and d.name.split("+")[0].endswith(f"@{name}"))
+    return plan
+
+
+def _SetRow(row: str, set_name: str) -> str:
+    """`nauts+recovery`, `a` -> `nauts@a+recovery`: a variant suffix stays last."""
+    base, plus, variant = row.partition("+")
+    return f"{base}@{set_name}{plus}{variant}"
+
+
+def _KeepPrevious(models: Path, previous: str | None, name: str) -> None:
+    """The replaced files stay a set, with the V* they shipped with."""
+    folder = models / (previous or f"shipped_before_{name}")
+    folder.mkdir(parents=True, exist_ok=True)
+    if previous is None:
+        for p in POLICIES:
+            shutil.copyfile(models / f"{p}.npz", folder / f"{p}.npz")
+    if (models / "negotiation.npz").exists() and not (folder / "negotiation.npz").exists():
+        shutil.copyfile(models / "negotiation.npz", folder / "negotiation.npz")
+
+
+def _CopyRow(suite: Path, row: str, name: str) -> None:
+    """`<row>@<name>`'s records as the default row's (the module docstring, item 4)."""
+    from nauts_drake.evaluation.records import ReadRecord, WriteRecord
+    from nauts_drake.jobs.bench import METHODS, AddVariantMethods, MethodModels
+
+    AddVariantMethods([row])
+    source = suite / _SetRow(row, name)
+    (suite / row).mkdir(exist_ok=True)
+    models = MethodModels(row)
+    for path in sorted(source.glob("c*_s*.json")):
+        record = ReadRecord(path)
+        if sorted(record["models"].values()) != sorted(models.values()):
+            raise ShipError(f"{path}: its model files are not the shipped ones after the copy "
+                            f"({record['models']} against {models})")
+        WriteRecord(suite / row / path.name, {
+            **record, "method": row, "overrides": list(METHODS[row].overrides),
+            "models": models,
+            "command": f"(copied from {source.name}: the same model files) {record['command']}"})

@@ -12,7 +12,6 @@ import pytest
 from nauts_drake.evaluation.records import MakeRecord, ReadRecord, ReadRecords, WriteRecord
 from nauts_drake.jobs.ship import POLICIES, ShipError, ShipModelSet
 
-
 REPO_SETS = Path(__file__).resolve().parents[1] / "models" / "policies"
 
 

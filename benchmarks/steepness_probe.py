@@ -33,14 +33,11 @@ import turn_gap  # noqa: E402
 
 from nauts_drake.data.dataset import LoadPolicySamples  # noqa: E402
 from nauts_drake.jobs.train import Calibrated, PolicyTrainingData, ShardTeacherGoals  # noqa: E402
+from nauts_drake.prediction.features import WithFeaturesUint8  # noqa: E402
 from nauts_drake.prediction.model_file import ModelFile, ReadModelFile, WriteModelFile  # noqa: E402
 from nauts_drake.prediction.predictor import PredictorCore  # noqa: E402
 from nauts_drake.prediction.train import ToModelFile, Train, TrainConfig  # noqa: E402
-from nauts_drake.sensors.camera import DepthPoints  # noqa: E402
-from nauts_drake.spec.sensors import CameraConfig, ObservationConfig  # noqa: E402
-
-ROWS_APART = 2
-"""Rows between the two cells a slope is taken over (one row of 8-bit depth is too noisy)."""
+from nauts_drake.spec.sensors import CameraConfig  # noqa: E402
 
 
 def Main() -> None:
@@ -89,18 +86,9 @@ def _Model(args, train: dict, held: dict, folder: Path, steep: bool) -> ModelFil
 
 
 def WithSteepness(observations: np.ndarray) -> np.ndarray:
-    """(N, 4, H, W) uint8 RGB-D -> (N, 5, H, W) uint8, the steepness channel last."""
-    camera, layout = CameraConfig(), ObservationConfig()
-    steepness = np.zeros((len(observations), 1) + observations.shape[2:], np.uint8)
-    k = ROWS_APART
-    for n, observation in enumerate(observations):
-        points = DepthPoints(observation.astype(np.float64).ravel() / 255.0, camera, layout)
-        rise = points[:-k, :, 2] - points[k:, :, 2]
-        run = np.hypot(points[:-k, :, 0] - points[k:, :, 0], points[:-k, :, 1] - points[k:, :, 1])
-        angle = np.arctan2(rise, run)
-        share = np.where(np.isfinite(angle), np.clip(angle / (np.pi / 2), 0.0, 1.0), 0.0)
-        steepness[n, 0, :-k] = np.round(255 * share).astype(np.uint8)
-    return np.concatenate([observations, steepness], axis=1)
+    """(N, 4, H, W) uint8 RGB-D -> (N, 5, H, W) uint8, the steepness channel last (the model
+    option's own arithmetic, `nauts_drake.prediction.features`)."""
+    return WithFeaturesUint8(observations, ["steepness"], CameraConfig())
 
 
 if __name__ == "__main__":

@@ -288,6 +288,9 @@ def test_datasets_name_a_corrupt_shard_and_refuse_mixed_horizons(tmp_path):
     with pytest.raises(TrainError, match="more than the 12 training samples"):
         TrainPolicies(two, ["max_speed"], tmp_path / "models", "adam", 5, 64, 0,
                       progress=False)
+    with pytest.raises(TrainError, match="--features: observation feature 'edges': one of"):
+        TrainPolicies(two, ["max_speed"], tmp_path / "models", "adam", 5, 8, 0,
+                      progress=False, features=["edges"])
     assert not (tmp_path / "models").exists()
 
 

@@ -3,7 +3,9 @@
 `PredictorCore` is the lean inference path (numpy, no autograd; the same arithmetic as the
 training code's torch kernel, checked against it in tests): the inducing inputs' pooled,
 standardized images and their per-layer self-covariance maps are computed once at load, so one
-prediction is one kernel row k(x, Z) (1 x m), `alpha` and `w` products.
+prediction is one kernel row k(x, Z) (1 x m), `alpha` and `w` products. A model whose header
+names `observation_features` appends them to the observation before its kernel
+(`nauts_drake.prediction.features`); its input is still the contract's observation.
 
 `GpPredictor` is the Drake system, one per policy:
 - input `observation` (C*H*W, the contract's camera tensor in [0, 1]) and `relative_goal` (2:

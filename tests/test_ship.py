@@ -70,7 +70,15 @@ def test_shipping_a_set_moves_the_files_and_the_records(tmp_path, monkeypatch):
     assert copied["overrides"] == ["controller=!Nauts {policies: [models/policies/MaxSpeed.npz]}"]
     assert copied["command"] == "(copied from alone_MaxSpeed@new: the same model files) the run"
 
-    with pytest.raises(ShipError, match="already the shipped ones"):
-        ShipModelSet("new", tmp_path / "records", models)
+    # Once shipped, a row run later with the set joins the default rows; nothing else moves.
+    _Record(suite, "alone_MaxSpeed@new", new, True, course=1001)
+    _Record(suite, "nauts_outcome", old, False)  # made with the old files, after the swap
+    again = ShipModelSet("new", tmp_path / "records", models)
+    assert again["already_shipped"] and again["suites"]["dev-v4"] == {
+        "retired": ["nauts_outcome"], "removed": [], "copied": ["alone_MaxSpeed"]}
+    assert sorted(p.name for p in (suite / "alone_MaxSpeed").iterdir()) == [
+        "c1000_s1000.json", "c1001_s1001.json"]
+    for p in POLICIES:
+        assert (models / f"{p}.npz").read_bytes() == (models / "new" / f"{p}.npz").read_bytes()
     with pytest.raises(ShipError, match="no model set .*missing"):
         ShipModelSet("missing", tmp_path / "records", models)

@@ -17,6 +17,10 @@ records follow, so that no default row keeps trials made with the models it no l
    default row's method, overrides and model digests (which are the set's files', checked), and
    the command prefixed `(copied from <row>@<SET>: the same model files)`.
 
+Shipping a set that is already shipped does items 3 and 4 alone, for rows run since (a `test`
+run of `<row>@SET` that finished after the swap): a default row is then retired when its
+records' model digests are not what the row reads today.
+
 V* is not refitted here (`nauts-drake train-negotiation`: it needs a dataset), nor the model
 card written (`python examples/policy_model_card.py models/policies`); the report says so.
 """
@@ -48,29 +52,28 @@ def ShipModelSet(name: str, records_root: str | Path = "results/bench",
                         f"files ({', '.join(p + '.npz' for p in POLICIES)})")
     shipped = {p: FileDigest(models / f"{p}.npz") for p in POLICIES}
     incoming = {p: FileDigest(models / name / f"{p}.npz") for p in POLICIES}
-    if shipped == incoming:
-        raise ShipError(f"bench ship {name}: its files are already the shipped ones")
+    swap = shipped != incoming
     previous = next((s for s in ModelSets(models) if s != name and all(
         FileDigest(models / s / f"{p}.npz") == shipped[p] for p in POLICIES)), None)
-    report: dict = {"set": name, "previous": previous or f"shipped_before_{name}",
-                    "suites": {}, "todo": [
+    report: dict = {"set": name, "already_shipped": not swap,
+                    "previous": (previous or f"shipped_before_{name}") if swap
+                    else f"before_{name}", "suites": {}, "todo": [
                         "nauts-drake train-negotiation --data <dataset> --out "
                         "models/policies/negotiation.npz (V* for the new models)",
                         "python examples/policy_model_card.py models/policies"]}
-    old_digests = set(shipped.values())
+    replaced = set(shipped.values()) if swap else None
     for suite in sorted(d for d in records.glob("*-v*") if d.is_dir()):
-        report["suites"][suite.name] = _SuitePlan(suite, name, report["previous"], old_digests)
+        report["suites"][suite.name] = _SuitePlan(suite, name, report["previous"], replaced)
     if dry_run:
         return report
-    _KeepPrevious(models, previous, name)
-    for p in POLICIES:
-        AtomicWriteBytes(models / f"{p}.npz", (models / name / f"{p}.npz").read_bytes())
+    if swap:
+        _KeepPrevious(models, previous, name)
+        for p in POLICIES:
+            AtomicWriteBytes(models / f"{p}.npz", (models / name / f"{p}.npz").read_bytes())
     for suite_name, plan in report["suites"].items():
         suite = records / suite_name
         for row in plan["retired"]:
-            target = records / "retired" / report["previous"] / suite_name / row
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.move(str(suite / row), str(target))
+            _Retire(suite / row, records / "retired" / report["previous"] / suite_name / row)
         for row in plan["removed"]:
             shutil.rmtree(suite / row)
         for row in plan["copied"]:
@@ -78,15 +81,17 @@ def ShipModelSet(name: str, records_root: str | Path = "results/bench",
     return report
 
 
-def _SuitePlan(suite: Path, name: str, previous: str, old_digests: set[str]) -> dict:
+def _SuitePlan(suite: Path, name: str, previous: str, replaced: set[str] | None) -> dict:
     """Which default rows of one suite folder are retired, removed (their `@previous` twin
-    holds the same trials) or copied from `<row>@<name>`."""
+    holds the same trials) or copied from `<row>@<name>`. A row is stale if its records read
+    one of the `replaced` files, or (None: the set is already shipped) if their model digests
+    are not the ones the row reads today."""
     from nauts_drake.evaluation.records import ReadRecord
 
     plan: dict = {"retired": [], "removed": [], "copied": []}
     for row in sorted(d.name for d in suite.iterdir() if d.is_dir() and "@" not in d.name):
         paths = sorted((suite / row).glob("c*_s*.json"))
-        if not paths or not old_digests & set(ReadRecord(paths[0])["models"].values()):
+        if not paths or not _Stale(ReadRecord(paths[0])["models"], row, replaced):
             continue
         twin = suite / _SetRow(row, previous)
         same = twin.is_dir() and all(
@@ -96,6 +101,27 @@ def _SuitePlan(suite: Path, name: str, previous: str, old_digests: set[str]) -> 
     plan["copied"] = sorted(d.name.replace(f"@{name}", "") for d in suite.iterdir()
                             if d.is_dir() and d.name.split("+")[0].endswith(f"@{name}"))
     return plan
+
+
+def _Stale(models: dict, row: str, replaced: set[str] | None) -> bool:
+    if replaced is not None:
+        return bool(replaced & set(models.values()))
+    from nauts_drake.jobs.bench import METHODS, AddVariantMethods, MethodModels
+
+    AddVariantMethods([row])
+    return row in METHODS and models != MethodModels(row)
+
+
+def _Retire(row: Path, target: Path) -> None:
+    """Moves a row's records to `target`, beside any retired there before (a record of the
+    same trial there must be the same file)."""
+    target.mkdir(parents=True, exist_ok=True)
+    for path in sorted(row.glob("c*_s*.json")):
+        there = target / path.name
+        if there.exists() and there.read_bytes() != path.read_bytes():
+            raise ShipError(f"{path}: {there} already holds another record of this trial")
+        shutil.move(str(path), str(there))
+    shutil.rmtree(row)
 
 
 def _SetRow(row: str, set_name: str) -> str:

@@ -300,7 +300,7 @@ def test_a_learner_with_observation_features_fits_the_collections_observation(tm
     from nauts_drake.prediction.features import FeatureCamera
     from nauts_drake.prediction.model_file import ModelFile, ReadModelFile, WriteModelFile
 
-    shipped = ReadModelFile("models/policies/MaxSpeed.npz")
+    shipped = ReadModelFile("models/policies/bc/MaxSpeed.npz")  # a model without features
     header = {k: v for k, v in shipped.header.items() if k not in ("format", "version")}
     inducing = shipped.arrays["inducing_observations"]
     featured = {**shipped.arrays,

@@ -31,8 +31,7 @@ import shutil
 from pathlib import Path
 
 from nauts_drake.io import AtomicWriteBytes, FileDigest, UserInputError
-
-POLICIES = ("MaxSpeed", "ObstacleAvoidance", "MinSteering", "AdaptiveManeuvers", "NoBias")
+from nauts_drake.spec.controllers import POLICY_NAMES as POLICIES
 
 
 class ShipError(UserInputError):

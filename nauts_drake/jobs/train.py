@@ -27,7 +27,6 @@ from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.prediction.evaluate import HeldOutMetrics, OutputNoise
 from nauts_drake.prediction.features import (
-    CameraFromHeader,
     CheckFeatures,
     FeatureCamera,
     FeatureError,
@@ -44,6 +43,7 @@ from nauts_drake.prediction.train import (
     TrainConfig,
 )
 from nauts_drake.spec.registry import EntryFromTag
+from nauts_drake.spec.sensors import CameraConfig
 
 MAX_INDUCING = 4096
 """Most inducing inputs m: the kernel matrix K(Z, Z) is m x m per output and K(x, Z) a map per
@@ -99,7 +99,7 @@ def _TrainEach(samples: dict, data: Path | list[Path], out: Path, optimizer: str
     kernel trains on the featured observations; the calibration and the held-out metrics ask
     the model file as a controller does, with the observations as recorded."""
     report = {}
-    camera = FeatureCamera()
+    camera = CameraConfig()  # the features' geometry: the default mount the data was taken with
     for tag, (train, held) in samples.items():
         config = TrainConfig(optimizer=optimizer, steps=steps, inducing=inducing, seed=seed)
         bar = ProgressBar(steps, "step", progress, label=f"{tag} ({optimizer})")
@@ -109,7 +109,7 @@ def _TrainEach(samples: dict, data: Path | list[Path], out: Path, optimizer: str
             bar.SetTo(step, f"loss {loss:.3f} nll {nll:.2f}")
 
         featured = {**train, "observation": WithFeaturesUint8(train["observation"], features,
-                                                              CameraFromHeader(camera))}
+                                                              camera)}
         model, posterior, log = Train(featured, config, show_step)
         del featured
         seconds = time.perf_counter() - start
@@ -120,7 +120,7 @@ def _TrainEach(samples: dict, data: Path | list[Path], out: Path, optimizer: str
         model_file = ToModelFile(model, posterior, tag, dt, {
             "command": command, "optimizer": optimizer, "train_config": dc.asdict(config),
             "goal_input": goal_input,
-            **({"observation_features": list(features), "feature_camera": camera}
+            **({"observation_features": list(features), "feature_camera": FeatureCamera(camera)}
                if features else {}),
             "training_seconds": seconds,
             "data": {"dir": ", ".join(map(str, Folders(data))),

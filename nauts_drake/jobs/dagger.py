@@ -131,15 +131,17 @@ def _Rounds(config: DaggerConfig, tags: list[str], progress: bool, command: str)
         aggregate = [Path(d) for d in config.data] + [
             Path(config.out) / f"round{j}" / "data" for j in range(1, k + 1)]
         missing = [t for t in tags if not (models / f"{t}.npz").exists()]
+        features = LearnerFeatures(learner, tags)
         if missing:
             TrainPolicies(aggregate, missing, models, "adam", config.steps, config.inducing,
                           config.seed, progress=progress, command=command,
                           goal_input=config.goal_input, threads=config.threads,
-                          features=LearnerFeatures(learner, tags))
+                          features=features)
         for policy in POLICIES:  # the set is whole: the others as the learner had them
             if not (models / f"{policy}.npz").exists():
                 shutil.copyfile(learner / f"{policy}.npz", models / f"{policy}.npz")
-        card = ModelCard(config, k, learner, aggregate, tags, round_dir, progress, command)
+        card = ModelCard(config, k, learner, features, aggregate, tags, round_dir, progress,
+                         command)
         AtomicWriteText(models / "card.json", json.dumps(card, indent=2) + "\n")
         cards.append(card)
         if StoppedRising([start_ratio, *(c.get("mean_competence_ratio") for c in cards)]):
@@ -160,9 +162,11 @@ def LearnerFeatures(learner: Path, tags: list[str]) -> list[str]:
     return list(next(iter(found.values()), []))
 
 
-def ModelCard(config: DaggerConfig, k: int, learner: Path, aggregate: list[Path],
-              tags: list[str], round_dir: Path, progress: bool, command: str) -> dict:
-    """Round k's card (see the module docstring), with the competence run when asked."""
+def ModelCard(config: DaggerConfig, k: int, learner: Path, features: list[str],
+              aggregate: list[Path], tags: list[str], round_dir: Path, progress: bool,
+              command: str) -> dict:
+    """Round k's card (see the module docstring), with the competence run when asked;
+    `features`: the learners' observation features (`LearnerFeatures`)."""
     from nauts_drake.data.dataset import BearingCounts, CheckShards, ShardPaths
     from nauts_drake.jobs.train import PolicyTrainingData
     from nauts_drake.prediction.model_file import ReadModelFile
@@ -171,7 +175,7 @@ def ModelCard(config: DaggerConfig, k: int, learner: Path, aggregate: list[Path]
                   "terrains": list(config.terrains), "teacher_sight": config.teacher_sight,
                   "learner": str(learner), "data": [str(d) for d in aggregate],
                   "goal_input": config.goal_input, "label_every": config.label_every,
-                  "observation_features": LearnerFeatures(learner, tags),
+                  "observation_features": features,
                   "command": command, "policies": {}}
     for tag in tags:
         train, _ = PolicyTrainingData(aggregate, tag, "teacher")

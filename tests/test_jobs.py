@@ -46,6 +46,21 @@ def test_local_workers_are_replaced_and_a_dying_task_is_an_error():
     assert len({r["pid"] for r in results.values() if "pid" in r}) >= 3  # workers replaced
 
 
+def test_a_long_single_worker_job_runs_in_retired_workers_and_a_short_one_in_the_caller():
+    # A process that builds diagram after diagram never frees them (Drake 1.51), so a
+    # one-worker job longer than a worker's quota must not run in the calling process.
+    short = dict(Executor("local", workers=1, tasks_per_worker=3).Map(
+        square_or_fail, [{"x": k} for k in range(3)]))
+    assert {r["pid"] for r in short.values()} == {os.getpid()}
+    tasks = [{"x": k} for k in range(7)] + [{"x": -1}]
+    long = dict(Executor("local", workers=1, tasks_per_worker=3).Map(square_or_fail, tasks))
+    assert [long[k]["y"] for k in range(7)] == [k * k for k in range(7)]
+    assert long[7]["error"] == "ValueError: negative input"
+    pids = [long[k]["pid"] for k in range(7)] + [os.getpid()]
+    assert os.getpid() not in pids[:-1]
+    assert max(pids.count(pid) for pid in set(pids[:-1])) <= 3  # each worker retired after 3
+
+
 def worker_threads(task: dict) -> dict:
     import numpy  # noqa: F401  (the worker's BLAS starts as the environment says)
 

@@ -25,7 +25,10 @@ llvmpipe rasterizer (the environment variables they read at start-up): with as m
 cores, libraries that each start a thread per core oversubscribe the machine. Measured on two
 cores, two 20 s tall_grass NAUTS simulations side by side: 13.2 and 13.1 s of simulation wall
 time with the libraries' defaults, 10.6 and 12.3 s with one thread each; the logs are bit
-for bit the same. A single-worker job runs in the calling process and leaves it as it is.
+for bit the same. A single-worker job of at most `tasks_per_worker` tasks runs in the calling
+process and leaves it as it is; a longer one runs in one worker process at a time, retired as
+above, with the caller's thread settings (it would otherwise grow without bound: a 50-trial
+LaND campaign on one worker reached 5.8 GB after about 20 trials).
 """
 
 from __future__ import annotations
@@ -89,13 +92,15 @@ class Executor:
         if self.kind == "ray":
             yield from self._MapRay(function, tasks)
             return
-        if self.workers == 1:
+        if self.workers == 1 and len(tasks) <= self.tasks_per_worker:
             for k, task in enumerate(tasks):
                 yield k, _Guarded(function, task)
             return
-        yield from self._MapProcesses(function, tasks)
+        # One worker stands in for the calling process: it keeps the caller's thread settings.
+        environment = {} if self.workers == 1 else self.worker_environment
+        yield from self._MapProcesses(function, tasks, environment)
 
-    def _MapProcesses(self, function, tasks):
+    def _MapProcesses(self, function, tasks, environment):
         # Rounds of workers x tasks_per_worker tasks, each on a fresh pool: Python 3.11's own
         # `max_tasks_per_child` can deadlock when a worker retires (CPython gh-115634).
         context = multiprocessing.get_context("spawn")
@@ -105,14 +110,13 @@ class Executor:
         while todo:
             now, todo = todo[:round_size], todo[round_size:]
             for k, result in self._Round(function, tasks, now, self.workers, context,
-                                         self.worker_environment):
+                                         environment):
                 if result is None:
                     suspects.append(k)
                 else:
                     yield k, result
         for k in suspects:  # each alone on a fresh worker: only the culprit fails again
-            for _, result in self._Round(function, tasks, [k], 1, context,
-                                         self.worker_environment):
+            for _, result in self._Round(function, tasks, [k], 1, context, environment):
                 yield k, result if result is not None else {
                     "error": "a worker process died running this task (out of memory?)",
                     "traceback": ""}

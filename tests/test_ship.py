@@ -55,6 +55,11 @@ def test_shipping_a_set_moves_the_files_and_the_records(tmp_path, monkeypatch):
                                         "removed": ["alone_MaxSpeed"],
                                         "copied": ["alone_MaxSpeed"]}
     assert FileDigest(models / "MaxSpeed.npz") == old["controller.policies[0]"]  # unchanged
+    # The default row the set has not run yet is named, with the command that brings it back.
+    assert [t for t in plan["todo"] if t.startswith("dev-v4")] == [
+        "dev-v4 has no default rows nauts_outcome until they run with the set: nauts-drake "
+        "bench run --suite dev --methods nauts_outcome@new --resume, then nauts-drake bench "
+        "ship new again"]
 
     ShipModelSet("new", tmp_path / "records", models)
     for p in POLICIES:

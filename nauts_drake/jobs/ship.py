@@ -22,7 +22,9 @@ run of `<row>@SET` that finished after the swap): a default row is then retired 
 records' model digests are not what the row reads today.
 
 V* is not refitted here (`nauts-drake train-negotiation`: it needs a dataset), nor the model
-card written (`python examples/policy_model_card.py models/policies`); the report says so.
+card written (`python examples/policy_model_card.py models/policies`), nor the rows run that
+a suite lost and the set has not run there yet (a `test` suite, typically, until the set's
+`test` run); the report's `todo` says each, with its command.
 """
 
 from __future__ import annotations
@@ -62,7 +64,9 @@ def ShipModelSet(name: str, records_root: str | Path = "results/bench",
                         "python examples/policy_model_card.py models/policies"]}
     replaced = set(shipped.values()) if swap else None
     for suite in sorted(d for d in records.glob("*-v*") if d.is_dir()):
-        report["suites"][suite.name] = _SuitePlan(suite, name, report["previous"], replaced)
+        report["suites"][suite.name] = plan = _SuitePlan(suite, name, report["previous"],
+                                                         replaced)
+        report["todo"] += _RowsToRun(suite.name, plan, name)
     if dry_run:
         return report
     if swap:
@@ -100,6 +104,22 @@ def _SuitePlan(suite: Path, name: str, previous: str, replaced: set[str] | None)
     plan["copied"] = sorted(d.name.replace(f"@{name}", "") for d in suite.iterdir()
                             if d.is_dir() and d.name.split("+")[0].endswith(f"@{name}"))
     return plan
+
+
+def _RowsToRun(suite_folder: str, plan: dict, name: str) -> list[str]:
+    """What to run so that a suite has again every default row the swap took away (those
+    retired or removed with no `<row>@<name>` to copy): [] when none is missing."""
+    from nauts_drake.world.courses import GENERATOR_VERSION
+
+    missing = sorted(set(plan["retired"] + plan["removed"]) - set(plan["copied"]))
+    if not missing:
+        return []
+    suite, _, version = suite_folder.rpartition("-v")
+    generator = "" if version == str(GENERATOR_VERSION) else f" --generator {version}"
+    return [f"{suite_folder} has no default rows {', '.join(missing)} until they run with the "
+            f"set: nauts-drake bench run --suite {suite}{generator} --methods "
+            f"{' '.join(_SetRow(row, name) for row in missing)} --resume, then nauts-drake "
+            f"bench ship {name} again"]
 
 
 def _Stale(models: dict, row: str, replaced: set[str] | None) -> bool:

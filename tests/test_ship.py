@@ -46,27 +46,30 @@ def test_shipping_a_set_moves_the_files_and_the_records(tmp_path, monkeypatch):
     _Record(suite, "alone_MaxSpeed", old, True)  # a copy of its @old twin: removed
     _Record(suite, "alone_MaxSpeed@old", old, True)
     _Record(suite, "nauts_outcome", old, False)  # a variant with no twin: retired
+    _Record(suite, "uniform_blend", old, True)  # a row the set has not run: retired
     _Record(suite, "alone_MaxSpeed@new", new, False)
     _Record(suite, "gotogoal", {}, True)  # reads no model: untouched
 
     plan = ShipModelSet("new", tmp_path / "records", models, dry_run=True)
     assert plan["previous"] == "old"
-    assert plan["suites"]["dev-v4"] == {"retired": ["nauts_outcome"],
+    assert plan["suites"]["dev-v4"] == {"retired": ["nauts_outcome", "uniform_blend"],
                                         "removed": ["alone_MaxSpeed"],
                                         "copied": ["alone_MaxSpeed"]}
     assert FileDigest(models / "MaxSpeed.npz") == old["controller.policies[0]"]  # unchanged
-    # The default row the set has not run yet is named, with the command that brings it back.
+    # The default rows the set has not run yet are named, with the command that brings them
+    # back: a row with a form on the set runs as `<row>@new`, a NAUTS variant as itself.
     assert [t for t in plan["todo"] if t.startswith("dev-v4")] == [
-        "dev-v4 has no default rows nauts_outcome until they run with the set: nauts-drake "
-        "bench run --suite dev --methods nauts_outcome@new --resume, then nauts-drake bench "
-        "ship new again"]
+        "dev-v4 has no default rows nauts_outcome, uniform_blend until they run with the set: "
+        "nauts-drake bench run --suite dev --methods nauts_outcome uniform_blend@new --resume, "
+        "then nauts-drake bench ship new again for the @new rows"]
 
     ShipModelSet("new", tmp_path / "records", models)
     for p in POLICIES:
         assert (models / f"{p}.npz").read_bytes() == (models / "new" / f"{p}.npz").read_bytes()
     assert (models / "old" / "negotiation.npz").read_bytes() == b"V* of the old models"
     retired = tmp_path / "records" / "retired" / "old" / "dev-v4" / "nauts_outcome"
-    assert [r["method"] for r in ReadRecords(retired.parent)] == ["nauts_outcome"]
+    assert sorted(r["method"] for r in ReadRecords(retired.parent)) == ["nauts_outcome",
+                                                                         "uniform_blend"]
     rows = {r["method"]: r for r in ReadRecords(suite)}
     assert sorted(rows) == ["alone_MaxSpeed", "alone_MaxSpeed@new", "alone_MaxSpeed@old",
                             "gotogoal"]

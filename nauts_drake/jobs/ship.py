@@ -108,18 +108,25 @@ def _SuitePlan(suite: Path, name: str, previous: str, replaced: set[str] | None)
 
 def _RowsToRun(suite_folder: str, plan: dict, name: str) -> list[str]:
     """What to run so that a suite has again every default row the swap took away (those
-    retired or removed with no `<row>@<name>` to copy): [] when none is missing."""
+    retired or removed with no `<row>@<name>` to copy): [] when none is missing. A row that
+    has a form on the set (`nauts`, `uniform_blend`, `alone_<policy>`, with any variant) runs
+    as `<row>@<name>`, to be copied by shipping again; any other row (a NAUTS variant, the
+    learned oracle) runs as itself, on the files shipped now."""
+    from nauts_drake.jobs.bench import _ModelSetMethods
     from nauts_drake.world.courses import GENERATOR_VERSION
 
     missing = sorted(set(plan["retired"] + plan["removed"]) - set(plan["copied"]))
     if not missing:
         return []
+    on_set = {method.name for method in _ModelSetMethods(name)}
+    runs = [set_row if set_row.partition("+")[0] in on_set else row
+            for row, set_row in ((row, _SetRow(row, name)) for row in missing)]
     suite, _, version = suite_folder.rpartition("-v")
     generator = "" if version == str(GENERATOR_VERSION) else f" --generator {version}"
     return [f"{suite_folder} has no default rows {', '.join(missing)} until they run with the "
             f"set: nauts-drake bench run --suite {suite}{generator} --methods "
-            f"{' '.join(_SetRow(row, name) for row in missing)} --resume, then nauts-drake "
-            f"bench ship {name} again"]
+            f"{' '.join(runs)} --resume, then nauts-drake bench ship {name} again for the "
+            f"@{name} rows"]
 
 
 def _Stale(models: dict, row: str, replaced: set[str] | None) -> bool:

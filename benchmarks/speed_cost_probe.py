@@ -14,7 +14,14 @@ Candidates (`TerrainPatch.height_offset`, `TerrainPatch.ripples`):
 - `ditch_D`: a ditch D cm deep and 1.2 m wide across the route (wider than the wheelbase and a
   wheel, so that the robot drops in with both axles and climbs out);
 - `ledge_H`: a step H cm up onto a 3 m plateau, and down again at its far end;
-- `washboard_A_L`: 6 m of transverse ripples of amplitude A cm and wavelength L cm.
+- `washboard_A_L`: 6 m of transverse ripples of amplitude A cm and wavelength L cm;
+- `roots_A_L`: four single periods of such ripples, 1.5 m apart (a rut and a ridge each: a
+  root or a half-buried branch across the way, with the ground flat between them), so that a
+  wheel meets each one alone and lands on flat ground.
+
+Each drive also reports the largest horizontal acceleration of the chassis, the second
+difference of its planar position over the judge's 0.05 s samples (a strike, a wheel stopped
+by a ridge); no judge uses it.
 
 The Husky's figures the candidates are sized by (models/husky/README.md, from Clearpath's A200
 figures): wheel radius 16.5 cm, chassis 11 cm above flat ground, top speed 1.0 m/s.
@@ -50,6 +57,10 @@ CANDIDATES = {
     "washboard_6_30": dict(ripples=[0.06, 0.30], size=[6.0, 14.0]),
     "washboard_6_35": dict(ripples=[0.06, 0.35], size=[6.0, 14.0]),
     "washboard_7_35": dict(ripples=[0.07, 0.35], size=[6.0, 14.0]),
+    "roots_4_40": dict(ripples=[0.04, 0.40], size=[0.40, 14.0], count=4, spacing=1.5),
+    "roots_5_40": dict(ripples=[0.05, 0.40], size=[0.40, 14.0], count=4, spacing=1.5),
+    "roots_6_40": dict(ripples=[0.06, 0.40], size=[0.40, 14.0], count=4, spacing=1.5),
+    "roots_8_60": dict(ripples=[0.08, 0.60], size=[0.60, 14.0], count=4, spacing=1.5),
 }
 HAZARD_START = 6.0
 """Where each hazard begins along the route, metres from the start (the robot is at speed)."""
@@ -62,10 +73,14 @@ def Terrain(candidate: str, ground: str = "concrete"):
 
     hazard = dict(CANDIDATES[candidate])
     size = hazard.pop("size")
-    patch = TerrainPatch(type=ground, center=[HAZARD_START + size[0] / 2, 0.0], size=size,
-                         **hazard)
+    count, spacing = hazard.pop("count", 1), hazard.pop("spacing", 0.0)
+    # Separate hazards (roots) lie on a stretch of their ground; one hazard is its own patch.
+    patches = [] if ground == "concrete" or count == 1 else [
+        TerrainPatch(type=ground, center=[HAZARD_START + 4.0, 0.0], size=[10.0, 14.0])]
+    patches += [TerrainPatch(type=ground, center=[HAZARD_START + k * spacing + size[0] / 2, 0.0],
+                             size=size, **hazard) for k in range(count)]
     return PatchworkTerrain(size_x=30, size_y=14, center=[8, 0], resolution=RESOLUTION,
-                            base="concrete", patches=[patch], relief=0.0, keep_clear=1.5,
+                            base="concrete", patches=patches, relief=0.0, keep_clear=1.5,
                             flat_radius=2.0)
 
 
@@ -99,8 +114,13 @@ def Probe(job: tuple[str, float | str, int, str]) -> tuple:
     shock_s = judged.time_s if judged.failure == "shock" else None
     peak = max(abs(a) for k in range(1, len(t) - 1) if (a := VerticalAcceleration(
         (t[k - 1], pose[k - 1, 2]), (t[k], pose[k, 2]), (t[k + 1], pose[k + 1, 2]))) is not None)
+    end = len(t) if judged.failure is None else int(np.searchsorted(t, judged.time_s)) + 1
+    dt = np.diff(t[:end])
+    velocity = np.diff(pose[:end, :2], axis=0) / np.maximum(dt, 1e-9)[:, None]
+    planar = np.linalg.norm(np.diff(velocity, axis=0), axis=1) / np.maximum(
+        0.5 * (dt[1:] + dt[:-1]), 1e-9)
     return (candidate, driver, seed, bool(judged.reached_goal), judged.failure, shock_s,
-            float(peak), summary["time_s"])
+            float(peak), summary["time_s"], float(planar.max(initial=0.0)))
 
 
 def main() -> None:
@@ -125,7 +145,8 @@ def main() -> None:
             verdict = "goal" if row[3] else (f"shock at {row[5]:.2f} s" if row[5] is not None
                                              else row[4])
             print(f"{row[0]:15s} {Driver(row[1])} seed {row[2]}: {verdict:16s} peak "
-                  f"{row[6]:5.1f} m/s^2, {row[7]:.1f} s", flush=True)
+                  f"{row[6]:5.1f} m/s^2, horizontal (to the verdict) {row[8]:5.1f} m/s^2, "
+                  f"{row[7]:.1f} s", flush=True)
     print("\n| candidate | " + " | ".join(Driver(d) for d in drivers) + " |")
     print("|---|" + "---:|" * len(drivers))
     for candidate, group in itertools.groupby(rows, key=lambda r: r[0]):

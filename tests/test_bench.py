@@ -28,9 +28,11 @@ from nauts_drake.spec.world import FlatTerrain
 from nauts_drake.world.courses import (
     EDGE_MARGIN,
     GENERATOR_VERSION,
+    GRIDS,
     LENGTH_RANGE,
     RIDE_LIMIT,
     RIPPLES,
+    ROOTS,
     SECTION_TYPES,
     CourseDifficulty,
     GenerateCourse,
@@ -94,25 +96,42 @@ def test_the_suites_are_fixed_disjoint_and_tied_to_the_generator_version(tmp_pat
 
 def test_version_5_is_version_4_with_the_ground_of_some_types_rippled(tmp_path):
     """The same routes and sections for a seed, the same obstacles; only the patches of the
-    rippled types differ, and a version-5 course is a pure function of its seed too."""
+    rippled types differ, the rooted types' sections gain their roots on top, the grid is
+    version 5's, and a version-5 course is a pure function of its seed too."""
     suites = LoadSuites(version=5)
     assert len(suites.dev.courses) == len(suites.test.courses) == 90
     assert not set(suites.dev.courses) & set(suites.test.courses)
     assert set(LoadSuites().dev.courses) <= set(suites.dev.courses)
-    rippled = 0
+    rippled = rooted = 0
     for seed in suites.dev.courses[:30]:
         four, five = GenerateCourse(seed, 4), GenerateCourse(seed, 5)
         assert five == GenerateCourse(seed, 5) and five.version == 5
         assert (four.sections, four.length_m, four.heading) == (five.sections, five.length_m,
                                                                five.heading)
         a, b = four.Terrain(), five.Terrain()
-        assert [p.type for p in a.patches] == [p.type for p in b.patches]
-        for pa, pb in zip(a.patches, b.patches, strict=True):
+        assert (a.resolution, b.resolution) == (GRIDS[4], GRIDS[5])
+        roots = b.patches[len(a.patches):]
+        assert [p.type for p in a.patches] == [p.type for p in b.patches[:len(a.patches)]]
+        for pa, pb in zip(a.patches, b.patches, strict=False):
             assert pa.ripples == []
             assert pb.ripples == (list(RIPPLES[pb.type]) if pb.type in RIPPLES else [])
             rippled += bool(pb.ripples)
+        # One root every `spacing` metres along each rooted section, all of its ground, across
+        # the route (the patch's x axis along it), inside the section.
+        for section in five.sections:
+            if section.type not in ROOTS:
+                continue
+            amplitude, wavelength, spacing = ROOTS[section.type]
+            mine = [p for p in roots if section.start_m <= five.Station(
+                np.array(p.center)) <= section.end_m]
+            assert len(mine) == int((section.length_m - 0.5 * spacing - wavelength) // spacing) + 1
+            for patch in mine:
+                assert (patch.type, patch.ripples, patch.size[0]) == (
+                    section.type, [amplitude, wavelength], wavelength)
+                assert patch.yaw == five.heading
+            rooted += len(mine)
         assert (a.rocks, a.trees, a.logs) == (b.rocks, b.trees, b.logs)
-    assert rippled >= 5
+    assert rippled >= 5 and rooted >= 20
     course, seed = SuiteTrials("dev", version=5)[0]
     spec = LoadDiagramSpec(WriteCourseDiagram(tmp_path, course, seed, version=5))
     assert spec.scenario == GenerateCourse(course, 5).Scenario(seed)

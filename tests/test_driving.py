@@ -145,3 +145,34 @@ def test_a_washboard_fails_a_fast_drive_under_the_ride_limit_and_passes_a_slow_o
     assert 3.5 < fast.logs["true_pose"][-1][0] < 8.0  # on the washboard
     assert slow.failure is None
     assert slow.logs["true_pose"][-1][0] > 8.5  # across it
+
+
+@pytest.mark.slow
+def test_roots_fail_a_fast_drive_under_the_ride_limit_and_pass_a_slow_one():
+    """Course version 5's roots on forest ground (`ROOTS`, docs/benchmark.md): the same
+    scripted drive across four of them, judged by the same ride limit, fails at 1 m/s
+    ("shock") and passes at 0.5 m/s: the verdict belongs to the speed, not to a controller."""
+    from nauts_drake.world.courses import RIDE_LIMIT, ROOTS
+
+    amplitude, wavelength, spacing = ROOTS["forest"]
+    roots = [TerrainPatch(type="forest", center=[4.0 + k * spacing + wavelength / 2, 0.0],
+                          size=[wavelength, 6.0], ripples=[amplitude, wavelength])
+             for k in range(4)]
+    terrain = PatchworkTerrain(
+        size_x=16.0, size_y=6.0, center=[6.0, 0.0], resolution=0.1, base="concrete",
+        patches=[TerrainPatch(type="forest", center=[7.0, 0.0], size=[8.0, 6.0]), *roots],
+        relief=0.0, flat_radius=2.0)
+    scenario = ScenarioConfig(terrain=terrain, goal=[100.0, 0.0], time_limit=40.0, seed=1)
+    judge = FailureConfig(max_vertical_acceleration=RIDE_LIMIT)
+
+    def Drive(speed: float, distance: float):
+        spec = DiagramSpec(scenario=scenario, failure=judge, controller=ScriptedTwist(
+            segments=[TwistSegment(distance / speed, speed, 0.0)]))
+        return Simulate(spec, duration=distance / speed)
+
+    # The soft forest floor and the roots hold the slow drive back: it is given more time.
+    fast, slow = Drive(1.0, 10.5), Drive(0.5, 14.0)
+    assert fast.failure == "shock"
+    assert 3.5 < fast.logs["true_pose"][-1][0] < 9.5  # among the roots
+    assert slow.failure is None
+    assert slow.logs["true_pose"][-1][0] > 9.5  # across them

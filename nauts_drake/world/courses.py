@@ -60,8 +60,9 @@ courses with a ride limit (`RIDE_LIMIT`: on version 2 speed cost nothing, so the
 demonstrator was best on 7 of 9 section types); 4: version 3's courses with the edge rule
 (`EDGE_MARGIN`: on version 3 every "flipped" verdict on `test` was a fall off the terrain's
 edge); 5 (a candidate, not yet qualified): version 4's routes and sections, with the ground
-of some section types rippled (`RIPPLES`: on version 4 `test` the fastest style was still best
-on 6 of 9 types)."""
+of some section types rippled (`RIPPLES`) or crossed by roots (`ROOTS`), on a grid fine enough
+to carry them (`GRIDS`): on version 4 `test` the fastest style was still best on 6 of 9
+types."""
 VERSIONS = (4, 5)
 """The versions this code generates (`GenerateCourse(seed, version)`)."""
 
@@ -79,6 +80,28 @@ by much (the chassis would strike the crests at any speed). Mud cannot carry rip
 low friction and high rolling resistance every demonstrator stuck on 6 cm / 40 cm. Version 5 is
 a candidate until its qualification starts (no row has run on it); from then on a change here
 is a new version."""
+
+ROOTS: dict[str, tuple[float, float, float]] = {
+    "forest": (0.08, 0.60, 1.5),
+}
+"""Version 5: section type -> roots across the way [amplitude, wavelength, spacing] (m): one
+period of ripples (a rut, then a ridge) every `spacing` metres along the section, each its own
+patch of the section's ground across the whole terrain (`RootPatches`). Blended at its borders
+like every patch, a root of 8 cm / 60 cm is a 5-6 cm rut beside a 5 cm ridge on a 0.1 m grid
+(`benchmarks/speed_cost_probe.py`, `roots_8_60`: 11 cm from trough to crest, the Husky's
+clearance). Driven straight across four of them on forest ground at fixed speeds (seeds 1 and
+2) the judge's largest vertical acceleration is 4.2-5.1 m/s^2 at 0.5 m/s, 8.0-8.5 at 0.7,
+8.3-9.4 at 0.85 and 10.1-12.8 at 1.0: the ride limit fails the top speed, and no slower one
+(docs/benchmark.md, "Roots"). Not on leaf litter: on its low friction the same roots stick a
+robot at 0.3 and 0.5 m/s."""
+
+GRIDS = {4: 0.2, 5: 0.1}
+"""Ground grid of each version, metres. Version 5's ripples need four grid cells per
+wavelength: on version 4's 0.2 m an axis-aligned grid samples a 40 cm ripple twice, at a
+phase and a slant set by the route's heading, and across `dev`'s rippled sections the
+wheels met an aliased washboard of 0.6-4.0 cm (median 2.8) whose speed bound v* lay at
+0.99-2.73 m/s, mostly above the top speed (`python benchmarks/course_grid.py`); on 0.1 m,
+3.4-4.5 cm and 0.92-1.11 m/s."""
 
 RIDE_LIMIT = 9.81
 """m/s^2 (1 g): a trial fails with "shock" when the chassis' vertical acceleration exceeds it
@@ -114,8 +137,9 @@ START_MARGIN = 8.0
 several metres away before it turns), metres ..."""
 GOAL_MARGIN = 4.0
 """... and this far beyond the goal (version 1: 3), metres."""
-RESOLUTION = 0.2
-"""Ground mesh grid, metres (gravel's shortest bumps, 0.3 m, are cut at this grid)."""
+RESOLUTION = GRIDS[4]
+"""Version 4's ground mesh grid, metres (gravel's shortest bumps, 0.3 m, are cut at this
+grid)."""
 TOP_SPEED = 1.0
 """The Husky's top speed, m/s: the optimal time OT of a course is its length over it."""
 GOAL_RADIUS = 1.0
@@ -222,12 +246,32 @@ class Course:
                     type="tall_grass", center=_List(centre),
                     size=[max(section.length_m - 1.0, 1.0), band_width], yaw=self.heading,
                     edge_noise=0.4))
+        if self.version >= 5:
+            patches += self.RootPatches(across)
         return PatchworkTerrain(
             size_x=_Round(high[0] - low[0]), size_y=_Round(high[1] - low[1]),
-            center=_List(0.5 * (low + high)), resolution=RESOLUTION, base="short_grass",
+            center=_List(0.5 * (low + high)), resolution=GRIDS[self.version], base="short_grass",
             patches=patches, relief=0.06, relief_wavelength=12.0, flat_center=[0.0, 0.0],
             flat_radius=1.0, keep_clear=1.5, keep_clear_mode="redraw",  # version 3's worlds
             **_Obstacles({s.type for s in self.sections}))
+
+    def RootPatches(self, across: float) -> list[TerrainPatch]:
+        """Version 5's roots (`ROOTS`): on each section of a rooted type, one patch of one
+        ripple period across the terrain every `spacing` metres, the first `spacing` / 2 into
+        the section, none within half a wavelength of its end."""
+        d = self.direction
+        patches = []
+        for section in self.sections:
+            if section.type not in ROOTS:
+                continue
+            amplitude, wavelength, spacing = ROOTS[section.type]
+            station = section.start_m + 0.5 * spacing
+            while station + wavelength <= section.end_m:
+                patches.append(TerrainPatch(type=section.type, center=_List(station * d),
+                                            size=[wavelength, across], yaw=self.heading,
+                                            ripples=[amplitude, wavelength]))
+                station += spacing
+        return patches
 
     def Failure(self) -> FailureConfig:
         """When a trial on this course fails: the default rules, the ride limit, the edge rule."""

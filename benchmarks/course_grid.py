@@ -14,9 +14,12 @@ from course to course. This script measures both halves of the question side by 
    figures (the speed above which the wheel leaves the crests, docs/benchmark.md).
 2. **Cost** (simulation): a few of those courses driven by one method at each grid, interleaved
    in one process, each run twice: wall time of the build (to the first step) and of the
-   simulation, and their ratios to the shipped grid's.
+   simulation, and their ratios to the first grid's.
 
-    python benchmarks/course_grid.py [--suite dev] [--grids 0.2 0.1] [--cost-courses 2]
+A grid is `R` (the ground and the hazards on R metres) or `R/H` (the ground on R, the hazards
+on H: `PatchworkTerrain.hazard_resolution`, version 5's `0.2/0.1`).
+
+    python benchmarks/course_grid.py [--suite dev] [--grids 0.2 0.1 0.2/0.1] [--cost-courses 2]
                                      [--controller "!MaxSpeed {}"]
 """
 
@@ -34,9 +37,16 @@ TRACK_OFFSETS = (-0.28, 0.28)
 """The Husky's wheel tracks, metres left of its centre line (half its track width)."""
 
 
-def Fidelity(course_seed: int, trial_seed: int, grid: float) -> list[tuple[float, float]]:
+def Grid(terrain, grid: str):
+    """`terrain` on a grid named as `--grids` names it."""
+    resolution, _, hazards = grid.partition("/")
+    return dc.replace(terrain, resolution=float(resolution),
+                      hazard_resolution=float(hazards) if hazards else 0.0)
+
+
+def Fidelity(course_seed: int, trial_seed: int, grid: str) -> list[tuple[float, float]]:
     """(effective amplitude m, dominant wavelength m) of the ripples along each wheel track of
-    each rippled section of one course, on a ground grid of `grid` metres."""
+    each rippled section of one course, on a grid named as `--grids` names it."""
     from nauts_drake.world.courses import RIPPLES, GenerateCourse
     from nauts_drake.world.patchwork import MakeTerrainMap
 
@@ -44,7 +54,7 @@ def Fidelity(course_seed: int, trial_seed: int, grid: float) -> list[tuple[float
     sections = [s for s in rippled.sections if s.type in RIPPLES]
     if not sections:
         return []
-    maps = [MakeTerrainMap(dc.replace(c.Scenario(trial_seed).terrain, resolution=grid), trial_seed)
+    maps = [MakeTerrainMap(Grid(c.Scenario(trial_seed).terrain, grid), trial_seed)
             for c in (rippled, plain)]
     d = rippled.direction
     normal = np.array([-d[1], d[0]])
@@ -62,8 +72,8 @@ def Fidelity(course_seed: int, trial_seed: int, grid: float) -> list[tuple[float
     return out
 
 
-def Drive(course_seed: int, trial_seed: int, grid: float, controller: str) -> tuple[float, float,
-                                                                                    float]:
+def Drive(course_seed: int, trial_seed: int, grid: str, controller: str) -> tuple[float, float,
+                                                                                  float]:
     """(build wall s, simulation wall s, simulated s) of one course trial on a grid (the build:
     everything but the simulator's own loop)."""
     from nauts_drake.run import Simulate
@@ -73,8 +83,8 @@ def Drive(course_seed: int, trial_seed: int, grid: float, controller: str) -> tu
     course = GenerateCourse(course_seed, 5)
     spec = LoadDiagramSpec("diagrams/bench/base.yaml", [f"controller={controller}"])
     scenario = course.Scenario(trial_seed)
-    spec = dc.replace(spec, scenario=dc.replace(
-        scenario, terrain=dc.replace(scenario.terrain, resolution=grid)), failure=course.Failure())
+    spec = dc.replace(spec, scenario=dc.replace(scenario, terrain=Grid(scenario.terrain, grid)),
+                      failure=course.Failure())
     start = time.perf_counter()
     summary = Simulate(spec).Summary()
     total = time.perf_counter() - start
@@ -84,7 +94,7 @@ def Drive(course_seed: int, trial_seed: int, grid: float, controller: str) -> tu
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suite", default="dev")
-    parser.add_argument("--grids", nargs="+", type=float, default=[0.2, 0.1])
+    parser.add_argument("--grids", nargs="+", default=["0.2", "0.1", "0.2/0.1"])
     parser.add_argument("--cost-courses", type=int, default=2,
                         help="how many rippled courses to drive per grid (0: fidelity only)")
     parser.add_argument("--controller", default="!MaxSpeed {}")
@@ -107,19 +117,19 @@ def main() -> None:
         amp = np.array([r[0] for r in rows])
         lam = np.array([r[1] for r in rows])
         vstar = lam / (2 * math.pi) * np.sqrt(9.81 / np.maximum(amp, 1e-4))
-        print(f"| {grid:.2f} | {len(rows)} | {np.median(amp):.3f} [{amp.min():.3f}, "
+        print(f"| {grid} | {len(rows)} | {np.median(amp):.3f} [{amp.min():.3f}, "
               f"{amp.max():.3f}] | {np.mean(np.abs(lam - wavelength) <= 0.05 * wavelength):.0%} "
               f"| {np.median(vstar):.2f} [{vstar.min():.2f}, {vstar.max():.2f}] |", flush=True)
     if args.cost_courses <= 0:
         return
     chosen = trials[:args.cost_courses]
-    times: dict[float, list[tuple[float, float, float]]] = {g: [] for g in args.grids}
+    times: dict[str, list[tuple[float, float, float]]] = {g: [] for g in args.grids}
     for _ in range(2):  # interleaved: each grid sees the same machine load
         for course, seed in chosen:
             for grid in args.grids:
                 times[grid].append(Drive(course, seed, grid, args.controller))
                 b, w, sim = times[grid][-1]
-                print(f"c{course} grid {grid:.2f}: build {b:.2f} s, simulation {w:.1f} s for "
+                print(f"c{course} grid {grid}: build {b:.2f} s, simulation {w:.1f} s for "
                       f"{sim:.1f} s simulated", flush=True)
     reference = args.grids[0]
     print(f"\n{args.controller} on {len(chosen)} courses x 2 runs; ratios to grid {reference}")
@@ -131,7 +141,7 @@ def main() -> None:
     for grid in args.grids:
         build = statistics.median(b for b, _, _ in times[grid])
         rate = statistics.median(w / max(s, 1e-9) for _, w, s in times[grid])
-        print(f"| {grid:.2f} | {build:.2f} | {build / base_build:.2f} | {rate:.3f} | "
+        print(f"| {grid} | {build:.2f} | {build / base_build:.2f} | {rate:.3f} | "
               f"{rate / base_rate:.2f} |")
 
 

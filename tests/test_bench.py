@@ -28,8 +28,9 @@ from nauts_drake.spec.world import FlatTerrain
 from nauts_drake.world.courses import (
     EDGE_MARGIN,
     GENERATOR_VERSION,
-    GRIDS,
+    HAZARD_GRIDS,
     LENGTH_RANGE,
+    RESOLUTION,
     RIDE_LIMIT,
     RIPPLES,
     ROOTS,
@@ -109,7 +110,8 @@ def test_version_5_is_version_4_with_the_ground_of_some_types_rippled(tmp_path):
         assert (four.sections, four.length_m, four.heading) == (five.sections, five.length_m,
                                                                five.heading)
         a, b = four.Terrain(), five.Terrain()
-        assert (a.resolution, b.resolution) == (GRIDS[4], GRIDS[5])
+        assert (a.resolution, b.resolution) == (RESOLUTION, RESOLUTION)
+        assert (a.hazard_resolution, b.hazard_resolution) == (HAZARD_GRIDS[4], HAZARD_GRIDS[5])
         roots = b.patches[len(a.patches):]
         assert [p.type for p in a.patches] == [p.type for p in b.patches[:len(a.patches)]]
         for pa, pb in zip(a.patches, b.patches, strict=False):

@@ -24,7 +24,7 @@ from nauts_drake.spec.world import (
 )
 from nauts_drake.world.husky import AddHusky
 from nauts_drake.world.meshes import ObjBuilder, VertexNormals
-from nauts_drake.world.patchwork import MakeTerrainMap, TypeCollisionObj
+from nauts_drake.world.patchwork import MakeTerrainMap, TypeCollisionMesh, TypeCollisionObj
 from nauts_drake.world.terrain_types import (
     CATEGORIES,
     TERRAIN_TYPES,
@@ -326,6 +326,55 @@ def test_a_ditch_lowers_its_patch_sharply_and_ripples_run_along_the_patch_axis()
         assert lift(13.0 + u, 0.0) == pytest.approx(0.04 * np.sin(2 * np.pi * u / 0.4), abs=1e-3)
     assert abs(lift(13.1, -2.0) - lift(13.1, 2.0)) < 1e-3  # crests run straight across
     assert abs(lift(10.0, 0.0)) < 1e-4  # a metre outside the patch
+
+
+def test_hazards_on_a_finer_grid_keep_the_coarse_ground_and_its_triangles():
+    """`hazard_resolution`: the map's grid is the fine one, but away from the hazards the
+    ground is the coarse map's exactly (heights and types), the hazards are those of a single
+    fine grid, and each type's collision mesh keeps a coarse triangle wherever no hazard is,
+    covers the type's ground once, and lies on the map's surface (no gap between coarse and
+    fine faces)."""
+    coarse = PatchworkTerrain(size_x=20.0, size_y=8.0, center=[8.0, 0.0], resolution=0.2,
+                              base="gravel", relief=0.05, relief_wavelength=6.0,
+                              patches=[TerrainPatch(type="forest", center=[4.0, 0.0],
+                                                    size=[3.0, 8.0], edge_noise=0.3)])
+    washboard = TerrainPatch(type="concrete", center=[13.0, 0.0], size=[3.0, 8.0],
+                             ripples=[0.05, 0.4])
+    plain = MakeTerrainMap(dc.replace(coarse, patches=[*coarse.patches,
+                                                       dc.replace(washboard, ripples=[])]), 5)
+    refined = MakeTerrainMap(dc.replace(coarse, hazard_resolution=0.1,
+                                        patches=[*coarse.patches, washboard]), 5)
+    single = MakeTerrainMap(dc.replace(coarse, resolution=0.1,
+                                       patches=[*coarse.patches, washboard]), 5)
+    assert refined.field.dx == pytest.approx(0.1) and refined.coarse.factor == 2
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-2.0, 18.0, 5000), rng.uniform(-4.0, 4.0, 5000)
+    assert np.array_equal(refined.type_index_at(x, y), plain.type_index_at(x, y))
+    away = np.abs(x - 13.0) > 2.5  # the washboard and its blending
+    assert np.allclose(refined.field.height(x[away], y[away]),
+                       plain.field.height(x[away], y[away]), atol=1e-12)
+    # The hazard itself: the same lift as on a single fine grid.
+    lift = refined.field.z - plain.field.height(*np.meshgrid(
+        refined.field.x0 + np.arange(refined.field.z.shape[0]) * 0.1,
+        refined.field.y0 + np.arange(refined.field.z.shape[1]) * 0.1, indexing="ij"))
+    wanted = single.field.z - MakeTerrainMap(dc.replace(
+        coarse, resolution=0.1, patches=[*coarse.patches, dc.replace(washboard, ripples=[])]),
+        5).field.z
+    assert np.allclose(lift, wanted, atol=1e-9) and np.abs(lift).max() > 0.04
+    total = 0
+    for k, name in enumerate(refined.type_names):
+        vertices, faces = TypeCollisionMesh(refined, k)
+        corners = vertices[faces - 1]
+        edges = corners[:, 1:, :2] - corners[:, :1, :2]
+        area = 0.5 * np.abs(edges[:, 0, 0] * edges[:, 1, 1] - edges[:, 0, 1] * edges[:, 1, 0])
+        assert area.sum() == pytest.approx(refined.area(name))
+        inside = (rng.dirichlet([1, 1, 1], len(faces))[:, :, None] * corners).sum(axis=1)
+        assert np.allclose(refined.field.height(inside[:, 0], inside[:, 1]), inside[:, 2],
+                           atol=1e-9)
+        total += len(faces)
+    assert total < 0.6 * refined.tri_type[..., 0].size * 2  # most of it kept coarse
+    assert [f for f, _ in dc.replace(coarse, hazard_resolution=0.15).Problems()] == [
+        "hazard_resolution"]
 
 
 def test_hazards_out_of_range_are_refused_naming_the_field():

@@ -381,6 +381,13 @@ class PatchworkTerrain(_GroundExtent):
     center: list[float] = dc.field(default_factory=lambda: [10.0, 0.0])
     resolution: float = 0.2
     """Grid spacing of the ground mesh, metres."""
+    hazard_resolution: float = 0.0
+    """Grid spacing (m) of the patches' hazards (`TerrainPatch.height_offset`, `ripples`), a
+    whole fraction of `resolution` (0: the same grid). With it the map's grid is this finer
+    one: the ground on `resolution` is kept exactly (the same bumps, the same types, its
+    triangles cut in pieces that lie in their planes) and the hazards are added on the fine
+    grid; the ground's collision meshes keep the coarse triangles wherever no hazard is, so
+    a hazard that needs a fine grid costs fine triangles only where it lies."""
     base: str = "short_grass"
     """Terrain type wherever no patch lies."""
     patches: list[TerrainPatch] = dc.field(default_factory=list)
@@ -414,6 +421,13 @@ class PatchworkTerrain(_GroundExtent):
         problems.NonNegative(self, "blend", "relief", "flat_radius", "keep_clear")
         problems.OneOf(self, "keep_clear_mode", KEEP_CLEAR_MODES)
         problems.Positive(self, "relief_wavelength")
+        problems.NonNegative(self, "hazard_resolution")
+        if self.hazard_resolution > 0 and self.resolution > 0:
+            factor = self.resolution / self.hazard_resolution
+            problems.Need(factor >= 2 - 1e-9 and abs(factor - round(factor)) < 1e-6,
+                          "hazard_resolution",
+                          f"must divide resolution ({self.resolution} m) a whole number of "
+                          f"times, at least twice, got {self.hazard_resolution}")
         if problems or len(self.center) != 2:
             return problems
         area = self.size_x * self.size_y

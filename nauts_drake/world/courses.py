@@ -61,7 +61,7 @@ demonstrator was best on 7 of 9 section types); 4: version 3's courses with the 
 (`EDGE_MARGIN`: on version 3 every "flipped" verdict on `test` was a fall off the terrain's
 edge); 5 (a candidate, not yet qualified): version 4's routes and sections, with the ground
 of some section types rippled (`RIPPLES`) or crossed by roots (`ROOTS`), on a grid fine enough
-to carry them (`GRIDS`): on version 4 `test` the fastest style was still best on 6 of 9
+to carry them (`HAZARD_GRIDS`): on version 4 `test` the fastest style was still best on 6 of 9
 types."""
 VERSIONS = (4, 5)
 """The versions this code generates (`GenerateCourse(seed, version)`)."""
@@ -95,13 +95,16 @@ clearance). Driven straight across four of them on forest ground at fixed speeds
 (docs/benchmark.md, "Roots"). Not on leaf litter: on its low friction the same roots stick a
 robot at 0.3 and 0.5 m/s."""
 
-GRIDS = {4: 0.2, 5: 0.1}
-"""Ground grid of each version, metres. Version 5's ripples need four grid cells per
-wavelength: on version 4's 0.2 m an axis-aligned grid samples a 40 cm ripple twice, at a
-phase and a slant set by the route's heading, and across `dev`'s rippled sections the
-wheels met an aliased washboard of 0.6-4.0 cm (median 2.8) whose speed bound v* lay at
-0.99-2.73 m/s, mostly above the top speed (`python benchmarks/course_grid.py`); on 0.1 m,
-3.4-4.5 cm and 0.92-1.11 m/s."""
+HAZARD_GRIDS = {4: 0.0, 5: 0.1}
+"""Grid of each version's hazards, metres (`PatchworkTerrain.hazard_resolution`; 0: none).
+The ripples need four grid cells per wavelength: on the ground's 0.2 m (`RESOLUTION`) an
+axis-aligned grid samples a 40 cm ripple twice, at a phase and a slant set by the route's
+heading, and across `dev`'s rippled sections the wheels met an aliased washboard of 0.6-4.0 cm
+(median 2.8) whose speed bound v* lay at 0.99-2.73 m/s, mostly above the top speed
+(`python benchmarks/course_grid.py`); on 0.1 m, 3.4-4.5 cm and 0.92-1.11 m/s. The rest of
+the ground stays on 0.2 m: version 5's ground between its hazards is version 4's exactly,
+and its collision meshes keep version 4's triangles there (a uniform 0.1 m grid tripled the
+build)."""
 
 RIDE_LIMIT = 9.81
 """m/s^2 (1 g): a trial fails with "shock" when the chassis' vertical acceleration exceeds it
@@ -137,9 +140,8 @@ START_MARGIN = 8.0
 several metres away before it turns), metres ..."""
 GOAL_MARGIN = 4.0
 """... and this far beyond the goal (version 1: 3), metres."""
-RESOLUTION = GRIDS[4]
-"""Version 4's ground mesh grid, metres (gravel's shortest bumps, 0.3 m, are cut at this
-grid)."""
+RESOLUTION = 0.2
+"""Ground mesh grid, metres (gravel's shortest bumps, 0.3 m, are cut at this grid)."""
 TOP_SPEED = 1.0
 """The Husky's top speed, m/s: the optimal time OT of a course is its length over it."""
 GOAL_RADIUS = 1.0
@@ -250,7 +252,8 @@ class Course:
             patches += self.RootPatches(across)
         return PatchworkTerrain(
             size_x=_Round(high[0] - low[0]), size_y=_Round(high[1] - low[1]),
-            center=_List(0.5 * (low + high)), resolution=GRIDS[self.version], base="short_grass",
+            center=_List(0.5 * (low + high)), resolution=RESOLUTION,
+            hazard_resolution=HAZARD_GRIDS[self.version], base="short_grass",
             patches=patches, relief=0.06, relief_wavelength=12.0, flat_center=[0.0, 0.0],
             flat_radius=1.0, keep_clear=1.5, keep_clear_mode="redraw",  # version 3's worlds
             **_Obstacles({s.type for s in self.sections}))

@@ -17,7 +17,9 @@ Heights: each type has its own band-limited random bumps (`TerrainType.bump_ampl
 `bump_wavelengths`); they are blended across borders (Gaussian blur of the type masks, width
 `config.blend`), a gentle `relief` is added, then the patches' hazards (a sharp height offset:
 a ditch or a ledge; transverse ripples: a washboard; `PatchHazards`), and everything fades to
-level near the start.
+level near the start. With `config.hazard_resolution` the hazards go on a finer grid than the
+ground (`RefineForHazards`): the map's grid is the fine one, the ground between hazards keeps
+the coarse triangles' planes exactly, and the collision meshes keep those triangles whole.
 
 Every random draw comes from the scenario seed through `numpy.random.default_rng([seed, stream])`
 with one fixed stream number per purpose (`STREAMS`), so adding, say, rocks never changes the
@@ -85,13 +87,17 @@ class TerrainMap:
     `Heightfield.to_obj()`.
     """
 
-    def __init__(self, field: Heightfield, type_names: tuple[str, ...], tri_type: np.ndarray):
+    def __init__(self, field: Heightfield, type_names: tuple[str, ...], tri_type: np.ndarray,
+                 coarse: CoarseTriangles | None = None):
         self.field = field
         self.type_names = tuple(type_names)
         self.tri_type = np.asarray(tri_type, dtype=np.uint8)
         expected = (field.z.shape[0] - 1, field.z.shape[1] - 1, 2)
         if self.tri_type.shape != expected:
             raise ValueError(f"tri_type has shape {self.tri_type.shape}, expected {expected}")
+        self.coarse = coarse
+        """Where the grid was refined for hazards (`RefineForHazards`): the coarse triangles
+        the fine ones lie in; None on a single grid."""
         self._distance_cache: dict[str, np.ndarray] = {}
 
     @classmethod
@@ -138,6 +144,20 @@ class TerrainMap:
         """Triangle count of each type."""
         return {name: int(np.count_nonzero(self.tri_type == k))
                 for k, name in enumerate(self.type_names)}
+
+
+@dc.dataclass(frozen=True)
+class CoarseTriangles:
+    """The coarse grid under a refined map: `factor` fine cells per coarse cell along each
+    axis; per coarse cell (I, J), its lower (0) and upper (1) triangle's type and whether it is
+    `flat`, i.e. no hazard moved any fine vertex in it (its fine triangles then lie in its
+    plane, and one coarse triangle can stand for them)."""
+
+    factor: int
+    tri_type: np.ndarray
+    """(nx_coarse - 1, ny_coarse - 1, 2) type indices."""
+    flat: np.ndarray
+    """(nx_coarse - 1, ny_coarse - 1, 2) bool."""
 
 
 # --- Building the map ------------------------------------------------------------------------
@@ -219,6 +239,14 @@ def MakeTerrainMap(config, seed: int) -> TerrainMap:
         raise TypeError(f"unknown terrain config {type(config).__name__}")
     if config.resolution <= 0 or config.size_x <= 0 or config.size_y <= 0:
         raise ValueError("terrain size and resolution must be positive")
+    if config.hazard_resolution > 0 and any(p.height_offset or p.ripples
+                                            for p in config.patches):
+        return RefineForHazards(_PatchworkMap(config, seed, hazards=False), config, seed)
+    return _PatchworkMap(config, seed, hazards=True)
+
+
+def _PatchworkMap(config: PatchworkTerrain, seed: int, hazards: bool) -> TerrainMap:
+    """The map on `config.resolution`, with the patches' hazards or without them."""
     GetTerrainType(config.base)
     res = config.resolution
     nx = int(round(config.size_x / res)) + 1
@@ -258,12 +286,55 @@ def MakeTerrainMap(config, seed: int) -> TerrainMap:
         lam = config.relief_wavelength
         z += config.relief * BandNoise(Rng(seed, "heights", 1000), (nx, ny), res, 0.6 * lam,
                                        1.6 * lam)
-    if any(d.height_offset or d.ripples for d in draws):  # worlds without build as before
-        z += PatchHazards(draws, vertex_draw, X, Y, sigma)
+    if hazards and any(d.height_offset or d.ripples for d in draws):  # worlds without build
+        z += PatchHazards(draws, vertex_draw, X, Y, sigma)              # as before
+    z *= StartFade(config, X, Y)
+    return TerrainMap(Heightfield(x0, y0, res, res, z), type_names, tri_type)
+
+
+def StartFade(config: PatchworkTerrain, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """The factor (0 to 1) that levels the ground near `config.flat_center`."""
     r = np.hypot(X - config.flat_center[0], Y - config.flat_center[1])
     fade = np.clip((r - config.flat_radius) / max(config.flat_radius, 1e-9), 0.0, 1.0)
-    z *= fade * fade * (3 - 2 * fade)
-    return TerrainMap(Heightfield(x0, y0, res, res, z), type_names, tri_type)
+    return fade * fade * (3 - 2 * fade)
+
+
+def RefineForHazards(coarse: TerrainMap, config: PatchworkTerrain, seed: int) -> TerrainMap:
+    """`coarse` (the map without hazards) on the grid of `config.hazard_resolution`, with the
+    hazards added there. Each fine vertex starts on the coarse surface (its triangles'
+    barycentric heights) and each fine triangle takes the type of the coarse triangle it lies
+    in, so away from the hazards the ground is the coarse one exactly; the hazards are blended
+    over `config.blend` metres and faded near the start as on a single grid."""
+    field = coarse.field
+    factor = int(round(config.resolution / config.hazard_resolution))
+    res = field.dx / factor
+    nx, ny = (field.z.shape[0] - 1) * factor + 1, (field.z.shape[1] - 1) * factor + 1
+    X, Y = np.meshgrid(field.x0 + np.arange(nx) * res, field.y0 + np.arange(ny) * res,
+                       indexing="ij")
+    draws = DrawPatches(config.patches, seed)
+    sigma = max(config.blend / res / 2.0, 1e-6)
+    hazards = PatchHazards(draws, TopDraw(draws, X, Y), X, Y, sigma) * StartFade(config, X, Y)
+    z = field.height(X, Y) + hazards
+    # The fine cell (i, j) lies in coarse cell (i // factor, j // factor); at (a, b) inside it,
+    # its lower triangle lies in the coarse upper one when a < b, its upper one when a <= b.
+    a = (np.arange(nx - 1) % factor)[:, None]
+    b = (np.arange(ny - 1) % factor)[None, :]
+    parent = coarse.tri_type[np.arange(nx - 1)[:, None] // factor,
+                             np.arange(ny - 1)[None, :] // factor]
+    tri_type = np.stack([np.where(a < b, parent[..., 1], parent[..., 0]),
+                         np.where(a <= b, parent[..., 1], parent[..., 0])], axis=-1)
+    moved = hazards != 0.0
+    cells = (field.z.shape[0] - 1, field.z.shape[1] - 1)
+    flat = np.ones(cells + (2,), bool)
+    for da in range(factor + 1):  # every fine vertex in each coarse triangle, its edges too
+        for db in range(factor + 1):
+            here = moved[da:da + factor * cells[0]:factor, db:db + factor * cells[1]:factor]
+            if db <= da:
+                flat[..., 0] &= ~here
+            if da <= db:
+                flat[..., 1] &= ~here
+    return TerrainMap(Heightfield(field.x0, field.y0, res, res, z), coarse.type_names, tri_type,
+                      CoarseTriangles(factor, coarse.tri_type, flat))
 
 
 def TopDraw(draws: list[PatchDraw], x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -323,14 +394,31 @@ def TypeCollisionObj(tmap: TerrainMap, type_index: int) -> str:
 
 def TypeCollisionMesh(tmap: TerrainMap, type_index: int) -> tuple[np.ndarray, np.ndarray]:
     """The ground triangles of one type: vertices (n, 3) world metres, faces (m, 3) 1-based
-    (OBJ's) and counter-clockwise seen from above."""
+    (OBJ's) and counter-clockwise seen from above. On a map refined for hazards, each flat
+    coarse triangle is one face (its fine vertices on its edges lie on them, so its neighbours'
+    fine faces meet it without a gap) and only the others are cut in fine faces."""
     field = tmap.field
     nx, ny = field.z.shape
     idx = np.arange(nx * ny).reshape(nx, ny)
     a, b = idx[:-1, :-1], idx[1:, :-1]
     c, d = idx[1:, 1:], idx[:-1, 1:]
-    faces = np.concatenate([np.stack([a, b, c], -1)[tmap.tri_type[..., 0] == type_index],
-                            np.stack([a, c, d], -1)[tmap.tri_type[..., 1] == type_index]])
+    lower, upper = tmap.tri_type[..., 0] == type_index, tmap.tri_type[..., 1] == type_index
+    coarse_faces = np.zeros((0, 3), np.int64)
+    if tmap.coarse is not None:
+        k, coarse = tmap.coarse.factor, tmap.coarse
+        ca, cb = idx[:-1:k, :-1:k], idx[k::k, :-1:k]
+        cc, cd = idx[k::k, k::k], idx[:-1:k, k::k]
+        whole = coarse.flat & (coarse.tri_type == type_index)
+        coarse_faces = np.concatenate([np.stack([ca, cb, cc], -1)[whole[..., 0]],
+                                       np.stack([ca, cc, cd], -1)[whole[..., 1]]])
+        # The fine faces of the flat coarse triangles are those faces: drop them.
+        i, j = np.arange(nx - 1)[:, None], np.arange(ny - 1)[None, :]
+        fa, fb = i % k, j % k
+        flat = coarse.flat[i // k, j // k]
+        lower &= ~np.where(fa < fb, flat[..., 1], flat[..., 0])
+        upper &= ~np.where(fa <= fb, flat[..., 1], flat[..., 0])
+    faces = np.concatenate([coarse_faces, np.stack([a, b, c], -1)[lower],
+                            np.stack([a, c, d], -1)[upper]])
     used, faces = np.unique(faces, return_inverse=True)
     vertices = np.stack([field.x0 + (used // ny) * field.dx, field.y0 + (used % ny) * field.dy,
                          field.z.ravel()[used]], axis=1)

@@ -451,6 +451,8 @@ def TerrainVisualTiles(tmap: TerrainMap, tile_size: float = VISUAL_TILE_SIZE) ->
     field = tmap.field
     nx, ny = field.z.shape
     cells = max(int(round(tile_size / field.dx)), 1)
+    # On a map refined for hazards, the illustration keeps the coarse grid's stride in metres.
+    stride = ILLUSTRATION_STRIDE * (tmap.coarse.factor if tmap.coarse is not None else 1)
     gx, gy = np.gradient(field.z, field.dx, field.dy)
     normals = np.stack([-gx, -gy, np.ones_like(field.z)], axis=-1)
     normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
@@ -458,8 +460,8 @@ def TerrainVisualTiles(tmap: TerrainMap, tile_size: float = VISUAL_TILE_SIZE) ->
     for i0 in range(0, nx - 1, cells):
         for j0 in range(0, ny - 1, cells):
             i1, j1 = min(i0 + cells, nx - 1), min(j0 + cells, ny - 1)
-            coarse_i = np.unique(np.append(np.arange(i0, i1 + 1, ILLUSTRATION_STRIDE), i1))
-            coarse_j = np.unique(np.append(np.arange(j0, j1 + 1, ILLUSTRATION_STRIDE), j1))
+            coarse_i = np.unique(np.append(np.arange(i0, i1 + 1, stride), i1))
+            coarse_j = np.unique(np.append(np.arange(j0, j1 + 1, stride), j1))
             span = (cells * field.dx, cells * field.dy)
             tiles.append(VisualTile(
                 bounds=(field.x0 + i0 * field.dx, field.y0 + j0 * field.dy,

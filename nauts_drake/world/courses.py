@@ -59,7 +59,7 @@ off version 1's terrain behind the start when the goal lay behind them); 3: vers
 courses with a ride limit (`RIDE_LIMIT`: on version 2 speed cost nothing, so the fastest
 demonstrator was best on 7 of 9 section types); 4: version 3's courses with the edge rule
 (`EDGE_MARGIN`: on version 3 every "flipped" verdict on `test` was a fall off the terrain's
-edge); 5 (a candidate, not yet qualified): version 4's routes and sections, with the ground
+edge); 5 (in qualification since 2026-12-25): version 4's routes and sections, with the ground
 of some section types rippled (`RIPPLES`) or crossed by roots (`ROOTS`), on a grid fine enough
 to carry them (`HAZARD_GRIDS`): on version 4 `test` the fastest style was still best on 6 of 9
 types."""
@@ -77,9 +77,9 @@ top speed and not a careful one (docs/benchmark.md, "Version 5"). Sized by the H
 (models/husky/README.md): 16.5 cm wheels, which bridge shorter ripples (at 30 cm the measured
 bound lies 0.1-0.2 m/s above the formula), and 11 cm of clearance, which 2 A must not exceed
 by much (the chassis would strike the crests at any speed). Mud cannot carry ripples: on its
-low friction and high rolling resistance every demonstrator stuck on 6 cm / 40 cm. Version 5 is
-a candidate until its qualification starts (no row has run on it); from then on a change here
-is a new version."""
+low friction and high rolling resistance every demonstrator stuck on 6 cm / 40 cm. Version 5's
+qualification on `dev` began on 2026-12-25 (docs/benchmark.md): from then on a change here,
+in `ROOTS` or in `HAZARD_GRIDS` is a new version."""
 
 ROOTS: dict[str, tuple[float, float, float]] = {
     "forest": (0.08, 0.60, 1.5),

@@ -92,10 +92,10 @@ like every patch, a root of 8 cm / 60 cm is a 5-6 cm rut beside a 5 cm ridge on 
 clearance, models/husky/README.md). The spacing is about three wheelbases (0.512 m), so one
 axle at a time meets a root and the wheels land on level ground between them. Driven
 straight across four of them on forest ground at fixed speeds (seeds 1 and 2) the judge's
-largest vertical acceleration is 4.2-5.1 m/s^2 at 0.5 m/s, 8.0-8.5 at 0.7,
-8.3-9.4 at 0.85 and 10.1-12.8 at 1.0: the ride limit fails the top speed, and no slower one
-(docs/benchmark.md, "Roots"). Not on leaf litter: on its low friction the same roots stick a
-robot at 0.3 and 0.5 m/s."""
+largest vertical acceleration is 4.2-5.1 m/s^2 at 0.5 m/s, 8.0-8.5 at 0.7, 8.3-9.4 at 0.85
+and 10.1-12.8 at 1.0: the ride limit fails the top speed, and no slower one (docs/benchmark.md,
+"Version 5's grid and its roots"). Not on leaf litter: on its low friction the same roots
+stick a robot at 0.3 and 0.5 m/s."""
 
 HAZARD_GRIDS = {4: 0.0, 5: 0.1}
 """Grid of each version's hazards, metres (`PatchworkTerrain.hazard_resolution`; 0: none).

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from nauts_drake.evaluation.benchmark import InterquartileMean, ReadTrials, Report, Score
+from nauts_drake.evaluation.benchmark import (
+    FormatQualification,
+    InterquartileMean,
+    ReadTrials,
+    Report,
+    Score,
+)
 from nauts_drake.evaluation.metrics import EvaluateTrial, TrialJudge
 from nauts_drake.evaluation.paired import BootstrapMean, ExactMcNemar, Wilson
 from nauts_drake.evaluation.sections import Qualification, SectionCrossings
@@ -251,6 +257,24 @@ def test_the_qualification_rule_is_crossings_first_then_pace():
     assert best == {"mud": "demo_c"}  # b is fastest but crossed 1 of 2
     assert table["mud"]["demo_b"].crossed == 1
     assert table["mud"]["demo_c"].median_pace == pytest.approx(1.7)
+    # The verdict: the rule (no one best on more than half the types) and issue 36's margin
+    # (no one on more than a third), on nine types: each type's winner is the fastest there.
+    types = ["concrete", "short_grass", "gravel", "medium_rocks", "large_rocks", "forest",
+             "tall_grass", "leaf_litter", "mud"]
+
+    def Verdict(fast: int, mid: int) -> str:
+        winners = ["demo_fast"] * fast + ["demo_mid"] * mid
+        winners += ["demo_slow"] * (len(types) - len(winners))
+        return FormatQualification([
+            {"method": m, "type": t, "entered": True, "crossed": True, "length_m": 5.0,
+             "time_s": 4.0 if m == w else 6.0}
+            for t, w in zip(types, winners, strict=True)
+            for m in ("demo_fast", "demo_mid", "demo_slow")]).splitlines()[-1]
+
+    assert "fast (4 of 9): the suite **qualifies**" in Verdict(4, 3)
+    assert Verdict(4, 3).endswith("(none best on more than 3 of 9): not met.")
+    assert Verdict(3, 3).endswith("(none best on more than 3 of 9): met.")
+    assert "fast (5 of 9): the suite **does not qualify**" in Verdict(5, 2)
 
 
 def test_statistics_match_scipy():

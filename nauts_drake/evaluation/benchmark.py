@@ -47,7 +47,12 @@ from nauts_drake.evaluation.paired import BootstrapMean, DetectableDifference, E
 from nauts_drake.evaluation.records import MachineLabel, ReadRecords, RecordPath, TrialResult
 from nauts_drake.evaluation.report import ReadTrialResult
 from nauts_drake.evaluation.room import FormatRoom, RoomRows
-from nauts_drake.evaluation.sections import IsTrue, Qualification, QualificationVerdict
+from nauts_drake.evaluation.sections import (
+    QUALIFICATION_MARGIN,
+    IsTrue,
+    Qualification,
+    QualificationVerdict,
+)
 from nauts_drake.io import AtomicWriteBytes, AtomicWriteText
 
 SCORE_FULL = 1.0
@@ -474,10 +479,12 @@ def FormatQualification(sections: list[dict]) -> str:
                      + f" | {best[section_type].removeprefix('demo_')} |")
     leader, count, qualifies = QualificationVerdict(best)
     verdict = "qualifies" if qualifies else "does not qualify"
+    margin = int(len(best) * QUALIFICATION_MARGIN)
     lines += ["", f"Best on the most types: {leader.removeprefix('demo_')} ({count} of "
               f"{len(best)}): the suite **{verdict}** (rule: no demonstrator best on more than "
               "half of the section types; best = most crossings per attempt, then the lowest "
-              "median pace)."]
+              f"median pace). With the margin (none best on more than {margin} of {len(best)}): "
+              + ("met." if count <= margin else "not met.")]
     return "\n".join(lines)
 
 

@@ -104,6 +104,11 @@ def Qualification(crossings: list[dict]) -> tuple[dict[str, dict[str, Qualificat
     return table, best
 
 
+QUALIFICATION_MARGIN = 1 / 3
+"""Issue 36's goal beyond the rule: no demonstrator best on more than a third of the section
+types (3 of 9)."""
+
+
 def QualificationVerdict(best: dict[str, str]) -> tuple[str, int, bool]:
     """(the method best on the most types, on how many, whether the suite qualifies: no method
     best on more than half of the types). `best`: section type -> best method (`Qualification`);

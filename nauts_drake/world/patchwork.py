@@ -315,14 +315,7 @@ def RefineForHazards(coarse: TerrainMap, config: PatchworkTerrain, seed: int) ->
     sigma = max(config.blend / res / 2.0, 1e-6)
     hazards = PatchHazards(draws, TopDraw(draws, X, Y), X, Y, sigma) * StartFade(config, X, Y)
     z = field.height(X, Y) + hazards
-    # The fine cell (i, j) lies in coarse cell (i // factor, j // factor); at (a, b) inside it,
-    # its lower triangle lies in the coarse upper one when a < b, its upper one when a <= b.
-    a = (np.arange(nx - 1) % factor)[:, None]
-    b = (np.arange(ny - 1) % factor)[None, :]
-    parent = coarse.tri_type[np.arange(nx - 1)[:, None] // factor,
-                             np.arange(ny - 1)[None, :] // factor]
-    tri_type = np.stack([np.where(a < b, parent[..., 1], parent[..., 0]),
-                         np.where(a <= b, parent[..., 1], parent[..., 0])], axis=-1)
+    tri_type = OfParentTriangles(coarse.tri_type, factor)
     moved = hazards != 0.0
     cells = (field.z.shape[0] - 1, field.z.shape[1] - 1)
     flat = np.ones(cells + (2,), bool)
@@ -335,6 +328,19 @@ def RefineForHazards(coarse: TerrainMap, config: PatchworkTerrain, seed: int) ->
                 flat[..., 1] &= ~here
     return TerrainMap(Heightfield(field.x0, field.y0, res, res, z), coarse.type_names, tri_type,
                       CoarseTriangles(factor, coarse.tri_type, flat))
+
+
+def OfParentTriangles(per_coarse: np.ndarray, factor: int) -> np.ndarray:
+    """A (cells_x, cells_y, 2) value per coarse triangle, given to each fine triangle of the
+    grid `factor` times finer: the value of the coarse triangle it lies in. The fine cell
+    (i, j) lies in coarse cell (i // factor, j // factor); at (a, b) = (i, j) % factor inside
+    it, its lower triangle lies in the coarse upper one when a < b, its upper one when a <= b."""
+    i = np.arange(per_coarse.shape[0] * factor)[:, None]
+    j = np.arange(per_coarse.shape[1] * factor)[None, :]
+    a, b = i % factor, j % factor
+    parent = per_coarse[i // factor, j // factor]
+    return np.stack([np.where(a < b, parent[..., 1], parent[..., 0]),
+                     np.where(a <= b, parent[..., 1], parent[..., 0])], axis=-1)
 
 
 def TopDraw(draws: list[PatchDraw], x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -412,11 +418,9 @@ def TypeCollisionMesh(tmap: TerrainMap, type_index: int) -> tuple[np.ndarray, np
         coarse_faces = np.concatenate([np.stack([ca, cb, cc], -1)[whole[..., 0]],
                                        np.stack([ca, cc, cd], -1)[whole[..., 1]]])
         # The fine faces of the flat coarse triangles are those faces: drop them.
-        i, j = np.arange(nx - 1)[:, None], np.arange(ny - 1)[None, :]
-        fa, fb = i % k, j % k
-        flat = coarse.flat[i // k, j // k]
-        lower &= ~np.where(fa < fb, flat[..., 1], flat[..., 0])
-        upper &= ~np.where(fa <= fb, flat[..., 1], flat[..., 0])
+        in_flat = OfParentTriangles(coarse.flat, k)
+        lower &= ~in_flat[..., 0]
+        upper &= ~in_flat[..., 1]
     faces = np.concatenate([coarse_faces, np.stack([a, b, c], -1)[lower],
                             np.stack([a, c, d], -1)[upper]])
     used, faces = np.unique(faces, return_inverse=True)

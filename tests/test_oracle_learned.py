@@ -11,7 +11,10 @@ import shutil
 import numpy as np
 import pytest
 
-from nauts_drake.evaluation.oracle_table import BuildLearnedOracleTable
+from nauts_drake.evaluation.oracle_table import (
+    BuildLearnedOracleTable,
+    DemonstratorOracleChoices,
+)
 from nauts_drake.io import AtomicWriteBytes, FileDigest, NpzBytes
 from nauts_drake.policies.oracle_table import (
     LearnedOracleTable,
@@ -24,6 +27,7 @@ from tests.conftest import REPO
 
 DEV = REPO / "results" / "bench" / "dev-v4"
 TEST = REPO / "results" / "bench" / "test-v4"
+DEV5 = REPO / "results" / "bench" / "dev-v5"
 
 
 def test_the_table_is_the_qualification_rule_on_the_dev_rows_and_reads_back(tmp_path):
@@ -61,6 +65,23 @@ def test_a_table_from_test_is_refused_when_written_and_when_read(tmp_path):
         ReadLearnedOracleTable(tmp_path / "t.npz")
     with pytest.raises(OracleTableError, match=r"no records of alone_Adaptive\w+@nope, alone_Max"):
         BuildLearnedOracleTable(DEV, "nope")
+
+
+def test_the_demonstrators_oracle_tables_are_the_rule_on_their_dev_rows(tmp_path):
+    from nauts_drake.spec.demonstrators import (
+        ORACLE_DEFAULT_CHOICES,
+        ORACLE_V5_CHOICES,
+        ORACLE_V5_DEFAULT,
+    )
+
+    # Version 4's dev gives back the default table (written from version 3's qualification).
+    assert DemonstratorOracleChoices(DEV) == (dict(ORACLE_DEFAULT_CHOICES), "max_speed", 4, 30)
+    assert DemonstratorOracleChoices(DEV5) == (dict(ORACLE_V5_CHOICES), ORACLE_V5_DEFAULT, 5, 90)
+    folder = tmp_path / "test-v4"
+    for style in ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_maneuvers"):
+        shutil.copytree(TEST / f"demo_{style}", folder / f"demo_{style}")
+    with pytest.raises(OracleTableError, match="suite test.*from `dev` only"):
+        DemonstratorOracleChoices(folder)
 
 
 def _World(course_seed: int):

@@ -139,8 +139,12 @@ def AddParser(commands, groups: OptionGroups) -> None:
     oracle_table.add_argument("--models", default="", metavar="SET",
                               help="the model set whose rows alone_<policy>@SET to read ('' or "
                               "'shipped': the shipped models' rows alone_<policy>)")
-    oracle_table.add_argument("--out", required=True, metavar="NPZ",
+    oracle_table.add_argument("--out", metavar="NPZ",
                               help="the table file (e.g. models/policies/oracle_learned.npz)")
+    oracle_table.add_argument("--demonstrators", action="store_true",
+                              help="print instead the demonstrators' oracle's table (the best of "
+                              "the four styles per type on the rows demo_<style>, and the best "
+                              "mean score as the default) as `!OracleSwitch` settings")
     oracle_table.set_defaults(run=RunOracleTable)
 
     rejudge = actions.add_parser(
@@ -316,11 +320,24 @@ def RunPower(args: argparse.Namespace) -> int:
 def RunOracleTable(args: argparse.Namespace) -> int:
     from nauts_drake.evaluation.oracle_table import (
         BuildLearnedOracleTable,
+        DemonstratorOracleChoices,
         FormatLearnedOracleTable,
     )
     from nauts_drake.io import CheckOutputPath
+    from nauts_drake.jobs.bench import BenchError
     from nauts_drake.policies.oracle_table import WriteLearnedOracleTable
 
+    if args.demonstrators:
+        choices, default, version, pairs = DemonstratorOracleChoices(args.records)
+        print(f"# the demonstrators' oracle's table from {args.records} (dev, generator version "
+              f"{version}, {pairs} pairs per style)")
+        print("choices:")
+        for section_type, style in choices.items():
+            print(f"  - {{type: {section_type}, demonstrator: {style}}}")
+        print(f"default: {default}")
+        return 0
+    if not args.out:
+        raise BenchError("--out: the learned oracle's table needs a file to write")
     out = CheckOutputPath(args.out, (".npz",), "--out")
     table = BuildLearnedOracleTable(args.records, "" if args.models == "shipped" else args.models)
     WriteLearnedOracleTable(out, table)

@@ -25,6 +25,7 @@ from nauts_drake.policies.oracle_table import (
     LearnedOracleTable,
     OracleTableError,
 )
+from nauts_drake.spec.demonstrators import ORACLE_STYLES
 
 
 def BuildLearnedOracleTable(records: str | Path, model_set: str = "") -> LearnedOracleTable:
@@ -33,23 +34,7 @@ def BuildLearnedOracleTable(records: str | Path, model_set: str = "") -> Learned
     folder = Path(records)
     suffix = f"@{model_set}" if model_set else ""
     rows = {f"alone_{p}{suffix}": p for p in POLICIES}
-    found = [r for r in ReadRecords(folder) if r["method"] in rows]
-    missing = sorted(set(rows) - {r["method"] for r in found})
-    if missing:
-        raise OracleTableError(f"{folder}: no records of {', '.join(missing)} (run `bench run "
-                               f"--suite dev --methods {' '.join(missing)}` first)")
-    suites = sorted({str(r["suite"]) for r in found})
-    if suites != [TABLE_SUITE]:
-        raise OracleTableError(f"{folder}: the rows are of suite {', '.join(suites)}; a learned "
-                               f"oracle's table comes from `{TABLE_SUITE}` only (it is frozen "
-                               "before `test` runs)")
-    versions = sorted({int(r["generator_version"]) for r in found})
-    if len(versions) != 1:
-        raise OracleTableError(f"{folder}: records of generator versions {versions}")
-    pairs = set.intersection(*({(int(r["course"]), int(r["seed"])) for r in found
-                                if r["method"] == method} for method in rows))
-    if not pairs:
-        raise OracleTableError(f"{folder}: the five rows share no (course, seed) pair")
+    found, version, pairs = _DevRowsOnSharedPairs(folder, rows, "a learned oracle's table")
     models: dict[str, str] = {}
     crossings, scores = [], {p: [] for p in POLICIES}
     for record in found:
@@ -67,8 +52,54 @@ def BuildLearnedOracleTable(records: str | Path, model_set: str = "") -> Learned
     default = max(POLICIES, key=lambda p: (float(np.mean(scores[p])), -POLICIES.index(p)))
     cells = {t: {p: [c.crossed, c.attempts, c.median_pace] for p, c in by_policy.items()}
              for t, by_policy in sorted(cells_by_type.items())}
-    return LearnedOracleTable(TABLE_SUITE, versions[0], str(records), model_set, models,
+    return LearnedOracleTable(TABLE_SUITE, version, str(records), model_set, models,
                               dict(sorted(best.items())), default, len(pairs), cells)
+
+
+def DemonstratorOracleChoices(records: str | Path) -> tuple[dict[str, str], str, int, int]:
+    """The demonstrators' oracle's table (`!OracleSwitch`'s `choices` and `default`) from the
+    `demo_<style>` rows of a `dev` records folder: per section type the best of the four styles
+    (`ORACLE_STYLES`; NoBias, a random mix, is not one) by the qualification's rule on the
+    pairs all four ran, and as the default the style with the highest mean score there.
+    Returns (choices, default, generator version, pairs)."""
+    folder = Path(records)
+    rows = {f"demo_{style}": style for style in ORACLE_STYLES}
+    found, version, pairs = _DevRowsOnSharedPairs(folder, rows, "the demonstrators' oracle's table")
+    crossings, scores = [], {style: [] for style in ORACLE_STYLES}
+    for record in found:
+        if (int(record["course"]), int(record["seed"])) in pairs:
+            result = TrialResult(record)
+            style = rows[record["method"]]
+            scores[style].append(float(result["score"]))
+            crossings += [{**crossing, "method": style} for crossing in result.get("sections", [])]
+    _, best = Qualification(crossings)
+    default = max(ORACLE_STYLES, key=lambda s: (float(np.mean(scores[s])),
+                                                -ORACLE_STYLES.index(s)))
+    return dict(sorted(best.items())), default, version, len(pairs)
+
+
+def _DevRowsOnSharedPairs(folder: Path, rows: dict[str, str], what: str
+                          ) -> tuple[list[dict], int, set[tuple[int, int]]]:
+    """The records of `rows` (method -> name) in `folder`, their one generator version and the
+    (course, seed) pairs every row ran; refused unless every row is there, all of `dev`."""
+    found = [r for r in ReadRecords(folder) if r["method"] in rows]
+    missing = sorted(set(rows) - {r["method"] for r in found})
+    if missing:
+        raise OracleTableError(f"{folder}: no records of {', '.join(missing)} (run `bench run "
+                               f"--suite dev --methods {' '.join(missing)}` first)")
+    suites = sorted({str(r["suite"]) for r in found})
+    if suites != [TABLE_SUITE]:
+        raise OracleTableError(f"{folder}: the rows are of suite {', '.join(suites)}; {what} "
+                               f"comes from `{TABLE_SUITE}` only (it is frozen before `test` "
+                               "runs)")
+    versions = sorted({int(r["generator_version"]) for r in found})
+    if len(versions) != 1:
+        raise OracleTableError(f"{folder}: records of generator versions {versions}")
+    pairs = set.intersection(*({(int(r["course"]), int(r["seed"])) for r in found
+                                if r["method"] == method} for method in rows))
+    if not pairs:
+        raise OracleTableError(f"{folder}: the {len(rows)} rows share no (course, seed) pair")
+    return found, versions[0], pairs
 
 
 def FormatLearnedOracleTable(table: LearnedOracleTable) -> str:

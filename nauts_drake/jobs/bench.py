@@ -58,7 +58,7 @@ from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.shipped import ShippedPath
 from nauts_drake.spec.controllers import POLICY_NAMES
-from nauts_drake.spec.demonstrators import ORACLE_STYLES
+from nauts_drake.spec.demonstrators import ORACLE_STYLES, ORACLE_V5_CHOICES, ORACLE_V5_DEFAULT
 
 SUITES_FILE = ShippedPath("diagrams/bench/suites.yaml")
 """Version 4's suites (the default version's)."""
@@ -173,11 +173,25 @@ def _Methods() -> dict[str, Method]:
         Method("oracle_goalward", ("controller=!OracleSwitch {preview_direction: goal}",),
                "the oracle, the ground ahead taken toward the goal, not along the heading "
                "(privileged)"),
+        *(Method(f"oracle_v5{suffix}",
+                 (f"controller=!OracleSwitch {_OracleV5Settings(direction)}",),
+                 f"the oracle with version 5's table (the best style per type on version 5's "
+                 f"`dev`), the ground ahead taken {where} (privileged)")
+          for suffix, direction, where in (("", "heading", "along the heading"),
+                                           ("_goalward", "goal", "toward the goal"))),
         Method("oracle_learned", ("controller=!OracleLearned {}",),
                "the learned policy that did best alone on `dev` on the ground ahead, its "
                "forecast followed (privileged; table models/policies/oracle_learned.npz)"),
     ]
     return {m.name: m for m in methods}
+
+
+def _OracleV5Settings(direction: str) -> str:
+    """`!OracleSwitch`'s YAML settings with version 5's table, the point ahead along
+    `direction` (`heading` or `goal`)."""
+    choices = ", ".join(f"{{type: {t}, demonstrator: {d}}}" for t, d in ORACLE_V5_CHOICES)
+    return (f"{{choices: [{choices}], default: {ORACLE_V5_DEFAULT}, "
+            f"preview_direction: {direction}}}")
 
 
 def _SightedSettings(policy: str) -> str:

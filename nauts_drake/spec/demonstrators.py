@@ -230,6 +230,18 @@ forest gets the best style after it), by ground type: a tall-grass section's ban
 tall_grass ground."""
 
 
+ORACLE_V5_CHOICES: tuple[tuple[str, str], ...] = (
+    ("concrete", "max_speed"), ("short_grass", "max_speed"), ("gravel", "obstacle_avoidance"),
+    ("medium_rocks", "min_steering"), ("large_rocks", "adaptive_maneuvers"),
+    ("forest", "obstacle_avoidance"), ("tall_grass", "obstacle_avoidance"),
+    ("leaf_litter", "obstacle_avoidance"), ("mud", "max_speed"))
+ORACLE_V5_DEFAULT = "min_steering"
+"""Version 5's table: the best of the four styles per section type in version 5's
+qualification on `dev` (`DemonstratorOracleChoices` on `results/bench/dev-v5`, which
+tests/test_oracle_learned.py checks), and as the default the style with the best mean score
+there. Frozen before `test` (the `oracle_v5` rows)."""
+
+
 def _DefaultOracleChoices() -> list[TerrainChoice]:
     return [TerrainChoice(name, style) for name, style in ORACLE_DEFAULT_CHOICES]
 

@@ -101,7 +101,7 @@ def test_the_suites_are_fixed_disjoint_and_tied_to_the_generator_version(tmp_pat
         LoadSuites(overlapping)
 
 
-def test_version_5_is_version_4_with_the_ground_of_some_types_rippled(tmp_path):
+def test_version_5_is_version_4_with_the_ground_of_some_types_rippled(tmp_path, capsys):
     """The same routes and sections for a seed, the same obstacles; only the patches of the
     rippled types differ, the rooted types' sections gain their roots on top, the grid is
     version 5's, and a version-5 course is a pure function of its seed too."""
@@ -155,6 +155,10 @@ def test_version_5_is_version_4_with_the_ground_of_some_types_rippled(tmp_path):
     for course, seed in SuiteTrials("dev", version=5)[:2]:
         written = LoadDiagramSpec(tmp_path / "v5" / "courses" / f"c{course}_s{seed}.yaml")
         assert written.scenario == GenerateCourse(course, 5).Scenario(seed)
+    # `--hazards` draws version 5's relief; version 4 has none to draw, and says so.
+    assert main(["bench", "generate", "--suite", "dev", "--courses", "1", "--out",
+                 str(tmp_path / "v4"), "--hazards", str(tmp_path / "h.png")]) == 2
+    assert "--hazards: generator version 4 has no hazards" in capsys.readouterr().err
 
 
 def _CourseIsDrivable(course_seed: int, trial_seed: int) -> bool:

@@ -37,6 +37,9 @@ def AddParser(commands, groups: OptionGroups) -> None:
                           help="only the suite's first K courses")
     generate.add_argument("--figure", default=None, metavar="PNG",
                           help="top views of six courses that show the most section types")
+    generate.add_argument("--hazards", default=None, metavar="PNG",
+                          help="the hazards' relief (the height minus version 4's) on the two "
+                          "courses with the most hazard sections (version 5 on)")
     generate.set_defaults(run=RunGenerate)
 
     run = actions.add_parser(
@@ -180,7 +183,8 @@ def AddParser(commands, groups: OptionGroups) -> None:
 def RunGenerate(args: argparse.Namespace) -> int:
     from nauts_drake.jobs.bench import Generate
 
-    rows = Generate(args.suite, args.out, args.courses, args.figure, args.generator)
+    rows = Generate(args.suite, args.out, args.courses, args.figure, args.generator,
+                    args.hazards)
     print(f"wrote {len(rows)} course diagrams under {args.out}/courses and {args.out}/courses.csv",
           file=sys.stderr)
     return 0

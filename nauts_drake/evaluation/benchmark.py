@@ -544,6 +544,48 @@ def PlotCourses(pairs: list[tuple[int, int]], path: str | Path) -> None:
     _SavePng(figure, path)
 
 
+def PlotHazardRelief(courses: list[int], version: int, path: str | Path,
+                     sample: float = 0.025) -> None:
+    """Top views of version `version`'s hazards on courses `courses`: the ground's height minus
+    version 4's on the same course (cm; the two share route, sections and ground, docs/
+    benchmark.md), sampled every `sample` m so that the 40 cm washboard is not aliased, beside
+    the ground types."""
+    from nauts_drake.evaluation.plots import _Pyplot
+    from nauts_drake.world.courses import GenerateCourse
+    from nauts_drake.world.patchwork import MakeTerrainMap
+    from nauts_drake.world.terrain_types import GetTerrainType
+
+    plt = _Pyplot()
+    figure, axes = plt.subplots(len(courses), 2, figsize=(9.0, 4.2 * len(courses)),
+                                squeeze=False)
+    for (types_ax, relief_ax), course_seed in zip(axes, courses, strict=True):
+        course = GenerateCourse(course_seed, version)
+        tmap = MakeTerrainMap(course.Scenario(course_seed).terrain, course_seed)
+        ground = MakeTerrainMap(GenerateCourse(course_seed, 4).Scenario(course_seed).terrain,
+                                course_seed).field
+        f = tmap.field
+        xs = np.arange(f.x0, f.x_max, sample)
+        ys = np.arange(f.y0, f.y_max, sample)
+        gx, gy = np.meshgrid(xs, ys)
+        relief = 100.0 * (f.height(gx, gy) - ground.height(gx, gy))
+        extent = (f.x0, f.x_max, f.y0, f.y_max)
+        names = tmap.terrain_type_at(gx[::8, ::8].ravel(), gy[::8, ::8].ravel())
+        colors = {n: GetTerrainType(n).color for n in tmap.type_names}
+        types_ax.imshow(np.array([colors[n] for n in names]).reshape(*gx[::8, ::8].shape, 3),
+                        origin="lower", extent=extent)
+        shown = relief_ax.imshow(relief, origin="lower", extent=extent, cmap="RdBu_r",
+                                 vmin=-8, vmax=8)
+        figure.colorbar(shown, ax=relief_ax, label="height − version 4's (cm)", shrink=0.8)
+        for ax in (types_ax, relief_ax):
+            ax.plot([0, course.goal[0]], [0, course.goal[1]], "k--", lw=0.6)
+            ax.set_aspect("equal")
+        types_ax.set_title(f"c{course_seed}: " + ", ".join(sec.type for sec in course.sections),
+                           fontsize=8)
+        relief_ax.set_title(f"c{course_seed}, version {version}'s hazards", fontsize=8)
+    figure.tight_layout()
+    _SavePng(figure, path)
+
+
 def PlotScores(rows: list[MethodRow], path: Path) -> None:
     from nauts_drake.evaluation.plots import _Pyplot
 

@@ -363,11 +363,12 @@ def WriteCourseDiagram(out: Path, course: int, trial_seed: int,
 
 
 def Generate(suite_name: str, out: str | Path, courses: int | None = None,
-             figure: str | Path | None = None, version: int | None = None) -> list[dict]:
+             figure: str | Path | None = None, version: int | None = None,
+             hazards: str | Path | None = None) -> list[dict]:
     """Writes the suite's course diagrams and `courses.csv` (difficulty metrics) for generator
-    `version` (default: `GENERATOR_VERSION`); returns its rows."""
-    from nauts_drake.evaluation.benchmark import PlotCourses, WriteCsv
-    from nauts_drake.world.courses import CourseDifficulty, GenerateCourse
+    `version` (default: `GENERATOR_VERSION`), and the figures asked for; returns its rows."""
+    from nauts_drake.evaluation.benchmark import PlotCourses, PlotHazardRelief, WriteCsv
+    from nauts_drake.world.courses import HAZARD_GRIDS, CourseDifficulty, GenerateCourse
 
     version = GeneratorVersion(version)
     out = Path(out)
@@ -382,7 +383,25 @@ def Generate(suite_name: str, out: str | Path, courses: int | None = None,
     if figure:
         PlotCourses(_Showcase(SuiteTrials(suite_name, courses=courses, version=version)),
                     figure)
+    if hazards:
+        if not HAZARD_GRIDS[version]:
+            raise BenchError(f"--hazards: generator version {version} has no hazards (the "
+                             "first with them is 5)")
+        PlotHazardRelief(_MostHazards([c for c, _ in SuiteTrials(
+            suite_name, courses=courses, version=version)], version), version, hazards)
     return rows
+
+
+def _MostHazards(courses: list[int], version: int, count: int = 2) -> list[int]:
+    """The `count` courses with the most sections of hazard types (ripples or roots), the first
+    in suite order on a tie."""
+    from nauts_drake.world.courses import RIPPLES, ROOTS, GenerateCourse
+
+    def Hazards(course: int) -> int:
+        return sum(s.type in RIPPLES or s.type in ROOTS
+                   for s in GenerateCourse(course, version).sections)
+
+    return sorted(courses, key=lambda c: (-Hazards(c), courses.index(c)))[:count]
 
 
 def _Showcase(trials: list[tuple[int, int]], count: int = 6) -> list[tuple[int, int]]:

@@ -388,6 +388,37 @@ def test_the_oracle_drives_with_the_style_its_table_names_for_the_ground_ahead()
                         ["controller=!OracleSwitch {choices: [{type: mud, demonstrator: fast}]}"])
 
 
+def test_the_slower_switch_slows_before_a_washboard_and_speeds_up_only_past_it():
+    """Course 1018 of version 5: concrete, gravel (the washboard, 6.5-18.55 m), a strip of the
+    base's short grass (edge noise), tall grass. `ahead` names MaxSpeed for the strip a metre
+    before the washboard ends; `slower` keeps ObstacleAvoidance until the robot is off it."""
+    from nauts_drake.policies.demonstrators import OracleSwitchPolicy
+    from nauts_drake.spec.demonstrators import ORACLE_V5_CHOICES, OracleSwitch, TerrainChoice
+
+    course = GenerateCourse(1018, 5)
+    scenario = course.Scenario(1018)
+    tmap = MakeTerrainMap(scenario.terrain, 1018)
+    layout = PlaceObstacles(scenario.terrain, tmap, 1018, KeepClearDiscs(scenario))
+    world = World(scenario, tmap, layout, [], [], [], [], None)
+    goal = np.asarray(scenario.goal)
+    choices = [TerrainChoice(t, d) for t, d in ORACLE_V5_CHOICES]
+    ahead, slower = (OracleSwitchPolicy(OracleSwitch(choices=choices, preview_direction="goal",
+                                                     switch=rule), world)
+                     for rule in ("ahead", "slower"))
+
+    def At(station: float) -> np.ndarray:
+        return np.array([*(station * course.direction), course.heading, 0.5, 0.0])
+
+    assert str(tmap.terrain_type_at(*At(18.0)[:2])) == "gravel"
+    assert ahead.StyleAt(At(18.0), goal) == "max_speed"  # the strip ahead
+    assert slower.StyleAt(At(18.0), goal) == "obstacle_avoidance"  # still on the washboard
+    assert slower.StyleAt(At(6.0), goal) == "obstacle_avoidance"  # slows before it
+    assert slower.StyleAt(At(3.0), goal) == ahead.StyleAt(At(3.0), goal) == "max_speed"
+    assert slower.StyleSpeed("adaptive_maneuvers", "large_rocks") == 0.3
+    with pytest.raises(Exception, match="switch"):
+        LoadDiagramSpec("diagrams/bench/base.yaml", ["controller=!OracleSwitch {switch: never}"])
+
+
 def test_bench_run_refuses_bad_settings_before_any_trial(tmp_path):
     from nauts_drake.jobs.bench import RunBench
 

@@ -179,6 +179,10 @@ def _Methods() -> dict[str, Method]:
                  f"`dev`), the ground ahead taken {where} (privileged)")
           for suffix, direction, where in (("", "heading", "along the heading"),
                                            ("_goalward", "goal", "toward the goal"))),
+        Method("oracle_v5_slower",
+               (f"controller=!OracleSwitch {_OracleV5Settings('goal', 'slower')}",),
+               "the goalward oracle with version 5's table, of the styles for the ground under "
+               "the robot and ahead the slower (privileged)"),
         Method("oracle_learned", ("controller=!OracleLearned {}",),
                "the learned policy that did best alone on `dev` on the ground ahead, its "
                "forecast followed (privileged; table models/policies/oracle_learned.npz)"),
@@ -186,12 +190,13 @@ def _Methods() -> dict[str, Method]:
     return {m.name: m for m in methods}
 
 
-def _OracleV5Settings(direction: str) -> str:
+def _OracleV5Settings(direction: str, switch: str = "ahead") -> str:
     """`!OracleSwitch`'s YAML settings with version 5's table, the point ahead along
-    `direction` (`heading` or `goal`)."""
+    `direction` (`heading` or `goal`), the switch rule `switch`."""
     choices = ", ".join(f"{{type: {t}, demonstrator: {d}}}" for t, d in ORACLE_V5_CHOICES)
+    rule = "" if switch == "ahead" else f", switch: {switch}"  # the first rows' settings kept
     return (f"{{choices: [{choices}], default: {ORACLE_V5_DEFAULT}, "
-            f"preview_direction: {direction}}}")
+            f"preview_direction: {direction}{rule}}}")
 
 
 def _SightedSettings(policy: str) -> str:

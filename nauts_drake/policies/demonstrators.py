@@ -178,10 +178,24 @@ class OracleSwitchPolicy(Policy):
         self._choices = {choice.type: choice.demonstrator for choice in config.choices}
 
     def StyleAt(self, state: np.ndarray, goal: np.ndarray | None = None) -> str:
-        """The style for the ground `preview` m ahead: along the yaw, or toward `goal`."""
+        """The style for the ground `preview` m ahead (along the yaw, or toward `goal`); with
+        `switch: slower`, the slower of it and the style for the ground under the robot."""
         ahead = PointAhead(state, goal, self.config.preview, self.config.preview_direction)
         ground = str(self._world.terrain_type_at(*ahead))
-        return self._choices.get(ground, self.config.default)
+        style = self._choices.get(ground, self.config.default)
+        if self.config.switch == "ahead":
+            return style
+        under = str(self._world.terrain_type_at(*state[:2]))
+        here = self._choices.get(under, self.config.default)
+        return here if self.StyleSpeed(here, under) < self.StyleSpeed(style, ground) else style
+
+    def StyleSpeed(self, style: str, ground: str) -> float:
+        """The speed (m/s) style `style` drives on `ground` on a straight path."""
+        config = getattr(self.config, style)
+        if style == "adaptive_maneuvers":
+            return {entry.type: entry.speed for entry in config.speeds}.get(
+                ground, config.default_speed)
+        return config.speed
 
     def Twist(self, t, state, goal, previous):
         return self.styles[self.StyleAt(state, goal)].Twist(t, state, goal, previous)

@@ -265,6 +265,13 @@ class OracleSwitch:
     style chosen steers the robot, which turns the point ahead back over the border (on the
     benchmark the oracle crossed 3 of 7 tall-grass sections). `goal`: ahead along the straight
     line to the goal, which the steering does not swing."""
+    switch: str = "ahead"
+    """`ahead`: the style the table names for the ground `preview` m ahead (versions 3 and 4's
+    oracle). `slower`: of the styles named for the ground under the robot and for the ground
+    ahead, the one that drives slower there (each style's own speed on its ground), so the robot
+    slows before it enters a type and speeds up only once it has left one. With `ahead`, a
+    strip of the base's short grass at a section's end (edge noise) names MaxSpeed a metre
+    before the robot is off a washboard (docs/benchmark.md)."""
     max_speed: MaxSpeed = dc.field(default_factory=MaxSpeed)
     obstacle_avoidance: ObstacleAvoidance = dc.field(default_factory=ObstacleAvoidance)
     min_steering: MinSteering = dc.field(default_factory=MinSteering)
@@ -274,6 +281,7 @@ class OracleSwitch:
         problems = Problems()
         problems.OneOf(self, "default", ORACLE_STYLES)
         problems.OneOf(self, "preview_direction", ("heading", "goal"))
+        problems.OneOf(self, "switch", ("ahead", "slower"))
         problems.NonNegative(self, "preview")
         for k, choice in enumerate(self.choices):
             problems.InList(f"choices[{k}].demonstrator", choice.demonstrator, ORACLE_STYLES)

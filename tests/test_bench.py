@@ -159,6 +159,7 @@ def test_version_5_is_version_4_with_the_ground_of_some_types_rippled(tmp_path, 
     assert main(["bench", "generate", "--suite", "dev", "--courses", "1", "--out",
                  str(tmp_path / "v4"), "--hazards", str(tmp_path / "h.png")]) == 2
     assert "--hazards: generator version 4 has no hazards" in capsys.readouterr().err
+    assert not (tmp_path / "v4").exists()  # refused before anything was written
 
 
 def _CourseIsDrivable(course_seed: int, trial_seed: int) -> bool:

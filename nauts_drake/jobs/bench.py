@@ -376,6 +376,9 @@ def Generate(suite_name: str, out: str | Path, courses: int | None = None,
     from nauts_drake.world.courses import HAZARD_GRIDS, CourseDifficulty, GenerateCourse
 
     version = GeneratorVersion(version)
+    if hazards and not HAZARD_GRIDS[version]:  # refused before anything is written
+        raise BenchError(f"--hazards: generator version {version} has no hazards (the first "
+                         "with them is 5)")
     out = Path(out)
     rows = []
     for course, seed in SuiteTrials(suite_name, courses=courses, version=version):
@@ -389,9 +392,6 @@ def Generate(suite_name: str, out: str | Path, courses: int | None = None,
         PlotCourses(_Showcase(SuiteTrials(suite_name, courses=courses, version=version)),
                     figure)
     if hazards:
-        if not HAZARD_GRIDS[version]:
-            raise BenchError(f"--hazards: generator version {version} has no hazards (the "
-                             "first with them is 5)")
         PlotHazardRelief(_MostHazards([c for c, _ in SuiteTrials(
             suite_name, courses=courses, version=version)], version), version, hazards)
     return rows

@@ -506,7 +506,6 @@ def PlotCourses(pairs: list[tuple[int, int]], path: str | Path) -> None:
     from nauts_drake.world.courses import GenerateCourse, ObstacleDiscs
     from nauts_drake.world.obstacles import PlaceObstacles
     from nauts_drake.world.patchwork import MakeTerrainMap
-    from nauts_drake.world.terrain_types import GetTerrainType
     from nauts_drake.world.world import KeepClearDiscs
 
     plt = _Pyplot()
@@ -519,13 +518,8 @@ def PlotCourses(pairs: list[tuple[int, int]], path: str | Path) -> None:
         scenario = course.Scenario(seed)
         tmap = MakeTerrainMap(scenario.terrain, seed)
         f = tmap.field
-        xs = np.linspace(f.x0, f.x_max, 240)
-        ys = np.linspace(f.y0, f.y_max, 240)
-        gx, gy = np.meshgrid(xs, ys)
-        names = tmap.terrain_type_at(gx.ravel(), gy.ravel())
-        colors = {n: GetTerrainType(n).color for n in tmap.type_names}
-        image = np.array([colors[n] for n in names]).reshape(*gx.shape, 3)
-        ax.imshow(image, origin="lower", extent=(f.x0, f.x_max, f.y0, f.y_max))
+        gx, gy = np.meshgrid(np.linspace(f.x0, f.x_max, 240), np.linspace(f.y0, f.y_max, 240))
+        ax.imshow(_TypeImage(tmap, gx, gy), origin="lower", extent=(f.x0, f.x_max, f.y0, f.y_max))
         discs = ObstacleDiscs(PlaceObstacles(scenario.terrain, tmap, seed,
                                              KeepClearDiscs(scenario)))
         for x, y, r in discs:
@@ -553,7 +547,6 @@ def PlotHazardRelief(courses: list[int], version: int, path: str | Path,
     from nauts_drake.evaluation.plots import _Pyplot
     from nauts_drake.world.courses import GenerateCourse
     from nauts_drake.world.patchwork import MakeTerrainMap
-    from nauts_drake.world.terrain_types import GetTerrainType
 
     plt = _Pyplot()
     figure, axes = plt.subplots(len(courses), 2, figsize=(9.0, 4.2 * len(courses)),
@@ -569,10 +562,8 @@ def PlotHazardRelief(courses: list[int], version: int, path: str | Path,
         gx, gy = np.meshgrid(xs, ys)
         relief = 100.0 * (f.height(gx, gy) - ground.height(gx, gy))
         extent = (f.x0, f.x_max, f.y0, f.y_max)
-        names = tmap.terrain_type_at(gx[::8, ::8].ravel(), gy[::8, ::8].ravel())
-        colors = {n: GetTerrainType(n).color for n in tmap.type_names}
-        types_ax.imshow(np.array([colors[n] for n in names]).reshape(*gx[::8, ::8].shape, 3),
-                        origin="lower", extent=extent)
+        types_ax.imshow(_TypeImage(tmap, gx[::8, ::8], gy[::8, ::8]), origin="lower",
+                        extent=extent)
         shown = relief_ax.imshow(relief, origin="lower", extent=extent, cmap="RdBu_r",
                                  vmin=-8, vmax=8)
         figure.colorbar(shown, ax=relief_ax, label="height − version 4's (cm)", shrink=0.8)
@@ -584,6 +575,15 @@ def PlotHazardRelief(courses: list[int], version: int, path: str | Path,
         relief_ax.set_title(f"c{course_seed}, version {version}'s hazards", fontsize=8)
     figure.tight_layout()
     _SavePng(figure, path)
+
+
+def _TypeImage(tmap, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """The ground types' colours at the grid points (gx, gy): an RGB image of gx's shape."""
+    from nauts_drake.world.terrain_types import GetTerrainType
+
+    names = tmap.terrain_type_at(gx.ravel(), gy.ravel())
+    colors = {n: GetTerrainType(n).color for n in tmap.type_names}
+    return np.array([colors[n] for n in names]).reshape(*gx.shape, 3)
 
 
 def PlotScores(rows: list[MethodRow], path: Path) -> None:

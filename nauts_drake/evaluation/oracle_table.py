@@ -36,20 +36,15 @@ def BuildLearnedOracleTable(records: str | Path, model_set: str = "") -> Learned
     rows = {f"alone_{p}{suffix}": p for p in POLICIES}
     found, version, pairs = _DevRowsOnSharedPairs(folder, rows, "a learned oracle's table")
     models: dict[str, str] = {}
-    crossings, scores = [], {p: [] for p in POLICIES}
     for record in found:
         policy = rows[record["method"]]
         digests = sorted(set(record.get("models", {}).values()))
         if len(digests) != 1 or models.setdefault(policy, digests[0]) != digests[0]:
             raise OracleTableError(f"{folder}: the records of {record['method']} name model "
                                    f"files {digests} and {models.get(policy)}: one model per row")
-        if (int(record["course"]), int(record["seed"])) not in pairs:
-            continue
-        result = TrialResult(record)
-        scores[policy].append(float(result["score"]))
-        crossings += [{**crossing, "method": policy} for crossing in result.get("sections", [])]
+    scores, crossings = _ScoresAndCrossings(found, rows, pairs)
     cells_by_type, best = Qualification(crossings)
-    default = max(POLICIES, key=lambda p: (float(np.mean(scores[p])), -POLICIES.index(p)))
+    default = _BestMeanScore(scores, POLICIES)
     cells = {t: {p: [c.crossed, c.attempts, c.median_pace] for p, c in by_policy.items()}
              for t, by_policy in sorted(cells_by_type.items())}
     return LearnedOracleTable(TABLE_SUITE, version, str(records), model_set, models,
@@ -65,17 +60,29 @@ def DemonstratorOracleChoices(records: str | Path) -> tuple[dict[str, str], str,
     folder = Path(records)
     rows = {f"demo_{style}": style for style in ORACLE_STYLES}
     found, version, pairs = _DevRowsOnSharedPairs(folder, rows, "the demonstrators' oracle's table")
-    crossings, scores = [], {style: [] for style in ORACLE_STYLES}
+    scores, crossings = _ScoresAndCrossings(found, rows, pairs)
+    _, best = Qualification(crossings)
+    return dict(sorted(best.items())), _BestMeanScore(scores, ORACLE_STYLES), version, len(pairs)
+
+
+def _ScoresAndCrossings(found: list[dict], rows: dict[str, str], pairs: set[tuple[int, int]]
+                        ) -> tuple[dict[str, list[float]], list[dict]]:
+    """Per name of `rows` (method -> name) its scores on `pairs`, and all their section
+    crossings, each with "method" set to the name (for `Qualification`)."""
+    scores: dict[str, list[float]] = {name: [] for name in rows.values()}
+    crossings: list[dict] = []
     for record in found:
         if (int(record["course"]), int(record["seed"])) in pairs:
             result = TrialResult(record)
-            style = rows[record["method"]]
-            scores[style].append(float(result["score"]))
-            crossings += [{**crossing, "method": style} for crossing in result.get("sections", [])]
-    _, best = Qualification(crossings)
-    default = max(ORACLE_STYLES, key=lambda s: (float(np.mean(scores[s])),
-                                                -ORACLE_STYLES.index(s)))
-    return dict(sorted(best.items())), default, version, len(pairs)
+            name = rows[record["method"]]
+            scores[name].append(float(result["score"]))
+            crossings += [{**crossing, "method": name} for crossing in result.get("sections", [])]
+    return scores, crossings
+
+
+def _BestMeanScore(scores: dict[str, list[float]], names: tuple[str, ...]) -> str:
+    """The name with the highest mean score, the first of `names` on a tie."""
+    return max(names, key=lambda n: (float(np.mean(scores[n])), -names.index(n)))
 
 
 def _DevRowsOnSharedPairs(folder: Path, rows: dict[str, str], what: str

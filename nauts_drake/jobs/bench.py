@@ -406,7 +406,7 @@ def _MostHazards(courses: list[int], version: int, count: int = 2) -> list[int]:
         return sum(s.type in RIPPLES or s.type in ROOTS
                    for s in GenerateCourse(course, version).sections)
 
-    return sorted(courses, key=lambda c: (-Hazards(c), courses.index(c)))[:count]
+    return sorted(courses, key=lambda c: -Hazards(c))[:count]  # stable: ties in suite order
 
 
 def _Showcase(trials: list[tuple[int, int]], count: int = 6) -> list[tuple[int, int]]:

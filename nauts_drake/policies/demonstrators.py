@@ -97,7 +97,11 @@ class AdaptiveManeuversPolicy(_PursuitPolicy):
         x, y, yaw = state[:3]
         d = np.asarray(self.config.preview, float)
         types = self._world.terrain_type_at(x + d * math.cos(yaw), y + d * math.sin(yaw))
-        return min(self._speeds.get(str(name), self.config.default_speed) for name in types)
+        return min(self.SpeedOn(str(name)) for name in types)
+
+    def SpeedOn(self, ground: str) -> float:
+        """The speed (m/s) it drives on terrain type `ground`."""
+        return self._speeds.get(ground, self.config.default_speed)
 
 
 class MinSteeringPolicy(Policy):
@@ -191,11 +195,9 @@ class OracleSwitchPolicy(Policy):
 
     def StyleSpeed(self, style: str, ground: str) -> float:
         """The speed (m/s) style `style` drives on `ground` on a straight path."""
-        config = getattr(self.config, style)
         if style == "adaptive_maneuvers":
-            return {entry.type: entry.speed for entry in config.speeds}.get(
-                ground, config.default_speed)
-        return config.speed
+            return self.styles[style].SpeedOn(ground)
+        return getattr(self.config, style).speed
 
     def Twist(self, t, state, goal, previous):
         return self.styles[self.StyleAt(state, goal)].Twist(t, state, goal, previous)

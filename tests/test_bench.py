@@ -420,6 +420,73 @@ def test_the_slower_switch_slows_before_a_washboard_and_speeds_up_only_past_it()
         LoadDiagramSpec("diagrams/bench/base.yaml", ["controller=!OracleSwitch {switch: never}"])
 
 
+def test_the_sections_oracle_reads_the_course_section_and_keeps_the_furthest_reached():
+    """Course 1064 of version 5: tall grass (0-6.45 m, the band open on the left 4.9 m off
+    the route), concrete. Beside the band the map names the short grass the robot detours over;
+    the section is tall grass. Once the robot has reached the concrete, turning back over the
+    border does not bring the tall-grass style back."""
+    from pydrake.systems.analysis import Simulator
+
+    from nauts_drake.policies.demonstrators import DemonstratorBlock, OracleSwitchPolicy
+    from nauts_drake.spec.demonstrators import ORACLE_V5_CHOICES, OracleSwitch, TerrainChoice
+
+    course = GenerateCourse(1064, 5)
+    scenario = course.Scenario(1064)
+    assert [(s.type, s.end_m) for s in scenario.sections] == [
+        (s.type, s.end_m) for s in course.sections]
+    tmap = MakeTerrainMap(scenario.terrain, 1064)
+    layout = PlaceObstacles(scenario.terrain, tmap, 1064, KeepClearDiscs(scenario))
+    world = World(scenario, tmap, layout, [], [], [], [], None)
+    goal = np.asarray(scenario.goal)
+    choices = [TerrainChoice(t, d) for t, d in ORACLE_V5_CHOICES]
+    by_map, by_section = (OracleSwitchPolicy(OracleSwitch(
+        choices=choices, preview_direction="goal", switch="slower", read=read), world)
+        for read in ("map", "sections"))
+    left = np.array([-course.direction[1], course.direction[0]])
+
+    def At(station: float, lateral: float = 0.0) -> np.ndarray:
+        return np.array([*(station * course.direction + lateral * left), course.heading, 0.5, 0])
+
+    beside_band = At(3.0, 5.4)
+    assert str(tmap.terrain_type_at(*beside_band[:2])) == "short_grass"
+    assert by_map.StyleAt(beside_band, goal) == "max_speed"
+    assert by_section.StyleAt(beside_band, goal) == "obstacle_avoidance"
+    assert scenario.Station(*beside_band[:2]) == pytest.approx(3.0, abs=1e-3)  # goal rounded
+    back_on_the_border = At(6.3)
+    assert by_section.StyleAt(back_on_the_border, goal) == "obstacle_avoidance"
+    assert by_section.StyleAt(back_on_the_border, goal, reached=6.6) == "max_speed"
+    _, memory = by_section.TwistAndMemory(1.0, At(6.6), goal, np.zeros(2), np.array([2.0]))
+    assert memory[0] == pytest.approx(6.6, abs=1e-3)
+    _, memory = by_section.TwistAndMemory(1.0, At(6.3), goal, np.zeros(2), memory)
+    assert memory[0] == pytest.approx(6.6, abs=1e-3)  # the furthest, not the latest
+    assert by_map.InitialMemory().size == 0
+
+    # In the block the memory is discrete state: the robot reported on the concrete, then
+    # back on the border, drives with the concrete's style.
+    block = DemonstratorBlock(by_section, 0.1, 3)
+    simulator = Simulator(block)
+    context = simulator.get_mutable_context()
+    block.get_input_port(1).FixValue(context, np.zeros(3))
+    block.get_input_port(2).FixValue(context, goal)
+    state_port = block.get_input_port(0).FixValue(context, At(6.6))
+    simulator.AdvanceTo(0.05)
+    state_port.GetMutableData().set_value(back_on_the_border)
+    simulator.AdvanceTo(0.15)
+    np.testing.assert_allclose(
+        block.LastTwist(context),
+        by_section.styles["max_speed"].Twist(0.1, back_on_the_border, goal, np.zeros(2)),
+        atol=1e-9)
+
+    scenario.sections = []
+    with pytest.raises(ValueError, match="names none"):
+        OracleSwitchPolicy(OracleSwitch(read="sections"), world)
+    with pytest.raises(Exception, match="read"):
+        LoadDiagramSpec("diagrams/bench/base.yaml", ["controller=!OracleSwitch {read: eyes}"])
+    with pytest.raises(Exception, match=r"sections\[1\]\.end_m"):
+        LoadDiagramSpec("diagrams/bench/base.yaml", [
+            "scenario.sections=[{type: mud, end_m: 5}, {type: gravel, end_m: 4}]"])
+
+
 def test_bench_run_refuses_bad_settings_before_any_trial(tmp_path):
     from nauts_drake.jobs.bench import RunBench
 

@@ -183,6 +183,10 @@ def _Methods() -> dict[str, Method]:
                (f"controller=!OracleSwitch {_OracleV5Settings('goal', 'slower')}",),
                "the goalward oracle with version 5's table, of the styles for the ground under "
                "the robot and ahead the slower (privileged)"),
+        Method("oracle_v5_sections",
+               (f"controller=!OracleSwitch {_OracleV5Settings('goal', 'slower', 'sections')}",),
+               "the slower goalward oracle with version 5's table, the ground named by the "
+               "course section there, not the map (privileged)"),
         Method("oracle_learned", ("controller=!OracleLearned {}",),
                "the learned policy that did best alone on `dev` on the ground ahead, its "
                "forecast followed (privileged; table models/policies/oracle_learned.npz)"),
@@ -190,11 +194,13 @@ def _Methods() -> dict[str, Method]:
     return {m.name: m for m in methods}
 
 
-def _OracleV5Settings(direction: str, switch: str = "ahead") -> str:
+def _OracleV5Settings(direction: str, switch: str = "ahead", read: str = "map") -> str:
     """`!OracleSwitch`'s YAML settings with version 5's table, the point ahead along
-    `direction` (`heading` or `goal`), the switch rule `switch`."""
+    `direction` (`heading` or `goal`), the switch rule `switch`, the ground named by `read`."""
     choices = ", ".join(f"{{type: {t}, demonstrator: {d}}}" for t, d in ORACLE_V5_CHOICES)
-    rule = "" if switch == "ahead" else f", switch: {switch}"  # the first rows' settings kept
+    # The earlier rows' overrides are kept as they ran (a default left unwritten).
+    rule = "" if switch == "ahead" else f", switch: {switch}"
+    rule += "" if read == "map" else f", read: {read}"
     return (f"{{choices: [{choices}], default: {ORACLE_V5_DEFAULT}, "
             f"preview_direction: {direction}{rule}}}")
 

@@ -56,6 +56,17 @@ class Policy:
         command [v, omega]; returns [v, omega] (clipped to the Husky limits afterwards)."""
         raise NotImplementedError
 
+    def InitialMemory(self) -> np.ndarray:
+        """A policy with memory (`TwistAndMemory`) returns its start value (the block holds it
+        in discrete state); empty: none."""
+        return np.zeros(0)
+
+    def TwistAndMemory(self, t: float, state: np.ndarray, goal: np.ndarray,
+                       previous: np.ndarray, memory: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """`Twist` for a policy with memory: [v, omega] and the memory's next value."""
+        return self.Twist(t, state, goal, previous), memory
+
 
 class _PursuitPolicy(Policy):
     """Steer at the planned path's look-ahead point; speed from `Speed`, ramped near the goal."""
@@ -180,16 +191,21 @@ class OracleSwitchPolicy(Policy):
             "min_steering": MinSteeringPolicy(config.min_steering, world),
             "adaptive_maneuvers": AdaptiveManeuversPolicy(config.adaptive_maneuvers, world)}
         self._choices = {choice.type: choice.demonstrator for choice in config.choices}
+        CheckGroundReading(world, config.read, "OracleSwitch")
 
-    def StyleAt(self, state: np.ndarray, goal: np.ndarray | None = None) -> str:
+    def StyleAt(self, state: np.ndarray, goal: np.ndarray | None = None,
+                reached: float = -math.inf) -> str:
         """The style for the ground `preview` m ahead (along the yaw, or toward `goal`); with
-        `switch: slower`, the slower of it and the style for the ground under the robot."""
+        `switch: slower`, the slower of it and the style for the ground under the robot. With
+        `read: sections`, `reached` (m) is the furthest station the robot has reached: no
+        point is read short of it (see `SectionsReached`)."""
+        read = self.config.read
         ahead = PointAhead(state, goal, self.config.preview, self.config.preview_direction)
-        ground = str(self._world.terrain_type_at(*ahead))
+        ground = GroundAt(self._world, read, *ahead, reached)
         style = self._choices.get(ground, self.config.default)
         if self.config.switch == "ahead":
             return style
-        under = str(self._world.terrain_type_at(*state[:2]))
+        under = GroundAt(self._world, read, *state[:2], reached)
         here = self._choices.get(under, self.config.default)
         return here if self.StyleSpeed(here, under) < self.StyleSpeed(style, ground) else style
 
@@ -201,6 +217,16 @@ class OracleSwitchPolicy(Policy):
 
     def Twist(self, t, state, goal, previous):
         return self.styles[self.StyleAt(state, goal)].Twist(t, state, goal, previous)
+
+    def InitialMemory(self) -> np.ndarray:
+        return np.full(1, -math.inf) if self.config.read == "sections" else np.zeros(0)
+
+    def TwistAndMemory(self, t, state, goal, previous, memory):
+        if self.config.read != "sections":
+            return self.Twist(t, state, goal, previous), memory
+        reached = SectionsReached(self._world, state, float(memory[0]))
+        style = self.StyleAt(state, goal, reached)
+        return self.styles[style].Twist(t, state, goal, previous), np.array([reached])
 
 
 def PointAhead(state: np.ndarray, goal: np.ndarray | None, distance: float, direction: str
@@ -214,17 +240,55 @@ def PointAhead(state: np.ndarray, goal: np.ndarray | None, distance: float, dire
     return x + distance * math.cos(yaw), y + distance * math.sin(yaw)
 
 
+def GroundAt(world: World, read: str, x: float, y: float, reached: float = -math.inf) -> str:
+    """The ground type an oracle reads at world (x, y): the map's (`read` "map") or the type
+    of the course section at (x, y)'s station, or at `reached` (m) if that lies further
+    ("sections", see `SectionsReached`)."""
+    if read == "sections":
+        return world.scenario.SectionAt(max(world.scenario.Station(x, y), reached))
+    return str(world.terrain_type_at(x, y))
+
+
+def SectionsReached(world: World, state: np.ndarray, reached: float) -> float:
+    """The furthest station (m) reached, `reached` before and `state`'s now. A section counts
+    as entered from the first time the robot reaches its start, as the judge counts it
+    (nauts_drake.evaluation.sections): a robot turning on a section's border, its station
+    swinging a few centimetres back and forth, would otherwise switch between the two
+    sections' styles, which steer for different points (at a tall-grass band the oracle turned
+    in place between them)."""
+    return max(reached, world.scenario.Station(*state[:2]))
+
+
+def CheckGroundReading(world: World, read: str, tag: str) -> None:
+    """Raises ValueError when `read` is "sections" and the scenario names none."""
+    if read == "sections" and not world.scenario.sections:
+        raise ValueError(f"!{tag} with read: sections reads the scenario's sections, and this "
+                         "scenario names none (the course diagrams `nauts-drake bench` writes "
+                         "carry them; one written before they did must be written again)")
+
+
 class DemonstratorBlock(ControllerBlock):
     """A `Policy` behind the controller port contract (privileged: built with the world)."""
 
     def __init__(self, policy: Policy, period: float, observation_size: int):
         super().__init__(period, observation_size)
         self.policy = policy
+        memory = policy.InitialMemory()
+        self._memory = self.DeclareDiscreteState(memory) if memory.size else None
 
     def ComputeTwist(self, context: Context, estimated_state: np.ndarray,
                      observation: np.ndarray | None, goal: np.ndarray) -> np.ndarray:
         return self.policy.Twist(context.get_time(), estimated_state, goal,
                                  self.LastTwist(context))
+
+    def ComputeTwistAndState(self, context, discrete_state, estimated_state, observation, goal):
+        if self._memory is None:
+            return self.ComputeTwist(context, estimated_state, observation, goal)
+        twist, memory = self.policy.TwistAndMemory(
+            context.get_time(), estimated_state, goal, self.LastTwist(context),
+            context.get_discrete_state(self._memory).value())
+        discrete_state.set_value(self._memory, memory)
+        return twist
 
 
 POLICIES: dict[type, type] = {MaxSpeed: MaxSpeedPolicy, ObstacleAvoidance: ObstacleAvoidancePolicy,

@@ -29,7 +29,12 @@ from nauts_drake.control.nauts import (
 )
 from nauts_drake.control.negotiator import IsNewForecast
 from nauts_drake.io import FileDigest
-from nauts_drake.policies.demonstrators import PointAhead
+from nauts_drake.policies.demonstrators import (
+    CheckGroundReading,
+    GroundAt,
+    PointAhead,
+    SectionsReached,
+)
 from nauts_drake.policies.oracle_table import (
     LearnedOracleTable,
     OracleTableError,
@@ -69,17 +74,20 @@ class LearnedSwitch(LeafSystem):
     they are new, of one time, and the chosen policy's actions and states and the relative goal
     are finite, the chosen policy's actions become the plan. The choice is `choose(ground type)`
     for the ground `preview` m ahead of the estimated pose (along `preview_direction`); with a
-    non-finite estimate the last choice stands. Outputs (from state): `policy_weights` (N: 1 for
+    non-finite estimate the last choice stands. `read` names that ground as `!OracleSwitch`'s
+    does (the map's type, or the course section's). Outputs (from state): `policy_weights` (N: 1 for
     the policy followed, 0 else; 1/N before the first plan), `local_plan` (2 T), `plan_time` (1:
     the forecasts' time, -1 before the first)."""
 
     def __init__(self, policies: list[str], horizon: int, dt: float, world: World,
-                 choose: dict[str, int], default: int, preview: float, preview_direction: str):
+                 choose: dict[str, int], default: int, preview: float, preview_direction: str,
+                 read: str = "map"):
         super().__init__()
+        CheckGroundReading(world, read, "OracleLearned")
         n, t = len(policies), horizon
         self.policies, self.horizon = list(policies), horizon
         self._world, self._choose, self._default = world, dict(choose), int(default)
-        self.preview, self.preview_direction = float(preview), preview_direction
+        self.preview, self.preview_direction, self.read = float(preview), preview_direction, read
         self._forecasts = [{name: self.DeclareVectorInputPort(f"{p}.{name}", size)
                             for name, size in ((PREDICTED_ACTIONS, 2 * t),
                                                (PREDICTED_STATES, 3 * t), (PREDICTION_TIME, 1))}
@@ -91,6 +99,7 @@ class LearnedSwitch(LeafSystem):
         self._choice = self.DeclareDiscreteState([float(default)])
         self._plan = self.DeclareDiscreteState(np.zeros(2 * t))
         self._plan_time = self.DeclareDiscreteState([-1.0])
+        self._reached = self.DeclareDiscreteState([-math.inf])  # read: sections
         self.DeclareStateOutputPort(POLICY_WEIGHTS, self._weights)
         self.DeclareStateOutputPort(LOCAL_PLAN, self._plan)
         self.DeclareStateOutputPort(PLAN_TIME, self._plan_time)
@@ -99,18 +108,26 @@ class LearnedSwitch(LeafSystem):
     def ForecastInput(self, policy: str, name: str):
         return self._forecasts[self.policies.index(policy)][name]
 
-    def Choice(self, state: np.ndarray, goal: np.ndarray) -> int | None:
-        """The index of the policy for the ground ahead of `state` (None if not finite)."""
+    def Choice(self, state: np.ndarray, goal: np.ndarray, reached: float = -math.inf
+               ) -> int | None:
+        """The index of the policy for the ground ahead of `state` (None if not finite);
+        `reached`: the furthest station reached, with `read: sections` (`SectionsReached`)."""
         ahead = PointAhead(state, goal, self.preview, self.preview_direction)
         if not all(math.isfinite(v) for v in ahead):
             return None
-        return self._choose.get(str(self._world.terrain_type_at(*ahead)), self._default)
+        return self._choose.get(GroundAt(self._world, self.read, *ahead, reached),
+                                self._default)
 
     def _Update(self, context: Context, state: DiscreteValues) -> None:
         times = np.array([f[PREDICTION_TIME].Eval(context)[0] for f in self._forecasts])
         if not IsNewForecast(times, context.get_discrete_state(self._plan_time).value()[0]):
             return
-        choice = self.Choice(self._state.Eval(context), self._goal.Eval(context))
+        estimate = self._state.Eval(context)
+        reached = context.get_discrete_state(self._reached).value()[0]
+        if self.read == "sections" and np.all(np.isfinite(estimate[:2])):
+            reached = SectionsReached(self._world, estimate, reached)
+            state.set_value(self._reached, [reached])
+        choice = self.Choice(estimate, self._goal.Eval(context), reached)
         if choice is None:
             choice = int(context.get_discrete_state(self._choice).value()[0])
         forecast = self._forecasts[choice]
@@ -147,7 +164,7 @@ def AddOracleLearned(builder: DiagramBuilder, config: OracleLearned, setup: Cont
     switch = inner.AddNamedSystem(SWITCH, LearnedSwitch(
         names, config.horizon, config.dt, setup.world,
         {section_type: index[policy] for section_type, policy in table.choices.items()},
-        index[table.default], config.preview, config.preview_direction))
+        index[table.default], config.preview, config.preview_direction, config.read))
     follower = inner.AddNamedSystem("nauts.plan_follower",
                                     PlanFollower(config.horizon, config.dt, config.period))
 

@@ -242,6 +242,10 @@ tests/test_oracle_learned.py checks), and as the default the style with the best
 there. Frozen before `test` (the `oracle_v5` rows)."""
 
 
+GROUND_READINGS = ("map", "sections")
+"""How an oracle names the ground at a point (`!OracleSwitch`'s and `!OracleLearned`'s `read`)."""
+
+
 def _DefaultOracleChoices() -> list[TerrainChoice]:
     return [TerrainChoice(name, style) for name, style in ORACLE_DEFAULT_CHOICES]
 
@@ -272,6 +276,14 @@ class OracleSwitch:
     slows before it enters a type and speeds up only once it has left one. With `ahead`, a
     strip of the base's short grass at a section's end (edge noise) names MaxSpeed a metre
     before the robot is off a washboard (docs/benchmark.md)."""
+    read: str = "map"
+    """What names the ground at a point. `map`: the terrain type there (the privileged map;
+    every oracle row before `oracle_v5_sections`). `sections`: the type of the course section
+    at the point's station along the route (the scenario's `sections`), the key of the
+    per-section tables the choices come from. The map names the ground a section is not: its
+    edge noise, and beside a tall-grass band the short grass the robot detours over, where
+    ObstacleAvoidance steering for the band's open side and MaxSpeed steering for the goal
+    took turns (docs/benchmark.md)."""
     max_speed: MaxSpeed = dc.field(default_factory=MaxSpeed)
     obstacle_avoidance: ObstacleAvoidance = dc.field(default_factory=ObstacleAvoidance)
     min_steering: MinSteering = dc.field(default_factory=MinSteering)
@@ -282,6 +294,7 @@ class OracleSwitch:
         problems.OneOf(self, "default", ORACLE_STYLES)
         problems.OneOf(self, "preview_direction", ("heading", "goal"))
         problems.OneOf(self, "switch", ("ahead", "slower"))
+        problems.OneOf(self, "read", GROUND_READINGS)
         problems.NonNegative(self, "preview")
         for k, choice in enumerate(self.choices):
             problems.InList(f"choices[{k}].demonstrator", choice.demonstrator, ORACLE_STYLES)
@@ -324,6 +337,9 @@ class OracleLearned:
     """Plan-follower update period, seconds."""
     precision: str = "float32"
     """Floating point of the forecasts' kernel (as `!Nauts`'s `precision`)."""
+    read: str = "map"
+    """What names the ground ahead: `map` (the terrain type there) or `sections` (the type of
+    the course section there), as `!OracleSwitch`'s `read`."""
 
     def ModelFields(self) -> list[str]:
         return ["policies", "table"]
@@ -331,6 +347,7 @@ class OracleLearned:
     def Problems(self) -> list[Problem]:
         problems = Problems()
         problems.OneOf(self, "preview_direction", ("heading", "goal"))
+        problems.OneOf(self, "read", GROUND_READINGS)
         problems.OneOf(self, "precision", PRECISIONS)
         problems.NonNegative(self, "preview")
         problems.Positive(self, "dt", "period")

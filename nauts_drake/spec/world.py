@@ -450,6 +450,17 @@ TerrainConfig = ConfigUnion("terrain")
 
 
 @dc.dataclass
+class RouteSection:
+    """One section of a benchmark course's route (nauts_drake.world.courses)."""
+
+    type: str = "short_grass"
+    """The section's type (what the benchmark's per-section tables are keyed by)."""
+    end_m: float = 0.0
+    """Where it ends: metres from the start along the straight line to the goal (the last
+    section ends at the goal)."""
+
+
+@dc.dataclass
 class ScenarioConfig:
     """Where the robot starts, where it must go, and what decides the random world."""
 
@@ -464,9 +475,35 @@ class ScenarioConfig:
     """A trial that has not reached the goal by then fails with "timeout", seconds."""
     seed: int = 0
     """The one seed that decides the random world (terrain, later grass, rocks and noise)."""
+    sections: list[RouteSection] = dc.field(default_factory=list)
+    """A benchmark course's sections in order from the start (`bench` writes them; empty
+    elsewhere). Privileged: only reference rows read them (`!OracleSwitch` with `read:
+    sections`); the ground itself comes from `terrain`."""
+
+    def Station(self, x: float, y: float) -> float:
+        """Station of world (x, y): metres from the start along the straight line to the goal."""
+        dx, dy = self.goal[0] - self.start[0], self.goal[1] - self.start[1]
+        return ((x - self.start[0]) * dx + (y - self.start[1]) * dy) / math.hypot(dx, dy)
+
+    def SectionAt(self, station: float) -> str:
+        """The type of the section at `station` (before the start: the first; past the goal:
+        the last). Raises ValueError without `sections`."""
+        if not self.sections:
+            raise ValueError("the scenario names no sections (a benchmark course diagram "
+                             "written by `bench` carries them)")
+        for section in self.sections:
+            if station < section.end_m:
+                return section.type
+        return self.sections[-1].type
 
     def Problems(self) -> list[Problem]:
         problems = Problems()
+        for k, section in enumerate(self.sections):
+            problems.InList(f"sections[{k}].type", section.type, TERRAIN_TYPE_NAMES)
+            before = self.sections[k - 1].end_m if k else 0.0
+            problems.Need(section.end_m > before, f"sections[{k}].end_m",
+                          f"must be greater than {before} (the section before it ends there), "
+                          f"got {section.end_m}")
         problems.Need(0 <= self.seed <= SEED_MAX, "seed",
                       f"must be an integer in [0, {SEED_MAX}], got {self.seed}")
         problems.Need(len(self.start) == 3, "start",

@@ -46,6 +46,7 @@ from nauts_drake.spec.world import (
     LogField,
     PatchworkTerrain,
     RockField,
+    RouteSection,
     ScenarioConfig,
     TallGrassField,
     TerrainPatch,
@@ -286,7 +287,8 @@ class Course:
         """The scenario of one trial on this course."""
         return ScenarioConfig(terrain=self.Terrain(), start=[0.0, 0.0, _Round(self.start_yaw, 4)],
                               goal=_List(self.goal), goal_radius=GOAL_RADIUS,
-                              time_limit=_Round(self.time_limit_s), seed=int(trial_seed))
+                              time_limit=_Round(self.time_limit_s), seed=int(trial_seed),
+                              sections=[RouteSection(s.type, s.end_m) for s in self.sections])
 
 
 def GenerateCourse(seed: int, version: int = GENERATOR_VERSION) -> Course:

@@ -179,4 +179,10 @@ def test_the_room_is_the_oracle_over_the_best_part_and_a_row_captures_its_share(
     assert abs(nauts.room[0] - 0.2) < 0.01 and nauts.room[1] < nauts.room[0] < nauts.room[2]
     assert abs(nauts.share[0] - 0.5) < 0.05 and nauts.share[1] < nauts.share[0] < nauts.share[2]
     assert abs(rows["nauts_hedge"].share[0]) < 0.05
-    assert "| nauts | 40 | alone_MaxSpeed | +0.20" in FormatRoom(list(rows.values()))
+    assert ("| nauts | 40 | alone_MaxSpeed | oracle_learned: +0.20"
+            in FormatRoom(list(rows.values())))
+    # Version 5's oracle (its own table) is the one judged against where it ran.
+    trials += [{"method": "oracle_learned_v5", "course": k, "seed": k, "score": base[k] + 0.4,
+                "error": ""} for k in range(40)]
+    nauts = next(r for r in RoomRows(trials, draws=200) if r.method == "nauts")
+    assert nauts.oracle == "oracle_learned_v5" and abs(nauts.room[0] - 0.3) < 0.01

@@ -5,7 +5,8 @@ On the (course, seed) pairs that `oracle_learned`, the five `alone_<policy>` row
 ran:
 - the *best part* is the policy alone with the highest mean score on those pairs (chosen on the
   same pairs it is compared on, which favours it: the room is, if anything, understated);
-- the *room* is mean(`oracle_learned` − best part), paired, with a bootstrap interval;
+- the *room* is mean(oracle − best part), the oracle `oracle_learned_v5` where it ran, else
+  `oracle_learned`, paired, with a bootstrap interval;
 - a row's *share* of the room is mean(row − best part) / room, its interval from the same
   bootstrap draws of the pairs (a ratio: wide, and meaningless where the room's own interval
   reaches 0, which the table says).
@@ -22,7 +23,9 @@ import numpy as np
 
 from nauts_drake.spec.controllers import POLICY_NAMES
 
-ORACLE = "oracle_learned"
+ORACLES = ("oracle_learned_v5", "oracle_learned")
+"""The learned oracle's rows, the first that ran taken: version 5's (its table from version 5's
+`dev`, reading the course's sections) before the first one's (version 4's table)."""
 NEGOTIATING = ("nauts", "uniform_blend")
 """Row names that negotiate among (or blend) the learned parts: these and `nauts_*`."""
 
@@ -32,6 +35,7 @@ class RoomRow:
     method: str
     pairs: int
     best_part: str
+    oracle: str
     room: tuple[float, float, float]
     """mean(oracle - best part) and its 95 % bootstrap interval."""
     gain: tuple[float, float, float]
@@ -53,8 +57,9 @@ def RoomRows(trials: list[dict], draws: int = 10000) -> list[RoomRow]:
         if not (base in NEGOTIATING or base.startswith("nauts_")):
             continue
         suffix = f"@{model_set}" if model_set else ""
-        oracle, parts = ORACLE + suffix, [f"alone_{p}{suffix}" for p in POLICY_NAMES]
-        if oracle not in scores or any(p not in scores for p in parts):
+        parts = [f"alone_{p}{suffix}" for p in POLICY_NAMES]
+        oracle = next((o + suffix for o in ORACLES if o + suffix in scores), None)
+        if oracle is None or any(p not in scores for p in parts):
             continue
         keys = sorted(set(scores[method]).intersection(scores[oracle], *(scores[p]
                                                                           for p in parts)))
@@ -64,7 +69,7 @@ def RoomRows(trials: list[dict], draws: int = 10000) -> list[RoomRow]:
         base_scores = np.array([scores[best][k] for k in keys])
         room = np.array([scores[oracle][k] for k in keys]) - base_scores
         gain = np.array([scores[method][k] for k in keys]) - base_scores
-        rows.append(RoomRow(method, len(keys), best, *_Intervals(room, gain, draws)))
+        rows.append(RoomRow(method, len(keys), best, oracle, *_Intervals(room, gain, draws)))
     return rows
 
 
@@ -87,12 +92,13 @@ def _Intervals(room: np.ndarray, gain: np.ndarray, draws: int):
 
 
 def FormatRoom(rows: list[RoomRow]) -> str:
-    lines = ["| method | pairs | best part | room (oracle_learned − best part) | row − best part "
+    lines = ["| method | pairs | best part | room (oracle − best part) | row − best part "
              "| share of the room |", "|---|---:|---|---|---|---|"]
     for row in rows:
         # A share of a room whose interval reaches 0 (or lies below it) means nothing.
         share = _Text(row.share) if row.room[1] > 0 else "— (no room: its interval reaches 0)"
-        lines.append(f"| {row.method} | {row.pairs} | {row.best_part} | {_Text(row.room)} | "
+        lines.append(f"| {row.method} | {row.pairs} | {row.best_part} | {row.oracle}: "
+                     f"{_Text(row.room)} | "
                      f"{_Text(row.gain)} | {share} |")
     return "\n".join(lines)
 

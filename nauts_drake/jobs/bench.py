@@ -190,6 +190,12 @@ def _Methods() -> dict[str, Method]:
         Method("oracle_learned", ("controller=!OracleLearned {}",),
                "the learned policy that did best alone on `dev` on the ground ahead, its "
                "forecast followed (privileged; table models/policies/oracle_learned.npz)"),
+        Method("oracle_learned_v5",
+               ("controller=!OracleLearned {table: models/policies/oracle_learned_v5.npz, "
+                "read: sections}",),
+               "the learned policy that did best alone on version 5's `dev` on the course "
+               "section ahead, its forecast followed (privileged; table "
+               "models/policies/oracle_learned_v5.npz)"),
     ]
     return {m.name: m for m in methods}
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import json
+import math
 import shutil
 
 import numpy as np
@@ -67,16 +68,39 @@ def test_a_table_from_test_is_refused_when_written_and_when_read(tmp_path):
         BuildLearnedOracleTable(DEV, "nope")
 
 
+def test_the_score_rule_trades_a_crossing_rate_for_time_as_the_score_does():
+    from nauts_drake.evaluation.oracle_table import ScoreModelChoices
+    from nauts_drake.evaluation.sections import QualificationCell
+
+    # "rocks": fast crosses 9 of 10 at 1 s/m, slow 10 of 10 at 3 s/m; "grass": both always,
+    # fast at 1 s/m. The qualification's rule takes slow on rocks; the score, on courses of
+    # 10 m of each (OT 20 s), is 0.9 * 20 / 20 = 0.9 with fast and 20 / 40 = 0.5 with slow.
+    Cell = QualificationCell
+    cells = {"rocks": {"fast": Cell(10, 9, 1.0), "slow": Cell(10, 10, 3.0)},
+             "grass": {"fast": Cell(10, 10, 1.0), "slow": Cell(10, 10, 2.0)}}
+    courses = [(20.0, [("rocks", 10.0), ("grass", 10.0)])] * 3
+    assert ScoreModelChoices(cells, courses, ("slow", "fast")) == {"grass": "fast", "rocks": "fast"}
+    # A rate of 4 in 10 is not worth the time: 0.4 * 20 / 20 < 20 / 40.
+    cells["rocks"]["fast"] = Cell(10, 4, 1.0)
+    assert ScoreModelChoices(cells, courses, ("slow", "fast")) == {"grass": "fast", "rocks": "slow"}
+    # A style that never crossed a type is a failure there, whatever its pace.
+    cells["rocks"]["fast"] = Cell(10, 0, math.nan)
+    assert ScoreModelChoices(cells, courses, ("fast", "slow"))["rocks"] == "slow"
+
+
 def test_the_demonstrators_oracle_tables_are_the_rule_on_their_dev_rows(tmp_path):
     from nauts_drake.spec.demonstrators import (
         ORACLE_DEFAULT_CHOICES,
         ORACLE_V5_CHOICES,
         ORACLE_V5_DEFAULT,
+        ORACLE_V5_SCORE_CHOICES,
     )
 
     # Version 4's dev gives back the default table (written from version 3's qualification).
     assert DemonstratorOracleChoices(DEV) == (dict(ORACLE_DEFAULT_CHOICES), "max_speed", 4, 30)
     assert DemonstratorOracleChoices(DEV5) == (dict(ORACLE_V5_CHOICES), ORACLE_V5_DEFAULT, 5, 90)
+    assert DemonstratorOracleChoices(DEV5, "score") == (
+        dict(ORACLE_V5_SCORE_CHOICES), ORACLE_V5_DEFAULT, 5, 90)
     folder = tmp_path / "test-v4"
     for style in ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_maneuvers"):
         shutil.copytree(TEST / f"demo_{style}", folder / f"demo_{style}")

@@ -148,6 +148,12 @@ def AddParser(commands, groups: OptionGroups) -> None:
                               help="print instead the demonstrators' oracle's table (the best of "
                               "the four styles per type on the rows demo_<style>, and the best "
                               "mean score as the default) as `!OracleSwitch` settings")
+    oracle_table.add_argument("--rule", choices=("qualification", "score"),
+                              default="qualification",
+                              help="with --demonstrators, how a style is picked per type: the "
+                              "qualification's rule (default), or the table with the best "
+                              "modelled mean score on the suite's courses (each section crossed "
+                              "at its style's rate and median pace)")
     oracle_table.set_defaults(run=RunOracleTable)
 
     rejudge = actions.add_parser(
@@ -332,9 +338,9 @@ def RunOracleTable(args: argparse.Namespace) -> int:
     from nauts_drake.policies.oracle_table import WriteLearnedOracleTable
 
     if args.demonstrators:
-        choices, default, version, pairs = DemonstratorOracleChoices(args.records)
+        choices, default, version, pairs = DemonstratorOracleChoices(args.records, args.rule)
         print(f"# the demonstrators' oracle's table from {args.records} (dev, generator version "
-              f"{version}, {pairs} pairs per style)")
+              f"{version}, {pairs} pairs per style, rule {args.rule})")
         print("choices:")
         for section_type, style in choices.items():
             print(f"  - {{type: {section_type}, demonstrator: {style}}}")

@@ -51,18 +51,68 @@ def BuildLearnedOracleTable(records: str | Path, model_set: str = "") -> Learned
                               dict(sorted(best.items())), default, len(pairs), cells)
 
 
-def DemonstratorOracleChoices(records: str | Path) -> tuple[dict[str, str], str, int, int]:
+TABLE_RULES = ("qualification", "score")
+"""How a demonstrators' oracle's table picks a style per type: `qualification` (the highest
+crossing rate, then the lowest median pace) or `score` (`ScoreModelChoices`)."""
+
+
+def DemonstratorOracleChoices(records: str | Path, rule: str = "qualification"
+                              ) -> tuple[dict[str, str], str, int, int]:
     """The demonstrators' oracle's table (`!OracleSwitch`'s `choices` and `default`) from the
     `demo_<style>` rows of a `dev` records folder: per section type the best of the four styles
-    (`ORACLE_STYLES`; NoBias, a random mix, is not one) by the qualification's rule on the
-    pairs all four ran, and as the default the style with the highest mean score there.
+    (`ORACLE_STYLES`; NoBias, a random mix, is not one) by `rule` (`TABLE_RULES`) on the pairs
+    all four ran, and as the default the style with the highest mean score there.
     Returns (choices, default, generator version, pairs)."""
     folder = Path(records)
     rows = {f"demo_{style}": style for style in ORACLE_STYLES}
     found, version, pairs = _DevRowsOnSharedPairs(folder, rows, "the demonstrators' oracle's table")
     scores, crossings = _ScoresAndCrossings(found, rows, pairs)
-    _, best = Qualification(crossings)
+    cells, best = Qualification(crossings)
+    if rule == "score":
+        courses = {(int(r["course"]), int(r["seed"])): TrialResult(r) for r in found
+                   if (int(r["course"]), int(r["seed"])) in pairs}
+        best = ScoreModelChoices(cells, [(float(result["optimal_time_s"]), [
+            (str(c["type"]), float(c["length_m"])) for c in result.get("sections", [])])
+            for _, result in sorted(courses.items())], ORACLE_STYLES)
     return dict(sorted(best.items())), _BestMeanScore(scores, ORACLE_STYLES), version, len(pairs)
+
+
+def ScoreModelChoices(cells: dict, courses: list[tuple[float, list[tuple[str, float]]]],
+                      styles: tuple[str, ...]) -> dict[str, str]:
+    """Per section type the style of the table (one style per type, every table of `styles`
+    tried) with the highest modelled mean score over `courses`, each (OT s, [(section type,
+    length m), ...]). A course's modelled score is the product of its sections' crossing rates
+    (`cells[type][style]`, a `QualificationCell`) times OT over the sum of their lengths times
+    the median paces: the score (OT / TT when the goal is reached, else 0) if each section were
+    crossed independently at its rate and pace. A cell never crossed models a failure. Ties go
+    to the first table in `styles`' order (the first style of the first type varying slowest)."""
+    types = sorted(cells)
+    n_types, n_styles = len(types), len(styles)
+    rate = np.zeros((n_types, n_styles))
+    pace = np.zeros((n_types, n_styles))
+    for i, section_type in enumerate(types):
+        for j, style in enumerate(styles):
+            cell = cells[section_type].get(style)
+            if cell is not None and cell.crossed:
+                rate[i, j], pace[i, j] = cell.rate, cell.median_pace
+    length = np.zeros((len(courses), n_types))
+    for c, (_, sections) in enumerate(courses):
+        for section_type, metres in sections:
+            length[c, types.index(section_type)] += metres
+    present = length > 0
+    optimal = np.array([ot for ot, _ in courses])
+    tables = np.array(np.meshgrid(*[np.arange(n_styles)] * n_types, indexing="ij")
+                      ).reshape(n_types, -1).T  # every table: (n_styles^n_types, n_types)
+    picked_rate = rate[np.arange(n_types), tables]  # (tables, types)
+    picked_pace = pace[np.arange(n_types), tables]
+    with np.errstate(divide="ignore"):
+        log_rate = np.log(picked_rate)
+    crossing = np.exp(np.where(present[None, :, :], log_rate[:, None, :], 0.0).sum(axis=2))
+    time = picked_pace @ length.T  # (tables, courses)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        modelled = np.where(crossing > 0, crossing * optimal / time, 0.0)
+    best = tables[int(np.argmax(modelled.mean(axis=1)))]
+    return {section_type: styles[best[i]] for i, section_type in enumerate(types)}
 
 
 def _ScoresAndCrossings(found: list[dict], rows: dict[str, str], pairs: set[tuple[int, int]]

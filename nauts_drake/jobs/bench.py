@@ -58,7 +58,12 @@ from nauts_drake.jobs.folders import OutputFolder
 from nauts_drake.jobs.progress import ProgressBar
 from nauts_drake.shipped import ShippedPath
 from nauts_drake.spec.controllers import POLICY_NAMES
-from nauts_drake.spec.demonstrators import ORACLE_STYLES, ORACLE_V5_CHOICES, ORACLE_V5_DEFAULT
+from nauts_drake.spec.demonstrators import (
+    ORACLE_STYLES,
+    ORACLE_V5_CHOICES,
+    ORACLE_V5_DEFAULT,
+    ORACLE_V5_SCORE_CHOICES,
+)
 
 SUITES_FILE = ShippedPath("diagrams/bench/suites.yaml")
 """Version 4's suites (the default version's)."""
@@ -187,6 +192,11 @@ def _Methods() -> dict[str, Method]:
                (f"controller=!OracleSwitch {_OracleV5Settings('goal', 'slower', 'sections')}",),
                "the slower goalward oracle with version 5's table, the ground named by the "
                "course section there, not the map (privileged)"),
+        Method("oracle_v5_score",
+               ("controller=!OracleSwitch "
+                + _OracleV5Settings("goal", "slower", "sections", ORACLE_V5_SCORE_CHOICES),),
+               "the section oracle with version 5's table by the score rule (the table with "
+               "the best modelled score on `dev`; privileged)"),
         Method("oracle_learned", ("controller=!OracleLearned {}",),
                "the learned policy that did best alone on `dev` on the ground ahead, its "
                "forecast followed (privileged; table models/policies/oracle_learned.npz)"),
@@ -200,10 +210,12 @@ def _Methods() -> dict[str, Method]:
     return {m.name: m for m in methods}
 
 
-def _OracleV5Settings(direction: str, switch: str = "ahead", read: str = "map") -> str:
-    """`!OracleSwitch`'s YAML settings with version 5's table, the point ahead along
-    `direction` (`heading` or `goal`), the switch rule `switch`, the ground named by `read`."""
-    choices = ", ".join(f"{{type: {t}, demonstrator: {d}}}" for t, d in ORACLE_V5_CHOICES)
+def _OracleV5Settings(direction: str, switch: str = "ahead", read: str = "map",
+                      table: tuple[tuple[str, str], ...] = ORACLE_V5_CHOICES) -> str:
+    """`!OracleSwitch`'s YAML settings with a version 5 table (type, style), the point ahead
+    along `direction` (`heading` or `goal`), the switch rule `switch`, the ground named by
+    `read`."""
+    choices = ", ".join(f"{{type: {t}, demonstrator: {d}}}" for t, d in table)
     # The earlier rows' overrides are kept as they ran (a default left unwritten).
     rule = "" if switch == "ahead" else f", switch: {switch}"
     rule += "" if read == "map" else f", read: {read}"

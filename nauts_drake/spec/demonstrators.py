@@ -246,6 +246,18 @@ GROUND_READINGS = ("map", "sections")
 """How an oracle names the ground at a point (`!OracleSwitch`'s and `!OracleLearned`'s `read`)."""
 
 
+ORACLE_V5_SCORE_CHOICES: tuple[tuple[str, str], ...] = (
+    ("concrete", "max_speed"), ("short_grass", "max_speed"), ("gravel", "obstacle_avoidance"),
+    ("medium_rocks", "min_steering"), ("large_rocks", "max_speed"),
+    ("forest", "obstacle_avoidance"), ("tall_grass", "obstacle_avoidance"),
+    ("leaf_litter", "max_speed"), ("mud", "max_speed"))
+"""Version 5's table by the score rule: of every table of the four styles, the one with the
+best modelled mean score on version 5's `dev` courses (`DemonstratorOracleChoices(...,
+"score")`, which tests/test_oracle_learned.py checks; the `oracle_v5_score` row). It differs
+from `ORACLE_V5_CHOICES` on large rocks and leaf litter (MaxSpeed for AdaptiveManeuvers and
+ObstacleAvoidance)."""
+
+
 def _DefaultOracleChoices() -> list[TerrainChoice]:
     return [TerrainChoice(name, style) for name, style in ORACLE_DEFAULT_CHOICES]
 

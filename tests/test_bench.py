@@ -614,7 +614,10 @@ def test_rejudge_cuts_a_trial_at_a_shock_the_new_rules_see_and_copies_the_rest(t
     generated = GenerateCourse(course)
     source = tmp_path / "v2"
     path = WriteCourseDiagram(source, course, seed)
-    older = dc.replace(LoadDiagramSpec(path), failure=FailureConfig())  # no ride limit
+    written = LoadDiagramSpec(path)
+    # no ride limit, and no sections (written before course diagrams carried them)
+    older = dc.replace(written, failure=FailureConfig(),
+                       scenario=dc.replace(written.scenario, sections=[]))
     path.write_text(yaml_dump_typed(older, schema=DiagramSpec))
     (source / "bench.json").write_text(json.dumps({"suite": "dev", "generator_version": 2}))
     t = 0.05 * np.arange(int(generated.length_m / 0.5 / 0.05) + 1)

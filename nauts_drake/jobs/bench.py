@@ -533,7 +533,11 @@ def Rejudge(source: str | Path, out: str | Path, records: str | Path | None = No
         old = LoadDiagramSpec(CourseDiagramPath(source, course, seed))
         new = LoadDiagramSpec(CourseDiagramPath(out, course, seed) if CourseDiagramPath(
             out, course, seed).exists() else WriteCourseDiagram(out, course, seed))
-        if Dump(dc.replace(old, failure=new.failure)) != Dump(new):  # (some configs hold NaN)
+        # The rules may differ, and the sections (read by reference rows only, written into
+        # the course diagrams since 2026-12-25): neither changes the world a trial drove in.
+        like_new = dc.replace(old, failure=new.failure, scenario=dc.replace(
+            old.scenario, sections=new.scenario.sections))
+        if Dump(like_new) != Dump(new):  # (some configs hold NaN)
             raise BenchError(f"{source}: course c{course} seed {seed} differs from this "
                              "version's in more than its failure rules; run it again")
         with np.load(folder / "logs.npz") as stored:

@@ -101,6 +101,9 @@ def test_the_demonstrators_oracle_tables_are_the_rule_on_their_dev_rows(tmp_path
     assert DemonstratorOracleChoices(DEV5) == (dict(ORACLE_V5_CHOICES), ORACLE_V5_DEFAULT, 5, 90)
     assert DemonstratorOracleChoices(DEV5, "score") == (
         dict(ORACLE_V5_SCORE_CHOICES), ORACLE_V5_DEFAULT, 5, 90)
+    # The learned parts' table takes the rule too: on large rocks the fast part, by the score.
+    assert BuildLearnedOracleTable(DEV5).choices["large_rocks"] == "AdaptiveManeuvers"
+    assert BuildLearnedOracleTable(DEV5, "", "score").choices["large_rocks"] == "MaxSpeed"
     folder = tmp_path / "test-v4"
     for style in ("max_speed", "obstacle_avoidance", "min_steering", "adaptive_maneuvers"):
         shutil.copytree(TEST / f"demo_{style}", folder / f"demo_{style}")

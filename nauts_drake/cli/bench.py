@@ -150,7 +150,7 @@ def AddParser(commands, groups: OptionGroups) -> None:
                               "mean score as the default) as `!OracleSwitch` settings")
     oracle_table.add_argument("--rule", choices=("qualification", "score"),
                               default="qualification",
-                              help="with --demonstrators, how a style is picked per type: the "
+                              help="how a style (or a learned policy) is picked per type: the "
                               "qualification's rule (default), or the table with the best "
                               "modelled mean score on the suite's courses (each section crossed "
                               "at its style's rate and median pace)")
@@ -349,7 +349,8 @@ def RunOracleTable(args: argparse.Namespace) -> int:
     if not args.out:
         raise BenchError("--out: the learned oracle's table needs a file to write")
     out = CheckOutputPath(args.out, (".npz",), "--out")
-    table = BuildLearnedOracleTable(args.records, "" if args.models == "shipped" else args.models)
+    table = BuildLearnedOracleTable(args.records, "" if args.models == "shipped" else args.models,
+                                    args.rule)
     WriteLearnedOracleTable(out, table)
     print(FormatLearnedOracleTable(table))
     print(f"wrote {out}", file=sys.stderr)

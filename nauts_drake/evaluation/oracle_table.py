@@ -28,9 +28,10 @@ from nauts_drake.policies.oracle_table import (
 from nauts_drake.spec.demonstrators import ORACLE_STYLES
 
 
-def BuildLearnedOracleTable(records: str | Path, model_set: str = "") -> LearnedOracleTable:
+def BuildLearnedOracleTable(records: str | Path, model_set: str = "",
+                            rule: str = "qualification") -> LearnedOracleTable:
     """The table of the `alone_*` rows (of `model_set`, "" for the shipped models) in a
-    records folder (see the module docstring)."""
+    records folder (see the module docstring), per type by `rule` (`TABLE_RULES`)."""
     folder = Path(records)
     suffix = f"@{model_set}" if model_set else ""
     rows = {f"alone_{p}{suffix}": p for p in POLICIES}
@@ -44,6 +45,8 @@ def BuildLearnedOracleTable(records: str | Path, model_set: str = "") -> Learned
                                    f"files {digests} and {models.get(policy)}: one model per row")
     scores, crossings = _ScoresAndCrossings(found, rows, pairs)
     cells_by_type, best = Qualification(crossings)
+    if rule == "score":
+        best = ScoreModelChoices(cells_by_type, _Courses(found, pairs), POLICIES)
     default = _BestMeanScore(scores, POLICIES)
     cells = {t: {p: [c.crossed, c.attempts, c.median_pace] for p, c in by_policy.items()}
              for t, by_policy in sorted(cells_by_type.items())}
@@ -69,12 +72,19 @@ def DemonstratorOracleChoices(records: str | Path, rule: str = "qualification"
     scores, crossings = _ScoresAndCrossings(found, rows, pairs)
     cells, best = Qualification(crossings)
     if rule == "score":
-        courses = {(int(r["course"]), int(r["seed"])): TrialResult(r) for r in found
-                   if (int(r["course"]), int(r["seed"])) in pairs}
-        best = ScoreModelChoices(cells, [(float(result["optimal_time_s"]), [
-            (str(c["type"]), float(c["length_m"])) for c in result.get("sections", [])])
-            for _, result in sorted(courses.items())], ORACLE_STYLES)
+        best = ScoreModelChoices(cells, _Courses(found, pairs), ORACLE_STYLES)
     return dict(sorted(best.items())), _BestMeanScore(scores, ORACLE_STYLES), version, len(pairs)
+
+
+def _Courses(found: list[dict], pairs: set[tuple[int, int]]
+             ) -> list[tuple[float, list[tuple[str, float]]]]:
+    """Each pair's course as `ScoreModelChoices` reads it: (OT s, [(section type, length m)]),
+    from any of its records (a course's sections are the same in every row)."""
+    courses = {(int(r["course"]), int(r["seed"])): TrialResult(r) for r in found
+               if (int(r["course"]), int(r["seed"])) in pairs}
+    return [(float(result["optimal_time_s"]), [(str(c["type"]), float(c["length_m"]))
+                                               for c in result.get("sections", [])])
+            for _, result in sorted(courses.items())]
 
 
 def ScoreModelChoices(cells: dict, courses: list[tuple[float, list[tuple[str, float]]]],

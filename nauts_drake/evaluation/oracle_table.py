@@ -55,8 +55,8 @@ def BuildLearnedOracleTable(records: str | Path, model_set: str = "",
 
 
 TABLE_RULES = ("qualification", "score")
-"""How a demonstrators' oracle's table picks a style per type: `qualification` (the highest
-crossing rate, then the lowest median pace) or `score` (`ScoreModelChoices`)."""
+"""How an oracle's table picks a style (or a learned policy) per type: `qualification` (the
+highest crossing rate, then the lowest median pace) or `score` (`ScoreModelChoices`)."""
 
 
 def DemonstratorOracleChoices(records: str | Path, rule: str = "qualification"
@@ -109,20 +109,36 @@ def ScoreModelChoices(cells: dict, courses: list[tuple[float, list[tuple[str, fl
     for c, (_, sections) in enumerate(courses):
         for section_type, metres in sections:
             length[c, types.index(section_type)] += metres
-    present = length > 0
     optimal = np.array([ot for ot, _ in courses])
     tables = np.array(np.meshgrid(*[np.arange(n_styles)] * n_types, indexing="ij")
                       ).reshape(n_types, -1).T  # every table: (n_styles^n_types, n_types)
+    courses_by_type = (length > 0).T.astype(float)
+    means = np.concatenate([_ModelledMeanScores(rate, pace, chunk, courses_by_type, length.T,
+                                                optimal)
+                            for chunk in np.array_split(tables, -(-len(tables) // 65536))])
+    best = tables[int(np.argmax(means))]
+    return {section_type: styles[best[i]] for i, section_type in enumerate(types)}
+
+
+def _ModelledMeanScores(rate: np.ndarray, pace: np.ndarray, tables: np.ndarray,
+                        courses_by_type: np.ndarray, length_by_type: np.ndarray,
+                        optimal: np.ndarray) -> np.ndarray:
+    """`ScoreModelChoices`' mean modelled score of each of `tables` (a block of them, so
+    that the (tables, courses) arrays stay small): rate, pace (types, styles); tables
+    (tables, types); courses_by_type and length_by_type (types, courses), 1 where a course has
+    a type and its length there; optimal (courses,) OT."""
+    n_types = rate.shape[0]
     picked_rate = rate[np.arange(n_types), tables]  # (tables, types)
     picked_pace = pace[np.arange(n_types), tables]
-    with np.errstate(divide="ignore"):
-        log_rate = np.log(picked_rate)
-    crossing = np.exp(np.where(present[None, :, :], log_rate[:, None, :], 0.0).sum(axis=2))
-    time = picked_pace @ length.T  # (tables, courses)
+    # Products over each course's types as sums of logs, (tables, types) @ (types, courses):
+    # a type never crossed zeroes the course.
+    never = (picked_rate == 0).astype(float) @ courses_by_type > 0
+    log_rate = np.log(np.where(picked_rate > 0, picked_rate, 1.0))
+    crossing = np.where(never, 0.0, np.exp(log_rate @ courses_by_type))
+    time = picked_pace @ length_by_type  # (tables, courses)
     with np.errstate(divide="ignore", invalid="ignore"):
         modelled = np.where(crossing > 0, crossing * optimal / time, 0.0)
-    best = tables[int(np.argmax(modelled.mean(axis=1)))]
-    return {section_type: styles[best[i]] for i, section_type in enumerate(types)}
+    return modelled.mean(axis=1)
 
 
 def _ScoresAndCrossings(found: list[dict], rows: dict[str, str], pairs: set[tuple[int, int]]

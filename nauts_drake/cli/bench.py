@@ -14,6 +14,7 @@ root in a checkout)."""
 
 
 def AddParser(commands, groups: OptionGroups) -> None:
+    from nauts_drake.evaluation.oracle_table import TABLE_RULES
     from nauts_drake.jobs.bench import METHODS, SUITE_NAMES, VARIANTS
     from nauts_drake.world.courses import GENERATOR_VERSION, VERSIONS
 
@@ -148,8 +149,7 @@ def AddParser(commands, groups: OptionGroups) -> None:
                               help="print instead the demonstrators' oracle's table (the best of "
                               "the four styles per type on the rows demo_<style>, and the best "
                               "mean score as the default) as `!OracleSwitch` settings")
-    oracle_table.add_argument("--rule", choices=("qualification", "score"),
-                              default="qualification",
+    oracle_table.add_argument("--rule", choices=TABLE_RULES, default=TABLE_RULES[0],
                               help="how a style (or a learned policy) is picked per type: the "
                               "qualification's rule (default), or the table with the best "
                               "modelled mean score on the suite's courses (each section crossed "

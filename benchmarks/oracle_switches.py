@@ -15,8 +15,8 @@ in it.
 from __future__ import annotations
 
 import argparse
+import json
 import math
-import re
 from pathlib import Path
 
 import numpy as np
@@ -43,9 +43,9 @@ def main() -> None:
     policy, world = built.controller.policy, built.world
     if not isinstance(policy, OracleSwitchPolicy):
         raise SystemExit(f"{args.row} is not an !OracleSwitch row")
-    version = re.search(r"generator version (\d+)", diagram.read_text().splitlines()[0])
+    version = int(json.loads((args.out / "bench.json").read_text())["generator_version"])
     logs = np.load(args.out / "trials" / args.row / f"c{args.course}" / f"seed{seed}" / "logs.npz")
-    course = GenerateCourse(args.course, int(version.group(1)))
+    course = GenerateCourse(args.course, version)
     goal = np.asarray(spec.scenario.goal)
     print(f"{args.row} on c{args.course} seed {seed}: "
           + ", ".join(f"{s.type} {s.start_m:.1f}-{s.end_m:.1f} m" for s in course.sections))
